@@ -3,9 +3,9 @@
 Prints, for the SLIP reference set (Seyfarth et al. 2002) and a Cheetah
 pantograph case: time per step for SciPy (DOP853, rtol 1e-10, events,
 closed-form flight) and for leglab (one call, and per step over a batch of
-10,000 start states), their ratios, and both accuracies against a tight
-SciPy reference (rtol 1e-13).  Also the first-call compile time with an empty
-numba cache.
+10,000 start states, single steps and 25-step runs), their ratios, and both
+accuracies against a tight SciPy reference (rtol 1e-13).  Also the first-call
+compile time with an empty numba cache.
 
 Run: ``.venv/bin/python benchmarks/step_speed.py``
 """
@@ -46,14 +46,20 @@ def main():
         ys = y0 * (1 + 0.01 * rng.random(n))
         vs = np.full(n, v0)
         runners = [runner]
-        t_batch = best_time(lambda: leglab.step(runners, ys, vs), repeat=3) / n
+        t_batch = best_time(lambda: leglab.step(runners, ys, vs), repeat=10) / n
+        runs = leglab.steps_to_fall(runners, ys, vs, max_steps=25)
+        t_runs = best_time(lambda: leglab.steps_to_fall(runners, ys, vs, max_steps=25),
+                           repeat=5) / max(int(np.sum(runs.steps)), 1)
         print(f"\n{name}")
         print(f"  scipy solve_ivp DOP853 rtol 1e-10 : {t_scipy * 1e6:10.1f} µs/step   "
               f"|Δ apex| vs tight = {abs(base['apex_height'] - tight['apex_height']):.1e} m")
         print(f"  leglab.step, one call            : {t_one * 1e6:10.2f} µs/step   "
               f"|Δ apex| vs tight = {abs(ours.apex_height - tight['apex_height']):.1e} m")
         print(f"  leglab.step, batch of {n:,}     : {t_batch * 1e6:10.2f} µs/step")
-        print(f"  speed-up: one call {t_scipy / t_one:,.0f}×, batch {t_scipy / t_batch:,.0f}×; "
+        print(f"  leglab.steps_to_fall, same batch : {t_runs * 1e6:10.2f} µs/step   "
+              f"({int(np.sum(runs.steps)):,} steps, as in the maps)")
+        print(f"  speed-up: one call {t_scipy / t_one:,.0f}×, batch {t_scipy / t_batch:,.0f}×, "
+              f"steps_to_fall batch {t_scipy / t_runs:,.0f}×; "
               f"batch/one-call cost per step {t_batch / t_one:.2f}")
 
 

@@ -144,6 +144,35 @@ def test_batch_equals_single_calls():
         assert fall.steps[k] == single.steps and fall.status[k] == single.status
 
 
+def test_paired_batch_equals_chained_single_steps():
+    """Batches run their points two at a time (``rk_step2``), a point taking its lane
+    as soon as the other lane's point ends; single steps run one stance alone
+    (``integrate_stance``).  Over a mix of runners that keep running and that fall
+    in every way, both must give the same numbers, bit for bit."""
+    rng = np.random.default_rng(7)
+    n = 120
+    runners = [leglab.SpringMass(leglab.Telescopic(1.0, k), 80.0, math.radians(a))
+               for k, a in zip(rng.uniform(5e3, 40e3, n), rng.uniform(50.0, 80.0, n))]
+    ys = np.array([max(y, r.touchdown_height) for y, r in zip(rng.uniform(0.9, 1.3, n), runners)])
+    vs = rng.uniform(1.0, 8.0, n)
+    fall = leglab.steps_to_fall(runners, ys, vs, max_steps=12)
+    assert len(set(np.asarray(fall.status).tolist())) >= 3  # the mix really is mixed
+    for k in range(n):
+        y, v, steps = float(ys[k]), float(vs[k]), 0
+        status = StepStatus.OK
+        while steps < 12:
+            if y < runners[k].touchdown_height:  # step() refuses such a start
+                status = StepStatus.APEX_BELOW_TOUCHDOWN
+                break
+            r = leglab.step(runners[k], y, v)
+            status = r.status
+            if status is not StepStatus.OK:
+                break
+            y, v, steps = r.apex_height, r.speed, steps + 1
+        assert (fall.steps[k], fall.status[k]) == (steps, status)
+        assert (fall.apex_height[k], fall.speed[k]) == (y, v)
+
+
 def test_failure_statuses():
     soft = slip(k=500.0)
     assert leglab.step(soft, 1.0, 1.0).status is StepStatus.FELL_SLOWED

@@ -12,7 +12,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ..engine.dop853 import ERROR_EXPONENT, MIN_FACTOR, N_DENSE, N_EXT, N_STAGES, SAFETY, step_factor
+from .._jit import KERNEL
+from ..engine.dop853 import N_DENSE, N_EXT, N_STAGES, reject_factor, step_factor
 from ..engine.dop853 import dense_component as _component
 from . import _dop853_hopper as rk
 from . import _layout as H
@@ -30,18 +31,18 @@ N_EVENTS = 4
 N = H.STATE_SIZE
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def flight_com(p, t):
     """Ballistic COM at time t of the flight."""
     return (p[H.X0] + p[H.VX0] * t, p[H.Z0] + p[H.VZ0] * t - 0.5 * p[H.G] * t * t)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def flight_leg_angle(p, t, theta_state):
     return motor_angle(p, t) if p[H.IDEAL_SWING] != 0.0 else theta_state
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def events(p, aux, t, s0, s1, s2, s3, g):
     """Event functions of the phase (each crossing downward through zero, lift-off upward)."""
     if p[H.PHASE] == H.FLIGHT:
@@ -61,14 +62,14 @@ def events(p, aux, t, s0, s1, s2, s3, g):
         g[3] = length - p[H.MIN_LENGTH]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def _event_at(p, aux, F, y_old, t, h, s, which, g):
     events(p, aux, t + s * h, _component(F, y_old, s, 0), _component(F, y_old, s, 1),
            _component(F, y_old, s, 2), _component(F, y_old, s, 3), g)
     return g[which]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def _locate(p, aux, F, y_old, t, h, which, g0, g1, g):
     a = 0.0
     b = 1.0
@@ -107,11 +108,18 @@ def workspace():
             np.empty(N_EVENTS), np.empty(N_EVENTS), np.empty(N_EVENTS))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
+def _copy(src, dst):
+    for k in range(src.shape[0]):
+        dst[k] = src[k]
+
+
+@njit(**KERNEL)
 def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     """Integrate a flight (``p[PHASE] = 0``) or a stance from ``y0``.
 
-    Returns ``(outcome, t_end, y_end, n_samples)``; with ``sample_dt > 0`` the
+    Returns ``(outcome, t_end, n_samples)``, the state at the end in the
+    workspace's ``y_end`` (``ws[4]``); with ``sample_dt > 0`` the
     state is written every ``sample_dt`` into ``buf_t``/``buf_y`` (start and
     event included).
     """
@@ -147,10 +155,11 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
                 if rejected and factor > 1.0:
                     factor = 1.0
                 break
-            h *= max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
+            h *= reject_factor(err)
             rejected = True
             if h < h_min:
-                return STEP_FAILED, t, y, n_samples
+                _copy(y, y_event)
+                return STEP_FAILED, t, n_samples
         events(p, aux, t + h, y_new[0], y_new[1], y_new[2], y_new[3], g_new)
         first = -1
         s_first = 2.0
@@ -196,7 +205,7 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
                 outcome = TOUCHDOWN if first == 0 else GROUND
             else:
                 outcome = (LIFTOFF, GROUND, REVERSAL, LEG_LIMIT)[first]
-            return outcome, t_event, y_event, n_samples
+            return outcome, t_event, n_samples
         t += h
         for k in range(N):
             y[k] = y_new[k]
@@ -206,4 +215,5 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
         if not armed:
             armed = g_old[0] > 0.0 if flight else g_old[0] < 0.0
         h *= factor
-    return TIMEOUT, t, y, n_samples
+    _copy(y, y_event)
+    return TIMEOUT, t, n_samples

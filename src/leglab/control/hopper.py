@@ -12,8 +12,8 @@ import numpy as np
 from .._validate import check_angle, check_interval, check_positive
 from ..engine.status import StepStatus
 from ..legs import AbstractLeg
-from . import _kernels as k
 from . import _dynamics as D
+from . import _kernels as k
 from . import _layout as H
 from .controllers import PID, FixedLiftoff
 from .terrain import Terrain
@@ -259,7 +259,8 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         p[H.T_SWING] = 1e-12 if from_apex else hopper.swing_fraction * t_flight
         p[H.T_STANCE] = t_stance
         y0 = np.array([theta, theta_rate, 0.0, 0.0, 0.0])
-        outcome, t_fl, yf, n = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
+        outcome, t_fl, n = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
+        yf = ws[4].copy()
         tt = buf_t[:n].copy()
         xs, zs = x + vx * tt, z + vz * tt - 0.5 * g * tt**2
         th = np.array([k.flight_leg_angle(p, t, s) for t, s in zip(tt, buf_y[:n, 0])])
@@ -284,7 +285,8 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         p[H.X_FOOT], p[H.Z_FOOT] = foot_x, foot_z
         p[H.THETA_TD] = theta_td
         s0 = np.array([xc - foot_x, zc - foot_z, vx, vz - g * t_fl, 0.0])
-        outcome, t_st, ys, n = k.integrate_phase(p, aux, s0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
+        outcome, t_st, n = k.integrate_phase(p, aux, s0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
+        ys = ws[4].copy()
         st = buf_y[:n].copy()
         tt = buf_t[:n].copy()
         L = np.hypot(st[:, 0], st[:, 1])

@@ -16,9 +16,11 @@ import math
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _coef
 
+from .._jit import KERNEL
 from ._dop853_unrolled import dense_coefficients as dense_coefficients
 from ._dop853_unrolled import error_norm as error_norm
 from ._dop853_unrolled import rk_step as rk_step
+from ._dop853_unrolled import rk_step2 as rk_step2
 from .dynamics import stance_accel
 
 N_STAGES = 12
@@ -32,7 +34,7 @@ MAX_FACTOR = 10.0
 ERROR_EXPONENT = -1.0 / 8.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def initial_step(row, aux, y0, f0, rtol, atol):
     """Hairer's starting step size (SciPy's ``select_initial_step``, order 7)."""
     n = STATE_SIZE
@@ -59,11 +61,11 @@ def initial_step(row, aux, y0, f0, rtol, atol):
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+        h1 = math.sqrt(math.sqrt(math.sqrt(0.01 / max(d1, d2))))  # (0.01 / max) ** (1 / 8)
     return min(100 * h0, h1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def dense_eval(F, y_old, s, out):
     """Evaluate the interpolant at the fraction ``s`` ∈ [0, 1] of the step."""
     for k in range(out.shape[0]):
@@ -83,8 +85,22 @@ def dense_component(F, y_old, s, k):
     return acc + y_old[k]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
+def error_power(err):
+    """``err ** ERROR_EXPONENT`` (= err^(-1/8)) by three square roots: a fifth of
+    the cost of ``pow``, equal to it within a few ulp."""
+    return 1.0 / math.sqrt(math.sqrt(math.sqrt(err)))
+
+
+@njit(**KERNEL)
 def step_factor(err):
+    """Growth of the step size after a step accepted with error norm ``err``."""
     if err == 0.0:
         return MAX_FACTOR
-    return min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT))
+    return min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * error_power(err)))
+
+
+@njit(**KERNEL)
+def reject_factor(err):
+    """Shrinking of the step size after a step rejected with error norm ``err``."""
+    return max(MIN_FACTOR, SAFETY * error_power(err))

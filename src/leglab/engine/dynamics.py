@@ -19,8 +19,9 @@ def stance_accel(p, o, aux, x, z, vx, vz):
     The leg force acts along the vector foot → COM.
     """
     length = math.sqrt(x * x + z * z)
-    rate = (x * vx + z * vz) / length
-    f_over_ml = leg_force(p, o + LEG, aux, length, rate) / (p[o + MASS] * length)
+    inv_length = 1.0 / length  # one division on the stage's critical path, not two
+    rate = (x * vx + z * vz) * inv_length
+    f_over_ml = leg_force(p, o + LEG, aux, length, rate) * inv_length * (1.0 / p[o + MASS])
     return f_over_ml * x, f_over_ml * z - p[o + GRAVITY]
 
 

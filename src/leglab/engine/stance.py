@@ -1,8 +1,11 @@
 """Stance phase: adaptive DOP853 integration with events located on the interpolant.
 
-Hot loops here create no array views (numba reference-counts each view, which
-costs more than the arithmetic of a stage): per-thread arrays travel in the
-workspace tuple of :func:`workspace`.
+A stance is three calls around each Runge–Kutta step: :func:`stance_begin`
+once, then per step ``rk_step`` and :func:`stance_check`, and
+:func:`stance_advance` after each accepted step without an event.  The
+integrator's state lives in the per-thread workspace of :func:`workspace`
+(arrays, and the scalars in its last array), so that a batch kernel can run
+two stances side by side (``rk_step2``) and :func:`integrate_stance` one.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .._jit import KERNEL
 from . import dop853 as rk
 from ._layout import L_LO, MIN_LENGTH
 
@@ -23,17 +27,32 @@ LEG_LIMIT = 3
 TIMEOUT = 4
 STEP_FAILED = 5
 
+# results of stance_check besides the outcomes above
+ACCEPTED = -1  # no event in the step: advance
+REJECTED = -2  # error too large: the step size is reduced, repeat the step
+
 N_EVENTS = 4
 STATE_SIZE = rk.STATE_SIZE
+
+# the integrator's scalars, in the workspace's last array
+S_T = 0  # time since touchdown at the start of the current step
+S_H = 1  # size of the current step
+S_ARMED = 2  # 1 once the leg has compressed: lift-off may count
+S_REJECTED = 3  # 1 once the current step has been rejected
+S_T_MAX = 4  # stance time limit
+S_FACTOR = 5  # step-size factor after the accepted step
+S_EVENT = 6  # fraction of the step at the event
+S_DENSE = 7  # 1 when F holds the current step's interpolant
+N_SCALARS = 8
 
 
 @njit(cache=True, error_model="numpy")
 def workspace():
-    """Per-thread arrays for :func:`integrate_stance`:
-    ``(K, F, y, y_new, y_event, g_old, g_new, y0)``."""
+    """Per-thread arrays for one stance:
+    ``(K, F, y, y_new, y_end, g_old, g_new, y0, scalars)``."""
     n = STATE_SIZE
     return (np.empty((rk.N_EXT, n)), np.empty((rk.N_DENSE, n)), np.empty(n), np.empty(n),
-            np.empty(n), np.empty(N_EVENTS), np.empty(N_EVENTS), np.empty(n))
+            np.empty(n), np.empty(N_EVENTS), np.empty(N_EVENTS), np.empty(n), np.zeros(N_SCALARS))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -56,7 +75,7 @@ def _event_at(row, F, y_old, s, which):
     return rk.dense_component(F, y_old, s, 2)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def _locate(row, F, y_old, which, g0, g1):
     """Root of event ``which`` in s ∈ (0, 1] by the Illinois method (g0, g1 bracket it)."""
     a = 0.0
@@ -130,19 +149,107 @@ def check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed):
     return first, s_first, have_dense
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
+def stance_begin(row, aux, y0, t_max, rtol, atol, ws):
+    """Set up a stance from the touchdown state ``y0`` (relative to the foot)."""
+    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+    for k in range(STATE_SIZE):
+        y[k] = y0[k]
+    ax, az = rk.stance_accel(row, 0, aux, y[0], y[1], y[2], y[3])
+    K[0, 0] = y[2]
+    K[0, 1] = y[3]
+    K[0, 2] = ax
+    K[0, 3] = az
+    h = rk.initial_step(row, aux, y, (y[2], y[3], ax, az), rtol, atol)
+    event_values(row, y, g_old)
+    sc[S_T] = 0.0
+    sc[S_H] = min(h, t_max)
+    sc[S_ARMED] = 1.0 if g_old[LIFTOFF] < 0.0 else 0.0
+    sc[S_REJECTED] = 0.0
+    sc[S_T_MAX] = t_max
+
+
+@njit(inline="always", **KERNEL)
+def stance_check(row, aux, rtol, atol, ws):
+    """Judge the step ``rk_step`` just took (size ``S_H`` from ``y``).
+
+    Returns REJECTED (``S_H`` reduced: take the step again), STEP_FAILED (the
+    step size underflowed; ``y_end`` holds the last state), ACCEPTED (no event:
+    call :func:`stance_advance`) or the first event's outcome, its state in
+    ``y_end`` and its fraction of the step in ``S_EVENT``.
+    """
+    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+    h = sc[S_H]
+    err = rk.error_norm(K, h, y, y_new, rtol, atol)
+    if not (err < 1.0):
+        h *= rk.reject_factor(err)
+        sc[S_H] = h
+        sc[S_REJECTED] = 1.0
+        if h < 1e-14 * sc[S_T_MAX]:
+            for k in range(STATE_SIZE):
+                y_end[k] = y[k]
+            return STEP_FAILED
+        return REJECTED
+    factor = rk.step_factor(err)
+    if sc[S_REJECTED] != 0.0 and factor > 1.0:
+        factor = 1.0
+    sc[S_FACTOR] = factor
+    event_values(row, y_new, g_new)
+    first, s_first, have_dense = check_events(row, aux, h, y, y_new, K, F, g_old, g_new,
+                                              sc[S_ARMED] != 0.0)
+    sc[S_DENSE] = 1.0 if have_dense else 0.0
+    if first >= 0:
+        sc[S_EVENT] = s_first
+        for k in range(STATE_SIZE):
+            y_end[k] = rk.dense_component(F, y, s_first, k)
+    return first
+
+
+@njit(inline="always", **KERNEL)
+def stance_advance(ws):
+    """Move to the end of the accepted step; False (``y_end`` = the state) once the
+    time limit is reached."""
+    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+    t = sc[S_T] + sc[S_H]
+    sc[S_T] = t
+    for k in range(STATE_SIZE):
+        y[k] = y_new[k]
+        K[0, k] = K[rk.N_STAGES, k]
+    for k in range(N_EVENTS):
+        g_old[k] = g_new[k]
+    if g_old[LIFTOFF] < 0.0:
+        sc[S_ARMED] = 1.0
+    sc[S_REJECTED] = 0.0
+    t_max = sc[S_T_MAX]
+    if not (t < t_max):
+        for k in range(STATE_SIZE):
+            y_end[k] = y[k]
+        return False
+    sc[S_H] = min(sc[S_H] * sc[S_FACTOR], t_max - t)
+    return True
+
+
+@njit(inline="always", **KERNEL)
+def stance_end_time(ws, outcome):
+    """Time from touchdown to the end of a stance that ended with ``outcome``."""
+    sc = ws[8]
+    if outcome == TIMEOUT or outcome == STEP_FAILED:
+        return sc[S_T]
+    return sc[S_T] + sc[S_EVENT] * sc[S_H]
+
+
+@njit(**KERNEL)
 def integrate_stance(row, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     """Integrate one stance from touchdown state ``y0`` (relative to the foot).
 
-    Returns ``(outcome, t_end, y_end, n_samples)``: ``y_end`` (an array of the
-    workspace ``ws``) is the state at the event.  With ``sample_dt > 0`` the
-    state is also written every ``sample_dt`` into ``buf_t``/``buf_y``
-    (touchdown and the event included), up to their capacity.
+    Returns ``(outcome, t_end, n_samples)``; the state at the end is the
+    workspace's ``y_end`` (``ws[4]``).  With ``sample_dt > 0`` the state is
+    also written every ``sample_dt`` into ``buf_t``/``buf_y`` (touchdown and
+    the end included), up to their capacity.
     """
-    K, F, y, y_new, y_event, g_old, g_new, _ = ws
+    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
     n = STATE_SIZE
-    for k in range(n):
-        y[k] = y0[k]
+    stance_begin(row, aux, y0, t_max, rtol, atol, ws)
     sample = sample_dt > 0.0
     cap = buf_t.shape[0]
     n_samples = 0
@@ -151,43 +258,19 @@ def integrate_stance(row, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, w
         for k in range(n):
             buf_y[0, k] = y[k]
         n_samples = 1
-
-    t = 0.0
-    ax, az = rk.stance_accel(row, 0, aux, y[0], y[1], y[2], y[3])
-    K[0, 0] = y[2]
-    K[0, 1] = y[3]
-    K[0, 2] = ax
-    K[0, 3] = az
-    h = rk.initial_step(row, aux, y, (y[2], y[3], ax, az), rtol, atol)
-    event_values(row, y, g_old)
-    armed = g_old[LIFTOFF] < 0.0
-    h_min = 1e-14 * t_max
-
-    while t < t_max:
-        rejected = False
-        while True:
-            if h > t_max - t:
-                h = t_max - t
-            rk.rk_step(row, aux, t, y, h, K, y_new)
-            err = rk.error_norm(K, h, y, y_new, rtol, atol)
-            if err < 1.0:
-                factor = rk.step_factor(err)
-                if rejected and factor > 1.0:
-                    factor = 1.0
-                break
-            h *= max(rk.MIN_FACTOR, rk.SAFETY * err**rk.ERROR_EXPONENT)
-            rejected = True
-            if h < h_min:
-                return STEP_FAILED, t, y, n_samples
-
-        event_values(row, y_new, g_new)
-        first, s_first, have_dense = check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed)
+    while True:
+        rk.rk_step(row, aux, 0.0, y, sc[S_H], K, y_new)
+        code = stance_check(row, aux, rtol, atol, ws)
+        if code == REJECTED:
+            continue
+        if code == STEP_FAILED:
+            return STEP_FAILED, sc[S_T], n_samples
+        t = sc[S_T]
+        h = sc[S_H]
         if sample:
-            s_end = s_first if first >= 0 else 1.0
-            if not have_dense:
+            if sc[S_DENSE] == 0.0:
                 rk.dense_coefficients(row, aux, h, y, y_new, K, F)
-                have_dense = True
-            t_end = t + s_end * h
+            t_end = t + (sc[S_EVENT] if code >= 0 else 1.0) * h
             t_next = n_samples * sample_dt
             while t_next < t_end and n_samples < cap - 1:
                 for k in range(n):
@@ -195,24 +278,13 @@ def integrate_stance(row, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, w
                 buf_t[n_samples] = t_next
                 n_samples += 1
                 t_next = n_samples * sample_dt
-        if first >= 0:
-            for k in range(n):
-                y_event[k] = rk.dense_component(F, y, s_first, k)
-            t_event = t + s_first * h
+        if code >= 0:
+            t_event = stance_end_time(ws, code)
             if sample and n_samples < cap:
                 buf_t[n_samples] = t_event
                 for k in range(n):
-                    buf_y[n_samples, k] = y_event[k]
+                    buf_y[n_samples, k] = y_end[k]
                 n_samples += 1
-            return first, t_event, y_event, n_samples
-
-        t += h
-        for k in range(n):
-            y[k] = y_new[k]
-            K[0, k] = K[rk.N_STAGES, k]
-        for k in range(N_EVENTS):
-            g_old[k] = g_new[k]
-        if not armed and g_old[LIFTOFF] < 0.0:
-            armed = True
-        h *= factor
-    return TIMEOUT, t, y, n_samples
+            return code, t_event, n_samples
+        if not stance_advance(ws):
+            return TIMEOUT, sc[S_T], n_samples

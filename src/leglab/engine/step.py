@@ -7,9 +7,23 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .._jit import KERNEL
+from . import dop853 as rk
 from . import stance as st
-from ._layout import (ANGLE, GRAVITY, L_TD, LEG, OUT_APEX, OUT_FLIGHT_TIME, OUT_SPEED,
-                      OUT_STANCE_TIME, OUT_STEP_LENGTH, OUT_TD_ANGLE, OUT_WIDTH, RETRACTION_SPEED)
+from ._layout import (
+    ANGLE,
+    GRAVITY,
+    L_TD,
+    LEG,
+    OUT_APEX,
+    OUT_FLIGHT_TIME,
+    OUT_SPEED,
+    OUT_STANCE_TIME,
+    OUT_STEP_LENGTH,
+    OUT_TD_ANGLE,
+    OUT_WIDTH,
+    RETRACTION_SPEED,
+)
 from .status import StepStatus
 
 OK = int(StepStatus.OK)
@@ -33,7 +47,7 @@ def _clearance(apex_height, g, l_td, alpha0, omega, t):
     return apex_height - 0.5 * g * t * t - l_td * math.sin(alpha0 + omega * t)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def touchdown_time(row, apex_height):
     """Fall time from apex to touchdown and the landing angle.
 
@@ -95,7 +109,7 @@ def touchdown_time(row, apex_height):
     return b, a0 + w * b
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def touchdown(row, apex_height, speed, y0):
     """Fall from apex to touchdown in closed form; the stance start state into ``y0``.
 
@@ -120,7 +134,7 @@ def stance_time_limit(row):
     return STANCE_TIME_LIMIT * math.sqrt(row[LEG + 1] / row[GRAVITY])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def after_stance(row, outcome, t_end, y, t_down, speed, x_td, out):
     """Status of the step and, after lift-off, the next apex in closed form into ``out``."""
     g = row[GRAVITY]
@@ -148,13 +162,13 @@ def after_stance(row, outcome, t_end, y, t_down, speed, x_td, out):
     return OK
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def clear(out):
     for k in range(OUT_WIDTH):
         out[k] = math.nan
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def step_kernel(row, aux, apex_height, speed, rtol, atol, out, sample_dt, buf_t, buf_y, ws):
     """One step from apex ``(apex_height, speed)``; writes ``out[OUT_WIDTH]``.
 
@@ -168,12 +182,12 @@ def step_kernel(row, aux, apex_height, speed, rtol, atol, out, sample_dt, buf_t,
     if t_down < 0.0:
         return (APEX_BELOW_TOUCHDOWN if t_down == -1.0 else LEG_PAST_VERTICAL), 0
     x_td = y0[0]
-    outcome, t_end, y, n_samples = st.integrate_stance(row, aux, y0, stance_time_limit(row), rtol,
-                                                       atol, sample_dt, buf_t, buf_y, ws)
-    return after_stance(row, outcome, t_end, y, t_down, speed, x_td, out), n_samples
+    outcome, t_end, n_samples = st.integrate_stance(row, aux, y0, stance_time_limit(row), rtol, atol,
+                                                    sample_dt, buf_t, buf_y, ws)
+    return after_stance(row, outcome, t_end, ws[4], t_down, speed, x_td, out), n_samples
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def steps_kernel(row, aux, apex_height, speed, max_steps, rtol, atol, out, keep_apex, buf_t, buf_y,
                  ws):
     """Up to ``max_steps`` steps; returns ``(successful steps, final status)``.
@@ -198,31 +212,151 @@ def steps_kernel(row, aux, apex_height, speed, max_steps, rtol, atol, out, keep_
     return n, status
 
 
+# a batch lane's point, in its ``point`` array
+P_INDEX = 0  # index of the point in the batch
+P_STEPS = 1  # successful steps so far
+P_APEX = 2  # last apex reached: height (m)
+P_SPEED = 3  # and horizontal speed (m/s)
+P_T_DOWN = 4  # fall time of the current step
+P_X_TD = 5  # COM relative to the foot at its touchdown
+P_WIDTH = 6
+
+
+@njit(**KERNEL)
+def _lane_begin_step(row, aux, rtol, atol, ws, point, res):
+    """Touchdown from the lane's last apex and the stance set up; OK, or the
+    status that ends the point before any stance."""
+    clear(res)
+    y0 = ws[7]
+    t_down, alpha = touchdown(row, point[P_APEX], point[P_SPEED], y0)
+    res[OUT_TD_ANGLE] = alpha
+    if t_down < 0.0:
+        return APEX_BELOW_TOUCHDOWN if t_down == -1.0 else LEG_PAST_VERTICAL
+    point[P_T_DOWN] = t_down
+    point[P_X_TD] = y0[0]
+    st.stance_begin(row, aux, y0, stance_time_limit(row), rtol, atol, ws)
+    return OK
+
+
+@njit(inline="always", **KERNEL)
+def _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res):
+    """Judge the lane's Runge–Kutta step and go on; -1 while its point runs on,
+    else the point's final status (as :func:`steps_kernel` would end)."""
+    code = st.stance_check(row, aux, rtol, atol, ws)
+    if code == st.REJECTED:
+        return -1
+    if code == st.ACCEPTED:
+        if st.stance_advance(ws):
+            return -1
+        code = st.TIMEOUT
+    status = after_stance(row, code, st.stance_end_time(ws, code), ws[4], point[P_T_DOWN],
+                          point[P_SPEED], point[P_X_TD], res)
+    if status != OK:
+        return status
+    point[P_STEPS] += 1.0
+    point[P_APEX] = res[OUT_APEX]
+    point[P_SPEED] = res[OUT_SPEED]
+    if point[P_STEPS] >= max_steps:
+        return OK
+    status = _lane_begin_step(row, aux, rtol, atol, ws, point, res)
+    return -1 if status == OK else status
+
+
+@njit(**KERNEL)
+def _lane_finish(out, count, status, keep_apex, point, res, code):
+    i = int(point[P_INDEX])
+    if keep_apex:
+        res[OUT_APEX] = point[P_APEX]
+        res[OUT_SPEED] = point[P_SPEED]
+    for q in range(OUT_WIDTH):
+        out[i, q] = res[q]
+    count[i] = int(point[P_STEPS])
+    status[i] = code
+
+
+@njit(**KERNEL)
+def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
+               i, stride, row, ws, point, res):
+    """Start the lane on the next point from ``i`` on (every ``stride``-th) that
+    gets to a stance, finishing the others; returns (next i, whether loaded)."""
+    n = apex_height.shape[0]
+    while i < n:
+        for q in range(row.shape[0]):  # a copy: no view of the shared array
+            row[q] = rows[i, q]
+        point[P_INDEX] = i
+        point[P_STEPS] = 0.0
+        point[P_APEX] = apex_height[i]
+        point[P_SPEED] = speed[i]
+        code = OK
+        if max_steps > 0:
+            code = _lane_begin_step(row, aux, rtol, atol, ws, point, res)
+            if code == OK:
+                return i + stride, True
+        else:
+            clear(res)
+        _lane_finish(out, count, status, keep_apex, point, res, code)
+        i += stride
+    return i, False
+
+
+@njit(**KERNEL)
+def _lane_run_out(row, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws, point, res):
+    """Run a lane's current point to its end alone."""
+    while True:
+        rk.rk_step(row, aux, 0.0, ws[2], ws[8][st.S_H], ws[0], ws[3])
+        code = _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res)
+        if code >= 0:
+            _lane_finish(out, count, status, keep_apex, point, res, code)
+            return
+
+
+@njit(**KERNEL)
+def run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
+               first, stride, row_a, row_b, ws_a, ws_b, point_a, point_b, res_a, res_b):
+    """:func:`steps_kernel` for the points ``first, first + stride, ...`` of a batch,
+    two at a time: lanes a and b step their stances together (``rk_step2``), each
+    taking the next point as soon as its own ends."""
+    i = np.int64(first)  # a prange index may be unsigned: keep index arithmetic signed
+    i, live_a = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
+                           keep_apex, i, stride, row_a, ws_a, point_a, res_a)
+    i, live_b = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
+                           keep_apex, i, stride, row_b, ws_b, point_b, res_b)
+    sc_a = ws_a[8]
+    sc_b = ws_b[8]
+    while live_a and live_b:
+        rk.rk_step2(row_a, row_b, aux, ws_a[2], ws_b[2], sc_a[st.S_H], sc_b[st.S_H], ws_a[0],
+                    ws_b[0], ws_a[3], ws_b[3])
+        code = _lane_after_rk(row_a, aux, rtol, atol, max_steps, ws_a, point_a, res_a)
+        if code >= 0:
+            _lane_finish(out, count, status, keep_apex, point_a, res_a, code)
+            i, live_a = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
+                                   status, keep_apex, i, stride, row_a, ws_a, point_a, res_a)
+        code = _lane_after_rk(row_b, aux, rtol, atol, max_steps, ws_b, point_b, res_b)
+        if code >= 0:
+            _lane_finish(out, count, status, keep_apex, point_b, res_b, code)
+            i, live_b = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
+                                   status, keep_apex, i, stride, row_b, ws_b, point_b, res_b)
+    if live_a:
+        _lane_run_out(row_a, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws_a, point_a,
+                      res_a)
+    if live_b:
+        _lane_run_out(row_b, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws_b, point_b,
+                      res_b)
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
               n_chunks):
     """:func:`steps_kernel` over many (model row, start) pairs, on all threads.
 
     Points are dealt to ``n_chunks`` interleaved chunks (one per thread) so that
-    neighbouring, similarly costly points spread over the threads.  Each thread
-    copies its point's row in and its results out: views of the shared arrays
-    would make the threads contend on their reference counts.
+    neighbouring, similarly costly points spread over the threads; each thread
+    runs its chunk two points at a time (:func:`run_points`) on its own copies
+    of the rows and the table.
     """
-    n = apex_height.shape[0]
     width = rows.shape[1]
     for c in prange(n_chunks):
-        ws = st.workspace()
-        buf_t = np.empty(0)
-        buf_y = np.empty((0, st.STATE_SIZE))
-        row = np.empty(width)
-        res = np.empty(OUT_WIDTH)
-        table = aux.copy()
-        for i in range(c, n, n_chunks):
-            for q in range(width):
-                row[q] = rows[i, q]
-            k, s = steps_kernel(row, table, apex_height[i], speed[i], max_steps, rtol, atol, res,
-                                keep_apex, buf_t, buf_y, ws)
-            for q in range(OUT_WIDTH):
-                out[i, q] = res[q]
-            count[i] = k
-            status[i] = s
+        run_points(rows, aux.copy(), apex_height, speed, max_steps, rtol, atol, out, count, status,
+                   keep_apex, c, n_chunks, np.empty(width), np.empty(width), st.workspace(),
+                   st.workspace(), np.empty(P_WIDTH), np.empty(P_WIDTH), np.empty(OUT_WIDTH),
+                   np.empty(OUT_WIDTH))

@@ -19,6 +19,8 @@ import math
 
 from numba import njit
 
+from .._jit import KERNEL
+
 LEG_WIDTH = 10
 DAMPING = LEG_WIDTH - 1  # slot of the leg damping coefficient (N·s/m)
 
@@ -66,6 +68,11 @@ def leg_force(p, o, aux, length, length_rate):
         Shared table for tabulated laws.
     length, length_rate : float
         Leg length (m) and its rate (m/s).
+
+    The telescopic and pantograph laws are written in here, so that they
+    inline into every integrator stage; the others sit behind one call to
+    :func:`_other_law`, which keeps the inlined stage code (and the compile
+    time) small.
     """
     kind = int(p[o])
     if kind == TELESCOPIC:
@@ -80,7 +87,15 @@ def leg_force(p, o, aux, length, length_rate):
         d2 = i * i + h * h - ratio * (j * j + h * h - length * length)
         d = math.sqrt(d2)
         force = (length / d) * ratio * p[o + 5] * (p[o + 7] - d + p[o + 6])
-    elif kind == TWO_SEGMENT:
+    else:
+        force = _other_law(p, o, aux, length, kind)
+    return force - p[o + DAMPING] * length_rate
+
+
+@njit(**KERNEL)
+def _other_law(p, o, aux, length, kind):
+    """The force of the laws that do not inline into the stages (N, no damping)."""
+    if kind == TWO_SEGMENT:
         # rest_length, thigh, shank, knee stiffness, rest angle
         a = p[o + 2]
         b = p[o + 3]
@@ -89,14 +104,12 @@ def leg_force(p, o, aux, length, length_rate):
         cos_phi = min(max(cos_phi, -1.0 + 1e-12), 1.0 - 1e-12)
         moment = p[o + 4] * (p[o + 5] - math.acos(cos_phi))
         sin_phi = math.sqrt(1.0 - cos_phi * cos_phi)  # φ in (0, π)
-        force = moment * length / (a * b * sin_phi)  # M / (dL/dφ)
-    elif kind == POWER_LAW:
+        return moment * length / (a * b * sin_phi)  # M / (dL/dφ)
+    if kind == POWER_LAW:
         # rest_length, stiffness, exponent; odd continuation beyond the rest length
         dl = p[o + 1] - length
-        force = p[o + 2] * math.copysign(abs(dl) ** p[o + 3], dl)
-    elif kind == TABULATED:
+        return p[o + 2] * math.copysign(abs(dl) ** p[o + 3], dl)
+    if kind == TABULATED:
         # rest_length, aux start, knots
-        force = _tabulated(aux, int(p[o + 2]), int(p[o + 3]), length)
-    else:
-        return math.nan
-    return force - p[o + DAMPING] * length_rate
+        return _tabulated(aux, int(p[o + 2]), int(p[o + 3]), length)
+    return math.nan

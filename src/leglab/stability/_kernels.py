@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .._jit import KERNEL
 from ..engine import stance as st
 from ..engine._layout import ANGLE, GRAVITY, L_TD, LEG, MASS, OUT_APEX, OUT_WIDTH
 from ..engine.step import OK, step_kernel
@@ -20,13 +21,13 @@ FP_MULTIPLIER_ERROR = 3
 FP_WIDTH = 4
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def domain(row, energy):
     """Apex heights where P is defined at most: [L_td sin α0, E / (m g)]."""
     return row[L_TD] * math.sin(row[ANGLE]), energy / (row[MASS] * row[GRAVITY])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def apex_return(row, aux, y, energy, rtol, atol, out, buf_t, buf_y, ws):
     """P(y) at fixed energy; returns (P or NaN, status)."""
     v2 = 2.0 * (energy / row[MASS] - row[GRAVITY] * y)
@@ -38,13 +39,13 @@ def apex_return(row, aux, y, energy, rtol, atol, out, buf_t, buf_y, ws):
     return out[OUT_APEX], status
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def _excess(row, aux, y, energy, rtol, atol, out, buf_t, buf_y, ws):
     p, _ = apex_return(row, aux, y, energy, rtol, atol, out, buf_t, buf_y, ws)
     return p - y
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
 def _brent(row, aux, energy, a, b, fa, fb, xtol, rtol, atol, out, buf_t, buf_y, ws):
     """Brent–Dekker root of P(y) - y in [a, b] (fa, fb of opposite sign)."""
     if fa == 0.0:
@@ -98,7 +99,15 @@ def _brent(row, aux, energy, a, b, fa, fb, xtol, rtol, atol, out, buf_t, buf_y, 
     return b
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**KERNEL)
+def _central(row, aux, y, h, energy, rtol, atol, out, buf_t, buf_y, ws):
+    """(P(y + h) - P(y - h)) / 2h."""
+    p_plus, _ = apex_return(row, aux, y + h, energy, rtol, atol, out, buf_t, buf_y, ws)
+    p_minus, _ = apex_return(row, aux, y - h, energy, rtol, atol, out, buf_t, buf_y, ws)
+    return (p_plus - p_minus) / (2.0 * h)
+
+
+@njit(**KERNEL)
 def _slope(row, aux, y, energy, lo, hi, rtol, atol, out, buf_t, buf_y, ws):
     """P'(y) by Richardson-extrapolated central differences; (value, error estimate)."""
     h = 1e-4 * row[LEG + 1]
@@ -107,14 +116,10 @@ def _slope(row, aux, y, energy, lo, hi, rtol, atol, out, buf_t, buf_y, ws):
         h = room
     if h <= 0.0:
         return math.nan, math.inf
-    d = np.empty(2)
-    for k in range(2):
-        hk = h / (1.0 + k)
-        p_plus, _ = apex_return(row, aux, y + hk, energy, rtol, atol, out, buf_t, buf_y, ws)
-        p_minus, _ = apex_return(row, aux, y - hk, energy, rtol, atol, out, buf_t, buf_y, ws)
-        d[k] = (p_plus - p_minus) / (2.0 * hk)
-    value = (4.0 * d[1] - d[0]) / 3.0
-    return value, abs(d[1] - d[0]) / 3.0 + 1e-12 * abs(value)
+    d0 = _central(row, aux, y, h, energy, rtol, atol, out, buf_t, buf_y, ws)
+    d1 = _central(row, aux, y, 0.5 * h, energy, rtol, atol, out, buf_t, buf_y, ws)
+    value = (4.0 * d1 - d0) / 3.0
+    return value, abs(d1 - d0) / 3.0 + 1e-12 * abs(value)
 
 
 @njit(cache=True, error_model="numpy")
@@ -126,9 +131,14 @@ def fixed_points_kernel(row, aux, energy, n_samples, xtol, rtol, atol, samples_y
     ``P(y) - y`` between neighbouring defined samples and refines each by Brent
     to ``xtol``; fills ``table[:count]`` (columns ``FP_*``) and returns count.
     """
-    out = np.empty(OUT_WIDTH)
-    buf_t = np.empty(0)
-    buf_y = np.empty((0, 4))
+    return _fixed_points(row, aux, energy, n_samples, xtol, rtol, atol, samples_y, samples_p,
+                         samples_status, table, ws, np.empty(OUT_WIDTH), np.empty(0),
+                         np.empty((0, 4)))
+
+
+@njit(**KERNEL)
+def _fixed_points(row, aux, energy, n_samples, xtol, rtol, atol, samples_y, samples_p,
+                  samples_status, table, ws, out, buf_t, buf_y):
     lo, hi = domain(row, energy)
     count = 0
     if not (hi > lo):
