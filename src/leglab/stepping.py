@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ._jit import batch_chunks
 from ._validate import check_interval, check_positive
 from .engine import step as _k
 from .engine._layout import (OUT_APEX, OUT_FLIGHT_TIME, OUT_SPEED, OUT_STANCE_TIME,
@@ -149,8 +150,8 @@ def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> 
     out = np.empty((y.size, OUT_WIDTH))
     count = np.empty(y.size, dtype=np.int32)
     status = np.empty(y.size, dtype=np.int8)
-    _k.run_batch(rows, aux, y, v, 1, rtol, atol, out, count, status, False,
-                     numba.get_num_threads())
+    with numba.parallel_chunksize(1):
+        _k.run_batch(rows, aux, y, v, 1, rtol, atol, out, count, status, False, batch_chunks(y.size))
     fields = [out[:, k].reshape(shape) for k in _FIELDS]
     status = status.reshape(shape)
     if scalar:
@@ -179,8 +180,9 @@ def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,
     out = np.empty((y.size, OUT_WIDTH))
     count = np.empty(y.size, dtype=np.int32)
     status = np.empty(y.size, dtype=np.int8)
-    _k.run_batch(rows, aux, y, v, int(max_steps), rtol, atol, out, count, status, True,
-                     numba.get_num_threads())
+    with numba.parallel_chunksize(1):
+        _k.run_batch(rows, aux, y, v, int(max_steps), rtol, atol, out, count, status, True,
+                     batch_chunks(y.size))
     ya, va = out[:, OUT_APEX].reshape(shape), out[:, OUT_SPEED].reshape(shape)
     if scalar:
         return FallResult(int(count[0]), StepStatus(int(status[0])), float(ya), float(va))

@@ -349,10 +349,10 @@ def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
               n_chunks):
     """:func:`steps_kernel` over many (model row, start) pairs, on all threads.
 
-    Points are dealt to ``n_chunks`` interleaved chunks (one per thread) so that
-    neighbouring, similarly costly points spread over the threads; each thread
-    runs its chunk two points at a time (:func:`run_points`) on its own copies
-    of the rows and the table.
+    Points are dealt to ``n_chunks`` interleaved chunks (see
+    :func:`leglab._jit.batch_chunks`) so that neighbouring, similarly costly
+    points spread over the threads; a chunk runs two points at a time
+    (:func:`run_points`) on its own copy of the table.
     """
     width = rows.shape[1]
     for c in prange(n_chunks):
