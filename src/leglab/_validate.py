@@ -21,8 +21,14 @@ def _fmt(value) -> str:
     return f"array of shape {arr.shape} (min {np.nanmin(bad):g}, max {np.nanmax(bad):g})"
 
 
+def _plain_number(value) -> bool:
+    return type(value) is float or type(value) is int
+
+
 def check_finite(name: str, value) -> np.ndarray | float:
     """Return ``value`` as float (or float array) if every entry is finite."""
+    if _plain_number(value) and math.isfinite(value):  # fast path: sweeps validate many models
+        return float(value)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -35,6 +41,8 @@ def check_finite(name: str, value) -> np.ndarray | float:
 def check_positive(name: str, value, unit: str = "") -> np.ndarray | float:
     """Finite and strictly positive."""
     value = check_finite(name, value)
+    if type(value) is float and value > 0.0:
+        return value
     if np.any(np.asarray(value) <= 0):
         u = f" {unit}" if unit else ""
         raise ValueError(f"{name} must be > 0{u}; got {_fmt(value)}")
@@ -53,6 +61,11 @@ def check_interval(
 ) -> np.ndarray | float:
     """Finite and inside the interval; ``closed`` is 'neither', 'left', 'right' or 'both'."""
     value = check_finite(name, value)
+    if type(value) is float:
+        lo_ok = value >= low if closed in ("left", "both") else value > low
+        hi_ok = value <= high if closed in ("right", "both") else value < high
+        if lo_ok and hi_ok:
+            return value
     arr = np.asarray(value)
     lo_ok = arr >= low if closed in ("left", "both") else arr > low
     hi_ok = arr <= high if closed in ("right", "both") else arr < high
@@ -70,6 +83,8 @@ def check_interval(
 def check_angle(name: str, value) -> np.ndarray | float:
     """An angle from the ground in (0, π/2) rad, with a hint when degrees were passed."""
     value = check_finite(name, value)
+    if type(value) is float and 0.0 < value < math.pi / 2:
+        return value
     arr = np.asarray(value)
     hint = ""
     if np.any(arr > math.pi / 2) and np.all((arr > 1.0) & (arr < 90.0)):
