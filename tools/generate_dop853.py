@@ -46,6 +46,33 @@ def stage(lines, s, base, t_expr):
               f"    K[{s}, 0] = s2", f"    K[{s}, 1] = s3", f"    K[{s}, 2] = ax", f"    K[{s}, 3] = az"]
 
 
+def error_norm_lines(n: int) -> list[str]:
+    """``error_norm`` for a state of size ``n`` (both emitters)."""
+    out = ['@njit(cache=True, error_model="numpy", inline="always")',
+           "def error_norm(K, h, y, y_new, rtol, atol):",
+           '    """SciPy\'s DOP853 error norm (5th- and 3rd-order estimators combined)."""',
+           "    e5 = 0.0", "    e3 = 0.0"]
+    for k in range(n):
+        out += [f"    w = 1.0 / (atol + max(abs(y[{k}]), abs(y_new[{k}])) * rtol)",
+                f"    e5 += (({combo(c.E5, range(N_STAGES + 1), k)}) * w) ** 2",
+                f"    e3 += (({combo(c.E3, range(N_STAGES + 1), k)}) * w) ** 2"]
+    return out + ["    if e5 == 0.0 and e3 == 0.0:", "        return 0.0",
+                  f"    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * {n})", "", ""]
+
+
+def interpolant_lines(n: int) -> list[str]:
+    """The end of ``dense_coefficients``: the interpolant from the stages (both emitters)."""
+    out = [f"    for k in range({n}):",
+           "        dy = y_new[k] - y_old[k]",
+           "        F[0, k] = dy",
+           "        F[1, k] = h * K[0, k] - dy",
+           f"        F[2, k] = 2.0 * dy - h * (K[{N_STAGES}, k] + K[0, k])"]
+    for r in range(4):
+        terms = " + ".join(f"{float(a)!r} * K[{q}, k]" for q, a in enumerate(c.D[r]) if a != 0.0)
+        out += [f"        F[{3 + r}, k] = h * ({terms})"]
+    return out
+
+
 def pair_step() -> list[str]:
     """``rk_step2``: :func:`rk_step` for two stances (lanes a and b), stage by stage."""
     lanes = ("a", "b")
@@ -89,29 +116,13 @@ def source() -> str:
             f"    K[{N_STAGES}, 0] = y_new[2]", f"    K[{N_STAGES}, 1] = y_new[3]",
             f"    K[{N_STAGES}, 2] = ax", f"    K[{N_STAGES}, 3] = az", "", ""]
     out += pair_step()
-    out += ['@njit(cache=True, error_model="numpy", inline="always")',
-            "def error_norm(K, h, y, y_new, rtol, atol):",
-            '    """SciPy\'s DOP853 error norm (5th- and 3rd-order estimators combined)."""',
-            "    e5 = 0.0", "    e3 = 0.0"]
-    for k in range(4):
-        out += [f"    w = 1.0 / (atol + max(abs(y[{k}]), abs(y_new[{k}])) * rtol)",
-                f"    e5 += (({combo(c.E5, range(N_STAGES + 1), k)}) * w) ** 2",
-                f"    e3 += (({combo(c.E3, range(N_STAGES + 1), k)}) * w) ** 2"]
-    out += ["    if e5 == 0.0 and e3 == 0.0:", "        return 0.0",
-            "    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * 4)", "", ""]
+    out += error_norm_lines(4)
     out += ['@njit(**KERNEL)',
             "def dense_coefficients(row, aux, h, y_old, y_new, K, F):",
             '    """The 7th-order interpolant of the last step into ``F[7, 4]``."""']
     for s in range(N_STAGES + 1, N_EXT):
         stage(out, s, "y_old", None)
-    out += ["    for k in range(4):",
-            "        dy = y_new[k] - y_old[k]",
-            "        F[0, k] = dy",
-            "        F[1, k] = h * K[0, k] - dy",
-            f"        F[2, k] = 2.0 * dy - h * (K[{N_STAGES}, k] + K[0, k])"]
-    for r in range(4):
-        terms = " + ".join(f"{float(a)!r} * K[{q}, k]" for q, a in enumerate(c.D[r]) if a != 0.0)
-        out += [f"        F[{3 + r}, k] = h * ({terms})"]
+    out += interpolant_lines(4)
     return "\n".join(out) + "\n"
 
 
@@ -141,29 +152,13 @@ def generic_source(n: int, module: str, rhs: str) -> str:
     out.append(f"    {derivs} = {rhs}(row, aux, t + h, " + ", ".join(f"y_new[{k}]" for k in range(n)) + ")")
     for k in range(n):
         out.append(f"    K[{N_STAGES}, {k}] = d{k}")
-    out += ["", "", '@njit(cache=True, error_model="numpy", inline="always")',
-            "def error_norm(K, h, y, y_new, rtol, atol):",
-            '    """SciPy\'s DOP853 error norm (5th- and 3rd-order estimators combined)."""',
-            "    e5 = 0.0", "    e3 = 0.0"]
-    for k in range(n):
-        out += [f"    w = 1.0 / (atol + max(abs(y[{k}]), abs(y_new[{k}])) * rtol)",
-                f"    e5 += (({combo(c.E5, range(N_STAGES + 1), k)}) * w) ** 2",
-                f"    e3 += (({combo(c.E3, range(N_STAGES + 1), k)}) * w) ** 2"]
-    out += ["    if e5 == 0.0 and e3 == 0.0:", "        return 0.0",
-            f"    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * {n})", "", ""]
+    out += ["", ""] + error_norm_lines(n)
     out += ['@njit(**KERNEL)',
             "def dense_coefficients(row, aux, t, h, y_old, y_new, K, F):",
             f'    """The 7th-order interpolant of the last step into ``F[7, {n}]``."""']
     for s_ in range(N_STAGES + 1, N_EXT):
         gstage(out, s_, "y_old", f"t + {float(c.C[s_])!r} * h")
-    out += [f"    for k in range({n}):",
-            "        dy = y_new[k] - y_old[k]",
-            "        F[0, k] = dy",
-            "        F[1, k] = h * K[0, k] - dy",
-            f"        F[2, k] = 2.0 * dy - h * (K[{N_STAGES}, k] + K[0, k])"]
-    for r in range(4):
-        terms = " + ".join(f"{float(a)!r} * K[{q}, k]" for q, a in enumerate(c.D[r]) if a != 0.0)
-        out += [f"        F[{3 + r}, k] = h * ({terms})"]
+    out += interpolant_lines(n)
     return "\n".join(out) + "\n"
 
 

@@ -65,13 +65,6 @@ def initial_step(row, aux, y0, f0, rtol, atol):
     return min(100 * h0, h1)
 
 
-@njit(**KERNEL)
-def dense_eval(F, y_old, s, out):
-    """Evaluate the interpolant at the fraction ``s`` ∈ [0, 1] of the step."""
-    for k in range(out.shape[0]):
-        out[k] = dense_component(F, y_old, s, k)
-
-
 @njit(cache=True, error_model="numpy", inline="always")
 def dense_component(F, y_old, s, k):
     """One component of the interpolant at ``s``."""

@@ -281,7 +281,7 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
     gets to a stance, finishing the others; returns (next i, whether loaded)."""
     n = apex_height.shape[0]
     while i < n:
-        for q in range(row.shape[0]):  # a copy: no view of the shared array
+        for q in range(row.shape[0]):  # the lane's own row, read at every stage
             row[q] = rows[i, q]
         point[P_INDEX] = i
         point[P_STEPS] = 0.0
@@ -352,11 +352,12 @@ def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
     Points are dealt to ``n_chunks`` interleaved chunks (see
     :func:`leglab._jit.batch_chunks`) so that neighbouring, similarly costly
     points spread over the threads; a chunk runs two points at a time
-    (:func:`run_points`) on its own copy of the table.
+    (:func:`run_points`); the kernels it calls keep no reference counts, so the
+    threads share the input arrays without contending.
     """
     width = rows.shape[1]
     for c in prange(n_chunks):
-        run_points(rows, aux.copy(), apex_height, speed, max_steps, rtol, atol, out, count, status,
+        run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
                    keep_apex, c, n_chunks, np.empty(width), np.empty(width), st.workspace(),
                    st.workspace(), np.empty(P_WIDTH), np.empty(P_WIDTH), np.empty(OUT_WIDTH),
                    np.empty(OUT_WIDTH))
