@@ -144,24 +144,41 @@ def test_batch_equals_single_calls():
         assert fall.steps[k] == single.steps and fall.status[k] == single.status
 
 
-def test_paired_batch_equals_chained_single_steps():
-    """Batches run their points two at a time (``rk_step2``), a point taking its lane
-    as soon as the other lane's point ends; single steps run one stance alone
-    (``integrate_stance``).  Over a mix of runners that keep running and that fall
-    in every way, both must give the same numbers, bit for bit."""
+def _mixed_runners(law, n, rng):
+    """``n`` runners of one law (or of both, alternating) with start states that keep
+    running and that fall in every way."""
+    def telescopic(k, a):
+        return leglab.SpringMass(leglab.Telescopic(1.0, 5e3 + 35e3 * k), 80.0, math.radians(50 + 30 * a))
+
+    def pantograph(k, a):
+        leg = leglab.Pantograph.from_k10(200 + 1800 * k, rest_length=0.16, nu2=0.5, d14=0.1, preload=0.02)
+        return leglab.SpringMass(leg, 0.5, math.radians(55 + 30 * a))
+
+    make = {"telescopic": [telescopic], "pantograph": [pantograph], "mixed": [telescopic, pantograph]}[law]
+    runners = [make[q % len(make)](*rng.random(2)) for q in range(n)]
+    scale = np.array([r.leg.rest_length for r in runners])
+    ys = np.maximum(scale * rng.uniform(0.9, 1.3, n), [r.touchdown_height for r in runners])
+    vs = np.sqrt(scale) * rng.uniform(1.0, 8.0, n)
+    return runners, ys, vs
+
+
+@pytest.mark.parametrize("law", ["telescopic", "pantograph", "mixed"])
+def test_batch_equals_chained_single_steps(law):
+    """Batches of one law run their points in SIMD lanes (``leglab.engine.batch``),
+    mixed batches two at a time (``rk_step2``); a point takes its lane as soon as the
+    lane's point ends.  Single steps run one stance alone (``integrate_stance``).
+    Over runners that keep running and that fall in every way, all must give the
+    same numbers, bit for bit."""
     rng = np.random.default_rng(7)
     n = 120
-    runners = [leglab.SpringMass(leglab.Telescopic(1.0, k), 80.0, math.radians(a))
-               for k, a in zip(rng.uniform(5e3, 40e3, n), rng.uniform(50.0, 80.0, n))]
-    ys = np.array([max(y, r.touchdown_height) for y, r in zip(rng.uniform(0.9, 1.3, n), runners)])
-    vs = rng.uniform(1.0, 8.0, n)
+    runners, ys, vs = _mixed_runners(law, n, rng)
     fall = leglab.steps_to_fall(runners, ys, vs, max_steps=12)
     assert len(set(np.asarray(fall.status).tolist())) >= 3  # the mix really is mixed
     for k in range(n):
         y, v, steps = float(ys[k]), float(vs[k]), 0
         status = StepStatus.OK
         while steps < 12:
-            if y < runners[k].touchdown_height:  # step() refuses such a start
+            if y < runners[k].touchdown_height or v <= 0.0:  # step() refuses such a start
                 status = StepStatus.APEX_BELOW_TOUCHDOWN
                 break
             r = leglab.step(runners[k], y, v)
@@ -171,6 +188,12 @@ def test_paired_batch_equals_chained_single_steps():
             y, v, steps = r.apex_height, r.speed, steps + 1
         assert (fall.steps[k], fall.status[k]) == (steps, status)
         assert (fall.apex_height[k], fall.speed[k]) == (y, v)
+    one = leglab.step(runners, ys, vs)  # one step each: the same as the first step above
+    for k in range(0, n, 7):
+        single = leglab.step(runners[k], float(ys[k]), float(vs[k]))
+        assert one.status[k] == single.status
+        np.testing.assert_array_equal([one.apex_height[k], one.stance_time[k], one.step_length[k]],
+                                      [single.apex_height, single.stance_time, single.step_length])
 
 
 def test_failure_statuses():

@@ -13,6 +13,15 @@ interleaved: a stage's sqrt and divisions wait on the previous stage, so one
 stance alone leaves the core idle for most of each stage, and a second one
 fills those cycles (batch kernels run their points in such pairs).
 
+``rk_lanes_telescopic`` and ``rk_lanes_pantograph`` advance ``LANES`` stances by one
+step each for the batch engine (:mod:`leglab.engine.lanes`): one loop over the
+lanes, whose body is a whole step with its error norm, step-size factors and
+event values, the stages in scalars.  The lanes' data lie interleaved (slot ``q``
+of lane ``l`` at ``q * LANES + l``) in one array read and one written, so the
+compiler turns the loop into SIMD instructions, several lanes per instruction.
+The operations are those of ``rk_step``, ``error_norm`` and the step-size
+control, in the same order, so both engines compute the same numbers bit for bit.
+
 Run ``python tools/generate_dop853.py`` after changing it; a test checks that
 the committed file is what this script writes.
 """
@@ -31,6 +40,21 @@ GENERIC = [(Path(__file__).resolve().parent.parent / "src" / "leglab" / "control
             5, "._dynamics", "hopper_rhs")]
 N_STAGES = 12
 N_EXT = 16
+LANES = 16  # LLVM vectorises a loop with runtime alias checks from 16 iterations on
+
+# the lanes' input array: rows of LANES values
+LIN_Y = 0  # state (4 rows)
+LIN_H = 4  # step size
+LIN_K0 = 5  # f at the state (4 rows)
+LIN_ROW = 9  # the lane's model row (MODEL_WIDTH rows)
+# the lanes' output array
+LOUT_K = 0  # stages 1..12 (4 rows each)
+LOUT_Y_NEW = 4 * N_STAGES
+LOUT_ERR = LOUT_Y_NEW + 4
+LOUT_GROW = LOUT_ERR + 1  # step-size factor if accepted
+LOUT_SHRINK = LOUT_GROW + 1  # and if rejected
+LOUT_G = LOUT_SHRINK + 1  # event values at the new state (4 rows)
+LOUT_ROWS = LOUT_G + 4
 
 
 def combo(coeffs, rows, k):
@@ -42,7 +66,7 @@ def stage(lines, s, base, t_expr):
     """Stage ``s`` from state ``base``: four scalars, the acceleration, four stores."""
     for k in range(4):
         lines.append(f"    s{k} = {base}[{k}] + h * ({combo(c.A[s, :s], range(s), k)})")
-    lines += ["    ax, az = stance_accel(row, 0, aux, s0, s1, s2, s3)",
+    lines += ["    ax, az = stance_accel_im(row, 0, aux, inv_mass, s0, s1, s2, s3)",
               f"    K[{s}, 0] = s2", f"    K[{s}, 1] = s3", f"    K[{s}, 2] = ax", f"    K[{s}, 3] = az"]
 
 
@@ -83,7 +107,8 @@ def pair_step() -> list[str]:
 
     out = ['@njit(**KERNEL)',
            "def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):",
-           '    """:func:`rk_step` for two independent stances at once, their stages interleaved."""']
+           '    """:func:`rk_step` for two independent stances at once, their stages interleaved."""',
+           "    inv_mass_a = 1.0 / row_a[MASS]", "    inv_mass_b = 1.0 / row_b[MASS]"]
     for s in range(1, N_STAGES + 1):
         for lane in lanes:
             for k in range(4):
@@ -92,34 +117,88 @@ def pair_step() -> list[str]:
         for lane in lanes:
             if s == N_STAGES:
                 out += [f"    y_new_{lane}[{k}] = s{k}_{lane}" for k in range(4)]
-            out.append(f"    ax_{lane}, az_{lane} = stance_accel(row_{lane}, 0, aux, s0_{lane}, s1_{lane}, "
-                       f"s2_{lane}, s3_{lane})")
+            out.append(f"    ax_{lane}, az_{lane} = stance_accel_im(row_{lane}, 0, aux, inv_mass_{lane}, "
+                       f"s0_{lane}, s1_{lane}, s2_{lane}, s3_{lane})")
             out += [f"    K_{lane}[{s}, 0] = s2_{lane}", f"    K_{lane}[{s}, 1] = s3_{lane}",
                     f"    K_{lane}[{s}, 2] = ax_{lane}", f"    K_{lane}[{s}, 3] = az_{lane}"]
     return out + ["", ""]
 
 
+def lanes_step(kind: str) -> list[str]:
+    """``rk_lanes_<kind>``: ``rk_step`` + ``error_norm`` + factors + event values, per lane."""
+    def at(row):
+        return f"{row * LANES} + l" if row else "l"
+
+    def scombo(coeffs, rows, k):
+        terms = [f"{float(a)!r} * k{q}_{k}" for q, a in zip(rows, coeffs) if a != 0.0]
+        return " + ".join(terms) if terms else "0.0"
+
+    law = kind.upper()
+    out = ["@njit(**KERNEL)",
+           f"def rk_lanes_{kind}(lin, lout, aux, rtol, atol):",
+           f'    """One DOP853 step in each of the ``LANES`` lanes (the {kind} law): stages, new',
+           '    state, error norm, step-size factors and event values into ``lout``."""',
+           "    for l in range(LANES):",
+           f"        h = lin[{at(LIN_H)}]",
+           f"        o = {LIN_ROW * LANES} + l",
+           "        inv_mass = 1.0 / lin[o + MASS * LANES]"]
+    out += [f"        y{k} = lin[{at(LIN_Y + k)}]" for k in range(4)]
+    out += [f"        k0_{k} = lin[{at(LIN_K0 + k)}]" for k in range(4)]
+    for s in range(1, N_STAGES + 1):
+        coeffs, rows = (c.A[s, :s], range(s)) if s < N_STAGES else (c.B, range(N_STAGES))
+        name = "n" if s == N_STAGES else "s"
+        out += [f"        {name}{k} = y{k} + h * ({scombo(coeffs, rows, k)})" for k in range(4)]
+        out += [f"        ax, az = stance_accel_of(lin, o, LANES, aux, inv_mass, {law}, {name}0, {name}1, "
+                f"{name}2, {name}3)",
+                f"        k{s}_0 = {name}2", f"        k{s}_1 = {name}3", f"        k{s}_2 = ax", f"        k{s}_3 = az"]
+        out += [f"        lout[{at(LOUT_K + 4 * (s - 1) + k)}] = k{s}_{k}" for k in range(4)]
+    out += [f"        lout[{at(LOUT_Y_NEW + k)}] = n{k}" for k in range(4)]
+    out += ["        e5 = 0.0", "        e3 = 0.0"]
+    for k in range(4):
+        out += [f"        w = 1.0 / (atol + max(abs(y{k}), abs(n{k})) * rtol)",
+                f"        e5 += (({scombo(c.E5, range(N_STAGES + 1), k)}) * w) ** 2",
+                f"        e3 += (({scombo(c.E3, range(N_STAGES + 1), k)}) * w) ** 2"]
+    out += ["        if e5 == 0.0 and e3 == 0.0:", "            err = 0.0", "        else:",
+            "            err = abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * 4)",
+            f"        lout[{at(LOUT_ERR)}] = err",
+            f"        lout[{at(LOUT_GROW)}] = growth(err)",
+            f"        lout[{at(LOUT_SHRINK)}] = shrink(err)",
+            "        length = math.sqrt(n0 * n0 + n1 * n1)",
+            f"        lout[{at(LOUT_G)}] = length - lin[o + L_LO * LANES]",
+            f"        lout[{at(LOUT_G + 1)}] = n1",
+            f"        lout[{at(LOUT_G + 2)}] = n2",
+            f"        lout[{at(LOUT_G + 3)}] = length - lin[o + MIN_LENGTH * LANES]", "", ""]
+    return out
+
+
 def source() -> str:
     out = ['"""Generated by tools/generate_dop853.py from SciPy\'s DOP853 tableau: do not edit.', "",
            "The passive stance state is (x, z, vx, vz); see the generator for why it is unrolled.",
-           '"""', "", "import math", "", "from numba import njit", "", "from .._jit import KERNEL", "from .dynamics import stance_accel",
+           '"""', "", "import math", "", "from numba import njit", "", "from .._jit import KERNEL", "from ..legs._laws import PANTOGRAPH, TELESCOPIC",
+           "from ._layout import L_LO, MASS, MIN_LENGTH", "from ._stepsize import growth, shrink",
+           "from .dynamics import stance_accel_im, stance_accel_of",
            "", ""]
     out += ['@njit(cache=True, error_model="numpy", inline="always")',
             "def rk_step(row, aux, t, y, h, K, y_new):",
             '    """One DOP853 step from ``y`` with ``K[0]`` = f(y): ``K[1:13]`` (``K[12]`` = f at the',
-            '    new point) and ``y_new``."""']
+            '    new point) and ``y_new``."""', "    inv_mass = 1.0 / row[MASS]"]
     for s in range(1, N_STAGES):
         stage(out, s, "y", None)
     for k in range(4):
         out.append(f"    y_new[{k}] = y[{k}] + h * ({combo(c.B, range(N_STAGES), k)})")
-    out += ["    ax, az = stance_accel(row, 0, aux, y_new[0], y_new[1], y_new[2], y_new[3])",
+    out += ["    ax, az = stance_accel_im(row, 0, aux, inv_mass, y_new[0], y_new[1], y_new[2], y_new[3])",
             f"    K[{N_STAGES}, 0] = y_new[2]", f"    K[{N_STAGES}, 1] = y_new[3]",
             f"    K[{N_STAGES}, 2] = ax", f"    K[{N_STAGES}, 3] = az", "", ""]
     out += pair_step()
+    out += ["# the lanes' layout (see the generator)", f"LANES = {LANES}"]
+    out += [f"{name} = {value}" for name, value in globals().items()
+            if name.startswith(("LIN_", "LOUT_"))] + ["", ""]
+    out += lanes_step("telescopic") + lanes_step("pantograph")
     out += error_norm_lines(4)
     out += ['@njit(**KERNEL)',
             "def dense_coefficients(row, aux, h, y_old, y_new, K, F):",
-            '    """The 7th-order interpolant of the last step into ``F[7, 4]``."""']
+            '    """The 7th-order interpolant of the last step into ``F[7, 4]``."""',
+            "    inv_mass = 1.0 / row[MASS]"]
     for s in range(N_STAGES + 1, N_EXT):
         stage(out, s, "y_old", None)
     out += interpolant_lines(4)

@@ -12,6 +12,7 @@ import numpy as np
 from ._jit import batch_chunks
 from ._validate import check_interval, check_positive
 from .engine import step as _k
+from .engine.batch import run_batch
 from .engine._layout import (OUT_APEX, OUT_FLIGHT_TIME, OUT_SPEED, OUT_STANCE_TIME,
                              OUT_STEP_LENGTH, OUT_WIDTH)
 from .engine.stance import workspace
@@ -151,7 +152,7 @@ def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> 
     count = np.empty(y.size, dtype=np.int32)
     status = np.empty(y.size, dtype=np.int8)
     with numba.parallel_chunksize(1):
-        _k.run_batch(rows, aux, y, v, 1, rtol, atol, out, count, status, False, batch_chunks(y.size))
+        run_batch(rows, aux, y, v, 1, rtol, atol, out, count, status, False, batch_chunks(y.size))
     fields = [out[:, k].reshape(shape) for k in _FIELDS]
     status = status.reshape(shape)
     if scalar:
@@ -181,7 +182,7 @@ def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,
     count = np.empty(y.size, dtype=np.int32)
     status = np.empty(y.size, dtype=np.int8)
     with numba.parallel_chunksize(1):
-        _k.run_batch(rows, aux, y, v, int(max_steps), rtol, atol, out, count, status, True,
+        run_batch(rows, aux, y, v, int(max_steps), rtol, atol, out, count, status, True,
                      batch_chunks(y.size))
     ya, va = out[:, OUT_APEX].reshape(shape), out[:, OUT_SPEED].reshape(shape)
     if scalar:

@@ -21,6 +21,12 @@ from ._dop853_unrolled import dense_coefficients as dense_coefficients
 from ._dop853_unrolled import error_norm as error_norm
 from ._dop853_unrolled import rk_step as rk_step
 from ._dop853_unrolled import rk_step2 as rk_step2
+from ._stepsize import ERROR_EXPONENT as ERROR_EXPONENT
+from ._stepsize import MAX_FACTOR as MAX_FACTOR
+from ._stepsize import MIN_FACTOR as MIN_FACTOR
+from ._stepsize import SAFETY as SAFETY
+from ._stepsize import error_power as error_power
+from ._stepsize import growth, shrink
 from .dynamics import stance_accel
 
 N_STAGES = 12
@@ -28,10 +34,6 @@ N_EXT = 16
 N_DENSE = _coef.INTERPOLATOR_POWER  # 7
 STATE_SIZE = 4
 
-SAFETY = 0.9
-MIN_FACTOR = 0.2
-MAX_FACTOR = 10.0
-ERROR_EXPONENT = -1.0 / 8.0
 
 
 @njit(**KERNEL)
@@ -78,22 +80,13 @@ def dense_component(F, y_old, s, k):
     return acc + y_old[k]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def error_power(err):
-    """``err ** ERROR_EXPONENT`` (= err^(-1/8)) by three square roots: a fifth of
-    the cost of ``pow``, equal to it within a few ulp."""
-    return 1.0 / math.sqrt(math.sqrt(math.sqrt(err)))
-
-
 @njit(**KERNEL)
 def step_factor(err):
     """Growth of the step size after a step accepted with error norm ``err``."""
-    if err == 0.0:
-        return MAX_FACTOR
-    return min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * error_power(err)))
+    return growth(err)
 
 
 @njit(**KERNEL)
 def reject_factor(err):
     """Shrinking of the step size after a step rejected with error norm ``err``."""
-    return max(MIN_FACTOR, SAFETY * error_power(err))
+    return shrink(err)

@@ -6,7 +6,7 @@ import math
 
 from numba import njit
 
-from ..legs._laws import leg_force
+from ..legs._laws import leg_force_of
 from ._layout import GRAVITY, LEG, MASS
 
 
@@ -18,11 +18,26 @@ def stance_accel(p, o, aux, x, z, vx, vz):
     ``p[o:o + MODEL_WIDTH]`` (an offset, so batch kernels need no row views).
     The leg force acts along the vector foot → COM.
     """
+    return stance_accel_im(p, o, aux, 1.0 / p[o + MASS], x, z, vx, vz)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def stance_accel_im(p, o, aux, inv_mass, x, z, vx, vz):
+    """:func:`stance_accel` with ``1 / mass`` given: a Runge–Kutta step divides once
+    for all its stages (the compiler cannot hoist the division itself, since the
+    stage stores might alias the model row)."""
+    return stance_accel_of(p, o, 1, aux, inv_mass, int(p[o + LEG]), x, z, vx, vz)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def stance_accel_of(p, o, s, aux, inv_mass, kind, x, z, vx, vz):
+    """:func:`stance_accel_im` with the model row's slot ``q`` at ``p[o + q * s]`` and
+    the leg's law code ``kind`` given (see :func:`leglab.legs._laws.leg_force_of`)."""
     length = math.sqrt(x * x + z * z)
     inv_length = 1.0 / length  # one division on the stage's critical path, not two
     rate = (x * vx + z * vz) * inv_length
-    f_over_ml = leg_force(p, o + LEG, aux, length, rate) * inv_length * (1.0 / p[o + MASS])
-    return f_over_ml * x, f_over_ml * z - p[o + GRAVITY]
+    f_over_ml = leg_force_of(p, o + LEG * s, s, aux, length, rate, kind) * inv_length * inv_mass
+    return f_over_ml * x, f_over_ml * z - p[o + GRAVITY * s]
 
 
 @njit(cache=True, error_model="numpy", inline="always")

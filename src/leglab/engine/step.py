@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .._jit import KERNEL
 from . import dop853 as rk
@@ -223,7 +223,7 @@ P_WIDTH = 6
 
 
 @njit(**KERNEL)
-def _lane_begin_step(row, aux, rtol, atol, ws, point, res):
+def lane_begin_step(row, aux, rtol, atol, ws, point, res):
     """Touchdown from the lane's last apex and the stance set up; OK, or the
     status that ends the point before any stance."""
     clear(res)
@@ -249,6 +249,14 @@ def _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res):
         if st.stance_advance(ws):
             return -1
         code = st.TIMEOUT
+    return lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code)
+
+
+@njit(inline="always", **KERNEL)
+def lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code):
+    """The lane's stance ended with outcome ``code`` (its end state in ``ws``): the
+    step's result, and the next stance set up in ``ws`` (-1) or the point's final
+    status."""
     status = after_stance(row, code, st.stance_end_time(ws, code), ws[4], point[P_T_DOWN],
                           point[P_SPEED], point[P_X_TD], res)
     if status != OK:
@@ -258,12 +266,12 @@ def _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res):
     point[P_SPEED] = res[OUT_SPEED]
     if point[P_STEPS] >= max_steps:
         return OK
-    status = _lane_begin_step(row, aux, rtol, atol, ws, point, res)
+    status = lane_begin_step(row, aux, rtol, atol, ws, point, res)
     return -1 if status == OK else status
 
 
 @njit(**KERNEL)
-def _lane_finish(out, count, status, keep_apex, point, res, code):
+def lane_finish(out, count, status, keep_apex, point, res, code):
     i = int(point[P_INDEX])
     if keep_apex:
         res[OUT_APEX] = point[P_APEX]
@@ -289,12 +297,12 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
         point[P_SPEED] = speed[i]
         code = OK
         if max_steps > 0:
-            code = _lane_begin_step(row, aux, rtol, atol, ws, point, res)
+            code = lane_begin_step(row, aux, rtol, atol, ws, point, res)
             if code == OK:
                 return i + stride, True
         else:
             clear(res)
-        _lane_finish(out, count, status, keep_apex, point, res, code)
+        lane_finish(out, count, status, keep_apex, point, res, code)
         i += stride
     return i, False
 
@@ -306,7 +314,7 @@ def _lane_run_out(row, aux, max_steps, rtol, atol, out, count, status, keep_apex
         rk.rk_step(row, aux, 0.0, ws[2], ws[8][st.S_H], ws[0], ws[3])
         code = _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res)
         if code >= 0:
-            _lane_finish(out, count, status, keep_apex, point, res, code)
+            lane_finish(out, count, status, keep_apex, point, res, code)
             return
 
 
@@ -328,12 +336,12 @@ def run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
                     ws_b[0], ws_a[3], ws_b[3])
         code = _lane_after_rk(row_a, aux, rtol, atol, max_steps, ws_a, point_a, res_a)
         if code >= 0:
-            _lane_finish(out, count, status, keep_apex, point_a, res_a, code)
+            lane_finish(out, count, status, keep_apex, point_a, res_a, code)
             i, live_a = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
                                    status, keep_apex, i, stride, row_a, ws_a, point_a, res_a)
         code = _lane_after_rk(row_b, aux, rtol, atol, max_steps, ws_b, point_b, res_b)
         if code >= 0:
-            _lane_finish(out, count, status, keep_apex, point_b, res_b, code)
+            lane_finish(out, count, status, keep_apex, point_b, res_b, code)
             i, live_b = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
                                    status, keep_apex, i, stride, row_b, ws_b, point_b, res_b)
     if live_a:
@@ -342,22 +350,3 @@ def run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
     if live_b:
         _lane_run_out(row_b, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws_b, point_b,
                       res_b)
-
-
-@njit(cache=True, error_model="numpy", parallel=True)
-def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-              n_chunks):
-    """:func:`steps_kernel` over many (model row, start) pairs, on all threads.
-
-    Points are dealt to ``n_chunks`` interleaved chunks (see
-    :func:`leglab._jit.batch_chunks`) so that neighbouring, similarly costly
-    points spread over the threads; a chunk runs two points at a time
-    (:func:`run_points`); the kernels it calls keep no reference counts, so the
-    threads share the input arrays without contending.
-    """
-    width = rows.shape[1]
-    for c in prange(n_chunks):
-        run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                   keep_apex, c, n_chunks, np.empty(width), np.empty(width), st.workspace(),
-                   st.workspace(), np.empty(P_WIDTH), np.empty(P_WIDTH), np.empty(OUT_WIDTH),
-                   np.empty(OUT_WIDTH))

@@ -74,22 +74,36 @@ def leg_force(p, o, aux, length, length_rate):
     :func:`_other_law`, which keeps the inlined stage code (and the compile
     time) small.
     """
-    kind = int(p[o])
+    return leg_force_of(p, o, 1, aux, length, length_rate, int(p[o]))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def leg_force_of(p, o, s, aux, length, length_rate, kind):
+    """:func:`leg_force` for a law code ``kind`` given, with the leg's slot ``q`` at
+    ``p[o + q * s]``.
+
+    The batch engine's lane loops hold their lanes' rows interleaved (``s`` the
+    number of lanes) and pass ``kind`` as a constant, so the compiler keeps only
+    that law's arithmetic, the same operations as in the scalar engine.
+    """
     if kind == TELESCOPIC:
         # rest_length, stiffness
-        force = p[o + 2] * (p[o + 1] - length)
+        force = p[o + 2 * s] * (p[o + s] - length)
     elif kind == PANTOGRAPH:
         # rest_length, j, h, i, c_spring, d_pre, d0
-        j = p[o + 2]
-        h = p[o + 3]
-        i = p[o + 4]
+        j = p[o + 2 * s]
+        h = p[o + 3 * s]
+        i = p[o + 4 * s]
         ratio = i / j
         d2 = i * i + h * h - ratio * (j * j + h * h - length * length)
         d = math.sqrt(d2)
-        force = (length / d) * ratio * p[o + 5] * (p[o + 7] - d + p[o + 6])
+        force = (length / d) * ratio * p[o + 5 * s] * (p[o + 7 * s] - d + p[o + 6 * s])
     else:
-        force = _other_law(p, o, aux, length, kind)
-    return force - p[o + DAMPING] * length_rate
+        force = _other_law(p, o, aux, length, kind)  # scalar rows only (s = 1)
+    damping = p[o + DAMPING * s]
+    if damping != 0.0:  # the rate's arithmetic sinks into this branch: undamped legs skip it
+        force -= damping * length_rate
+    return force
 
 
 @njit(**KERNEL)

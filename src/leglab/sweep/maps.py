@@ -18,6 +18,7 @@ from .._jit import batch_chunks
 from .._version import __version__
 from .._validate import check_interval
 from ..engine import step as _step
+from ..engine.batch import run_batch
 from ..engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, MODEL_WIDTH,
                               OUT_APEX, OUT_SPEED, OUT_WIDTH, RETRACTION_SPEED)
 from ..engine.status import StepStatus
@@ -199,7 +200,7 @@ def _run_block(method, rows, aux, y0, v0, energy, options):
         count = np.empty(n, np.int32)
         status = np.empty(n, np.int8)
         with numba.parallel_chunksize(1):
-            _step.run_batch(rows, aux, y0, v0, options["max_steps"], options["rtol"],
+            run_batch(rows, aux, y0, v0, options["max_steps"], options["rtol"],
                             options["atol"], out, count, status, True, chunks)
         return {"steps": count, "status": status, "final_apex_height": out[:, OUT_APEX],
                 "final_speed": out[:, OUT_SPEED]}

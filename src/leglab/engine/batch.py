@@ -1,0 +1,275 @@
+"""The batch engine: many (model, start) pairs on all threads.
+
+:func:`run_batch` deals the points to chunks over the threads.  A chunk runs
+in :func:`run_lanes` when every leg in the batch follows one of ``LANE_LAWS``,
+else in :func:`leglab.engine.step.run_points` (two stances side by side).
+
+:func:`run_lanes` is :func:`leglab.engine.step.run_points` for a batch whose legs
+all follow the telescopic or all the pantograph law (the laws inlined into the
+stages).  Its points run in ``LANES`` lanes; each pass takes one Runge–Kutta step
+in every lane (``rk_lanes_*``, a loop the compiler vectorises, see
+``tools/generate_dop853.py``) and then judges each lane in scalar code, as
+:func:`leglab.engine.stance.stance_check` and ``stance_advance`` do.  Only the
+rare steps that end a stance (an event, a failure, the time limit) go through
+the scalar engine's own functions, on one scalar workspace that the lane's data
+are copied into.  A lane whose point ends takes the next one.  The arithmetic
+is the scalar engine's, operation for operation, so results are identical bit
+for bit (a test checks this).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .._jit import KERNEL
+from ..legs._laws import PANTOGRAPH, TELESCOPIC
+from . import dop853 as rk
+from . import stance as st
+from ._dop853_unrolled import (
+    LANES,
+    LIN_H,
+    LIN_K0,
+    LIN_ROW,
+    LIN_Y,
+    LOUT_ERR,
+    LOUT_G,
+    LOUT_GROW,
+    LOUT_K,
+    LOUT_ROWS,
+    LOUT_SHRINK,
+    LOUT_Y_NEW,
+    rk_lanes_pantograph,
+    rk_lanes_telescopic,
+)
+from ._layout import LEG, OUT_WIDTH
+from .step import (
+    OK,
+    P_APEX,
+    P_INDEX,
+    P_SPEED,
+    P_STEPS,
+    P_WIDTH,
+    lane_begin_step,
+    lane_finish,
+    lane_stance_over,
+    run_points,
+)
+
+#: the law codes with a lane kernel
+LANE_LAWS = (TELESCOPIC, PANTOGRAPH)
+
+# a lane's integrator scalars, in ``ls[lane]``
+LS_T = 0  # time since touchdown at the start of the current step
+LS_T_MAX = 1  # stance time limit
+LS_ARMED = 2  # 1 once the leg has compressed: lift-off may count
+LS_REJECTED = 3  # 1 once the current step has been rejected
+LS_LIVE = 4  # 1 while the lane has a point
+LS_G = 5  # event values at the state (4)
+LS_WIDTH = LS_G + st.N_EVENTS
+N = st.STATE_SIZE
+
+
+@njit(**KERNEL)
+def _lane_take(ws, lane, lin, ls):
+    """Lane ``lane``'s stance, as ``stance_begin`` left it in ``ws``, into the lane arrays."""
+    K, _, y, _, _, g_old, _, _, sc = ws
+    for k in range(N):
+        lin[(LIN_Y + k) * LANES + lane] = y[k]
+        lin[(LIN_K0 + k) * LANES + lane] = K[0, k]
+    for k in range(st.N_EVENTS):
+        ls[lane, LS_G + k] = g_old[k]
+    lin[LIN_H * LANES + lane] = sc[st.S_H]
+    ls[lane, LS_T] = sc[st.S_T]
+    ls[lane, LS_T_MAX] = sc[st.S_T_MAX]
+    ls[lane, LS_ARMED] = sc[st.S_ARMED]
+    ls[lane, LS_REJECTED] = 0.0
+
+
+@njit(**KERNEL)
+def _lane_give(ws, lane, lin, lout, ls):
+    """The lane's current step into the scalar workspace ``ws``."""
+    K, _, y, y_new, _, g_old, g_new, _, sc = ws
+    for k in range(N):
+        y[k] = lin[(LIN_Y + k) * LANES + lane]
+        y_new[k] = lout[(LOUT_Y_NEW + k) * LANES + lane]
+        K[0, k] = lin[(LIN_K0 + k) * LANES + lane]
+        for s in range(1, rk.N_STAGES + 1):
+            K[s, k] = lout[(LOUT_K + N * (s - 1) + k) * LANES + lane]
+    for k in range(st.N_EVENTS):
+        g_old[k] = ls[lane, LS_G + k]
+        g_new[k] = lout[(LOUT_G + k) * LANES + lane]
+    sc[st.S_T] = ls[lane, LS_T]
+    sc[st.S_H] = lin[LIN_H * LANES + lane]
+    sc[st.S_ARMED] = ls[lane, LS_ARMED]
+
+
+@njit(**KERNEL)
+def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex, i,
+               stride, lane, lin, ls, lrows, points, results, ws):
+    """Start lane ``lane`` on the next point from ``i`` on (every ``stride``-th) that
+    gets to a stance, finishing the others; returns the next ``i``."""
+    n = apex_height.shape[0]
+    width = rows.shape[1]
+    row = lrows[lane]
+    point = points[lane]
+    res = results[lane]
+    while i < n:
+        for q in range(width):
+            row[q] = rows[i, q]
+            lin[(LIN_ROW + q) * LANES + lane] = rows[i, q]
+        point[P_INDEX] = i
+        point[P_STEPS] = 0.0
+        point[P_APEX] = apex_height[i]
+        point[P_SPEED] = speed[i]
+        code = OK
+        if max_steps > 0:
+            code = lane_begin_step(row, aux, rtol, atol, ws, point, res)
+            if code == OK:
+                _lane_take(ws, lane, lin, ls)
+                ls[lane, LS_LIVE] = 1.0
+                return i + stride
+        else:
+            for q in range(OUT_WIDTH):
+                res[q] = np.nan
+        lane_finish(out, count, status, keep_apex, point, res, code)
+        i += stride
+    ls[lane, LS_LIVE] = 0.0
+    lin[LIN_H * LANES + lane] = 0.0
+    return i
+
+
+@njit(**KERNEL)
+def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, results, ws):
+    """Judge the lane's step (``stance_check`` and ``stance_advance`` on the lane
+    arrays): -2 while its stance goes on, -1 when the next stance of its point is
+    set up, else the point's final status."""
+    at = lane
+    h = lin[LIN_H * LANES + at]
+    err = lout[LOUT_ERR * LANES + at]
+    if not (err < 1.0):
+        h *= lout[LOUT_SHRINK * LANES + at]
+        lin[LIN_H * LANES + at] = h
+        ls[at, LS_REJECTED] = 1.0
+        if not (h < 1e-14 * ls[at, LS_T_MAX]):
+            return -2
+        code = st.STEP_FAILED
+        _lane_give(ws, at, lin, lout, ls)
+        for k in range(N):
+            ws[4][k] = ws[2][k]
+    else:
+        g = LOUT_G * LANES + at
+        lift = ls[at, LS_ARMED] != 0.0 and ls[at, LS_G + st.LIFTOFF] < 0.0 and lout[g] >= 0.0
+        ground = ls[at, LS_G + st.GROUND] > 0.0 and lout[g + LANES] <= 0.0
+        reverse = ls[at, LS_G + st.REVERSAL] > 0.0 and lout[g + 2 * LANES] <= 0.0
+        limit = ls[at, LS_G + st.LEG_LIMIT] > 0.0 and lout[g + 3 * LANES] <= 0.0
+        if not (lift or ground or reverse or limit):  # accepted, no event: advance
+            factor = lout[LOUT_GROW * LANES + at]
+            if ls[at, LS_REJECTED] != 0.0 and factor > 1.0:
+                factor = 1.0
+            t = ls[at, LS_T] + h
+            ls[at, LS_T] = t
+            for k in range(N):
+                lin[(LIN_Y + k) * LANES + at] = lout[(LOUT_Y_NEW + k) * LANES + at]
+                lin[(LIN_K0 + k) * LANES + at] = lout[(LOUT_K + N * (rk.N_STAGES - 1) + k) * LANES + at]
+            for k in range(st.N_EVENTS):
+                ls[at, LS_G + k] = lout[g + k * LANES]
+            if ls[at, LS_G + st.LIFTOFF] < 0.0:
+                ls[at, LS_ARMED] = 1.0
+            ls[at, LS_REJECTED] = 0.0
+            t_max = ls[at, LS_T_MAX]
+            if t < t_max:
+                lin[LIN_H * LANES + at] = min(h * factor, t_max - t)
+                return -2
+            code = st.TIMEOUT
+            _lane_give(ws, at, lin, lout, ls)
+            ws[8][st.S_T] = t
+            for k in range(N):
+                ws[4][k] = ws[2][k]
+        else:  # the stance ends in this step: locate the event on the interpolant
+            _lane_give(ws, at, lin, lout, ls)
+            K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+            code, s_first, _ = st.check_events(lrows[at], aux, h, y, y_new, K, F, g_old, g_new,
+                                               ls[at, LS_ARMED] != 0.0)
+            sc[st.S_EVENT] = s_first
+            for k in range(N):
+                y_end[k] = rk.dense_component(F, y, s_first, k)
+    return lane_stance_over(lrows[at], aux, rtol, atol, max_steps, ws, points[at], results[at], code)
+
+
+@njit(**KERNEL)
+def run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
+              first, stride, kind, lin, lout, ls, lrows, points, results, ws):
+    """:func:`leglab.engine.step.run_points` for legs of law ``kind`` (one of
+    ``LANE_LAWS``), ``LANES`` points at a time."""
+    i = np.int64(first)  # a prange index may be unsigned: keep index arithmetic signed
+    live = 0
+    for lane in range(LANES):
+        i = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
+                       keep_apex, i, stride, lane, lin, ls, lrows, points, results, ws)
+        live += ls[lane, LS_LIVE] != 0.0
+    while live > 0:
+        if kind == TELESCOPIC:
+            rk_lanes_telescopic(lin, lout, aux, rtol, atol)
+        else:
+            rk_lanes_pantograph(lin, lout, aux, rtol, atol)
+        for lane in range(LANES):
+            if ls[lane, LS_LIVE] == 0.0:
+                continue
+            code = _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points,
+                               results, ws)
+            if code == -2:
+                continue
+            if code == -1:
+                _lane_take(ws, lane, lin, ls)
+                continue
+            lane_finish(out, count, status, keep_apex, points[lane], results[lane], code)
+            i = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
+                           keep_apex, i, stride, lane, lin, ls, lrows, points, results, ws)
+            if ls[lane, LS_LIVE] == 0.0:
+                live -= 1
+
+
+@njit(cache=True, error_model="numpy")
+def lane_law(rows):
+    """The law code shared by every leg in ``rows`` if it has a lane kernel, else -1."""
+    n = rows.shape[0]
+    if n == 0:
+        return -1
+    kind = rows[0, LEG]
+    for i in range(1, n):
+        if rows[i, LEG] != kind:
+            return -1
+    for law in LANE_LAWS:
+        if kind == law:
+            return law
+    return -1
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
+              n_chunks):
+    """:func:`leglab.engine.step.steps_kernel` over many (model row, start) pairs, on all
+    threads.
+
+    Points are dealt to ``n_chunks`` interleaved chunks (see
+    :func:`leglab._jit.batch_chunks`) so that neighbouring, similarly costly
+    points spread over the threads.  A chunk runs its points in SIMD lanes
+    (:func:`run_lanes`) when all legs share a law of ``LANE_LAWS``, else two at a
+    time (:func:`~leglab.engine.step.run_points`).  The kernels keep no reference
+    counts, so the threads share the input arrays without contending.
+    """
+    width = rows.shape[1]
+    kind = lane_law(rows)
+    for c in prange(n_chunks):
+        if kind >= 0:
+            run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
+                      keep_apex, c, n_chunks, kind, np.zeros((LIN_ROW + width) * LANES),
+                      np.zeros(LOUT_ROWS * LANES), np.zeros((LANES, LS_WIDTH)),
+                      np.zeros((LANES, width)), np.zeros((LANES, P_WIDTH)),
+                      np.zeros((LANES, OUT_WIDTH)), st.workspace())
+        else:
+            run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
+                       keep_apex, c, n_chunks, np.empty(width), np.empty(width), st.workspace(),
+                       st.workspace(), np.empty(P_WIDTH), np.empty(P_WIDTH), np.empty(OUT_WIDTH),
+                       np.empty(OUT_WIDTH))
