@@ -22,6 +22,7 @@ from _common import best_time
 import leglab
 from reference import reference_for
 
+REPEAT = 5
 RUNNER = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(68))
 
 
@@ -62,7 +63,7 @@ def scipy_steps_to_fall(runner, y, v, max_steps=25):
 def main():
     atlas(20)  # compile / load cached kernels
     walls = {1: [], 2: []}
-    for _ in range(3):  # best of three, alternating, against the machine's noise
+    for _ in range(REPEAT):  # best of REPEAT, alternating, against the machine's noise
         for threads in (1, 2):
             numba.set_num_threads(threads)
             t = time.perf_counter()
@@ -74,7 +75,7 @@ def main():
     print(f"  simulated steps: {total:,}")
     print(f"  1 thread : {wall1:6.2f} s wall, {wall1 / total * 1e6:6.2f} µs per step")
     print(f"  2 threads: {wall2:6.2f} s wall, {wall2 / total * 1e6:6.2f} µs per step")
-    print(f"  speed-up 1 → 2 threads: {wall1 / wall2:.2f}× (best of 3 each; all runs: "
+    print(f"  speed-up 1 → 2 threads: {wall1 / wall2:.2f}× (best of {REPEAT} each; all runs: "
           f"{', '.join(f'{a / b:.2f}' for a, b in zip(walls[1], walls[2]))})")
     for (name, *_), ds in zip(planes(200), maps):
         print(f"  {name}: {(ds['steps'] == 25).mean().item():.1%} of points reach 25 steps")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from _common import best_time, cold_compile_seconds
 
@@ -46,16 +47,21 @@ def main():
         ys = y0 * (1 + 0.01 * rng.random(n))
         vs = np.full(n, v0)
         runners = [runner]
+        threads = numba.get_num_threads()
         t_batch = best_time(lambda: leglab.step(runners, ys, vs), repeat=10) / n
         runs = leglab.steps_to_fall(runners, ys, vs, max_steps=25)
         t_runs = best_time(lambda: leglab.steps_to_fall(runners, ys, vs, max_steps=25),
                            repeat=5) / max(int(np.sum(runs.steps)), 1)
+        numba.set_num_threads(1)
+        t_batch1 = best_time(lambda: leglab.step(runners, ys, vs), repeat=10) / n
+        numba.set_num_threads(threads)
         print(f"\n{name}")
         print(f"  scipy solve_ivp DOP853 rtol 1e-10 : {t_scipy * 1e6:10.1f} µs/step   "
               f"|Δ apex| vs tight = {abs(base['apex_height'] - tight['apex_height']):.1e} m")
         print(f"  leglab.step, one call            : {t_one * 1e6:10.2f} µs/step   "
               f"|Δ apex| vs tight = {abs(ours.apex_height - tight['apex_height']):.1e} m")
-        print(f"  leglab.step, batch of {n:,}     : {t_batch * 1e6:10.2f} µs/step")
+        print(f"  leglab.step, batch of {n:,}     : {t_batch * 1e6:10.2f} µs/step   ({threads} threads; "
+              f"{t_batch1 * 1e6:.2f} µs/step on 1 thread, {t_scipy / t_batch1:,.0f}×)")
         print(f"  leglab.steps_to_fall, same batch : {t_runs * 1e6:10.2f} µs/step   "
               f"({int(np.sum(runs.steps)):,} steps, as in the maps)")
         print(f"  speed-up: one call {t_scipy / t_one:,.0f}×, batch {t_scipy / t_batch:,.0f}×, "

@@ -231,3 +231,56 @@ def test_generated_dop853_is_up_to_date():
     gen = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(gen)
     assert gen.main(check=True) == 0
+
+
+def test_interpolant_slope_is_its_derivative():
+    """``dense_component_slope`` (used by the event root finder) against a central
+    difference of ``dense_component`` on random interpolant coefficients."""
+    from leglab.engine import dop853 as rk
+
+    rng = np.random.default_rng(3)
+    F, y = rng.normal(size=(rk.N_DENSE, 4)), rng.normal(size=4)
+    for s in (0.0, 0.2, 0.5, 0.9, 1.0):
+        for k in range(4):
+            value, slope = rk.dense_component_slope(F, y, s, k)
+            assert value == rk.dense_component(F, y, s, k)
+            e = 1e-6
+            central = (rk.dense_component(F, y, s + e, k) - rk.dense_component(F, y, s - e, k)) / (2 * e)
+            assert slope == pytest.approx(central, rel=1e-8, abs=1e-8)
+
+
+@pytest.mark.parametrize("which", ["LIFTOFF", "GROUND"])
+def test_event_root_on_the_interpolant(which):
+    """The event finder (Newton, the Illinois method as fallback) against SciPy's
+    brentq on the same interpolant, over random steps: the leg reaching its lift-off
+    length, and the COM falling through the ground."""
+    from leglab.engine import dop853 as rk
+    from leglab.engine import stance as st
+    from leglab.engine._layout import L_LO
+
+    rng = np.random.default_rng(5)
+    row = slip().pack().copy()
+    for _ in range(50):
+        y_old = np.array([0.2, 0.9, 5.0, 1.0])
+        F = 0.01 * rng.normal(size=(rk.N_DENSE, 4))
+        if which == "LIFTOFF":  # x, z growing: the leg lengthens through L_LO
+            F[0, :2] = [0.1 + 0.05 * rng.random(), 0.05 + 0.05 * rng.random()]
+
+            def length(s):
+                return math.hypot(rk.dense_component(F, y_old, s, 0), rk.dense_component(F, y_old, s, 1))
+            row[L_LO] = length(0.0) + rng.uniform(0.1, 0.9) * (length(1.0) - length(0.0))
+
+            def g(s):
+                return length(s) - row[L_LO]
+        else:  # z falling through 0
+            y_old[1] = 0.05
+            F[0, 1] = -0.05 - 0.1 * rng.random()
+
+            def g(s):
+                return rk.dense_component(F, y_old, s, 1)
+        g0, g1 = g(0.0), g(1.0)
+        assert g0 * g1 < 0
+        s_ours = st._locate(row, F, y_old, getattr(st, which), g0, g1)
+        s_ref = brentq(g, 0.0, 1.0, xtol=1e-16)
+        assert s_ours == pytest.approx(s_ref, abs=1e-14)
+        assert abs(g(s_ours)) < 1e-15

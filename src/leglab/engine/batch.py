@@ -139,7 +139,7 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
     return i
 
 
-@njit(**KERNEL)
+@njit(inline="always", **KERNEL)
 def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, results, ws):
     """Judge the lane's step (``stance_check`` and ``stance_advance`` on the lane
     arrays): -2 while its stance goes on, -1 when the next stance of its point is

@@ -80,6 +80,23 @@ def dense_component(F, y_old, s, k):
     return acc + y_old[k]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def dense_component_slope(F, y_old, s, k):
+    """One component of the interpolant at ``s`` and its derivative in ``s``
+    (:func:`dense_component` differentiated along its product chain)."""
+    acc = 0.0
+    slope = 0.0
+    for r in range(N_DENSE):
+        acc += F[N_DENSE - 1 - r, k]
+        if r % 2 == 0:
+            slope = slope * s + acc
+            acc *= s
+        else:
+            slope = slope * (1.0 - s) - acc
+            acc *= 1.0 - s
+    return acc + y_old[k], slope
+
+
 @njit(**KERNEL)
 def step_factor(err):
     """Growth of the step size after a step accepted with error norm ``err``."""

@@ -75,15 +75,55 @@ def _event_at(row, F, y_old, s, which):
     return rk.dense_component(F, y_old, s, 2)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _event_slope_at(row, F, y_old, s, which):
+    """Event ``which`` on the interpolant at ``s`` and its derivative in ``s``."""
+    if which == LIFTOFF or which == LEG_LIMIT:
+        x, dx = rk.dense_component_slope(F, y_old, s, 0)
+        z, dz = rk.dense_component_slope(F, y_old, s, 1)
+        length = math.sqrt(x * x + z * z)
+        return length - row[L_LO if which == LIFTOFF else MIN_LENGTH], (x * dx + z * dz) / length
+    return rk.dense_component_slope(F, y_old, s, 1 if which == GROUND else 2)
+
+
 @njit(**KERNEL)
 def _locate(row, F, y_old, which, g0, g1):
-    """Root of event ``which`` in s ∈ (0, 1] by the Illinois method (g0, g1 bracket it)."""
+    """Root of event ``which`` in s ∈ (0, 1] (g0, g1 bracket it).
+
+    Newton's method on the interpolant from the secant's guess, kept inside the
+    bracket: three or four evaluations (each with the slope) where the Illinois
+    method, which takes over whenever a Newton step would leave the bracket or
+    does not settle, needs five to eight, each ending on a hard-to-predict branch.
+    """
+    if g1 == 0.0:
+        return 1.0
     a = 0.0
     b = 1.0
     ga = g0
     gb = g1
-    if gb == 0.0:
-        return 1.0
+    c = g0 / (g0 - g1)
+    for _ in range(6):
+        gc, slope = _event_slope_at(row, F, y_old, c, which)
+        if gc == 0.0:
+            return c
+        if (gc > 0.0) == (gb > 0.0):
+            b = c
+            gb = gc
+        else:
+            a = c
+            ga = gc
+        c_new = c - gc / slope
+        if not (a < c_new < b):
+            break
+        if abs(c_new - c) <= 4e-16:
+            return c_new
+        c = c_new
+    return _illinois(row, F, y_old, which, a, b, ga, gb)
+
+
+@njit(**KERNEL)
+def _illinois(row, F, y_old, which, a, b, ga, gb):
+    """Root of event ``which`` in the bracket [a, b] by the Illinois method."""
     side = 0
     for _ in range(200):
         c = (a * gb - b * ga) / (gb - ga)
