@@ -52,6 +52,7 @@ from .step import (
     P_WIDTH,
     lane_begin_step,
     lane_finish,
+    lane_run_out,
     lane_stance_over,
     run_points,
 )
@@ -68,6 +69,11 @@ LS_LIVE = 4  # 1 while the lane has a point
 LS_G = 5  # event values at the state (4)
 LS_WIDTH = LS_G + st.N_EVENTS
 N = st.STATE_SIZE
+
+#: once a chunk has no more points to hand out and at most this many lanes run,
+#: they finish one by one in the scalar engine: a pass of the lane kernel costs
+#: about as much as four scalar steps
+RUN_OUT = 4
 
 
 @njit(**KERNEL)
@@ -88,7 +94,8 @@ def _lane_take(ws, lane, lin, ls):
 
 @njit(**KERNEL)
 def _lane_give(ws, lane, lin, lout, ls):
-    """The lane's current step into the scalar workspace ``ws``."""
+    """The lane's current step into the scalar workspace ``ws``: its state and
+    step size; after a pass of ``rk_lanes_*``, also the step's stages and end."""
     K, _, y, y_new, _, g_old, g_new, _, sc = ws
     for k in range(N):
         y[k] = lin[(LIN_Y + k) * LANES + lane]
@@ -102,6 +109,8 @@ def _lane_give(ws, lane, lin, lout, ls):
     sc[st.S_T] = ls[lane, LS_T]
     sc[st.S_H] = lin[LIN_H * LANES + lane]
     sc[st.S_ARMED] = ls[lane, LS_ARMED]
+    sc[st.S_REJECTED] = ls[lane, LS_REJECTED]
+    sc[st.S_T_MAX] = ls[lane, LS_T_MAX]
 
 
 @njit(**KERNEL)
@@ -208,7 +217,15 @@ def run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
         i = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
                        keep_apex, i, stride, lane, lin, ls, lrows, points, results, ws)
         live += ls[lane, LS_LIVE] != 0.0
+    n = apex_height.shape[0]
     while live > 0:
+        if live <= RUN_OUT and i >= n:
+            for lane in range(LANES):
+                if ls[lane, LS_LIVE] != 0.0:
+                    _lane_give(ws, lane, lin, lout, ls)
+                    lane_run_out(lrows[lane], aux, max_steps, rtol, atol, out, count, status,
+                                 keep_apex, ws, points[lane], results[lane])
+            return
         if kind == TELESCOPIC:
             rk_lanes_telescopic(lin, lout, aux, rtol, atol)
         else:

@@ -308,7 +308,7 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
 
 
 @njit(**KERNEL)
-def _lane_run_out(row, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws, point, res):
+def lane_run_out(row, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws, point, res):
     """Run a lane's current point to its end alone."""
     while True:
         rk.rk_step(row, aux, 0.0, ws[2], ws[8][st.S_H], ws[0], ws[3])
@@ -345,8 +345,8 @@ def run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
             i, live_b = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
                                    status, keep_apex, i, stride, row_b, ws_b, point_b, res_b)
     if live_a:
-        _lane_run_out(row_a, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws_a, point_a,
+        lane_run_out(row_a, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws_a, point_a,
                       res_a)
     if live_b:
-        _lane_run_out(row_b, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws_b, point_b,
+        lane_run_out(row_b, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws_b, point_b,
                       res_b)
