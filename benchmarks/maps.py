@@ -22,7 +22,7 @@ from _common import best_time
 import leglab
 from reference import reference_for
 
-REPEAT = 5
+REPEAT = 9
 RUNNER = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(68))
 
 

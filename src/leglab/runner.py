@@ -88,9 +88,6 @@ class SpringMass:
                 hint="between the leg's shortest geometric length and its rest length",
             )
             set_(self, name, float(value))
-        row = self._pack()
-        row.flags.writeable = False
-        set_(self, "_row", row)
 
     @property
     def touchdown_height(self) -> float:
@@ -121,8 +118,14 @@ class SpringMass:
         return dataclasses.replace(self, **changes)
 
     def pack(self) -> np.ndarray:
-        """The model as a ``MODEL_WIDTH`` float row for the compiled engine (read-only)."""
-        return self._row
+        """The model as a ``MODEL_WIDTH`` float row for the compiled engine (read-only,
+        made on first use: a sweep validates many runners it never packs)."""
+        row = self.__dict__.get("_row")
+        if row is None:
+            row = self._pack()
+            row.flags.writeable = False
+            object.__setattr__(self, "_row", row)
+        return row
 
     def _pack(self) -> np.ndarray:
         row = np.zeros(MODEL_WIDTH)

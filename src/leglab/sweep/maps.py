@@ -107,9 +107,10 @@ class _Grid:
                 changes["touchdown_length"] = None
             if lo_follows:
                 changes["liftoff_length"] = None
-            runner = model.replace(**changes)
-            for corner in itertools.product(*((v.min(), v.max()) for v in runner_axes.values())):
-                runner.replace(**dict(zip(runner_axes, map(float, corner))))  # validates
+            runner = model.replace(**changes)  # validates
+            if runner_axes:  # and so does each corner of the swept runner parameters
+                for corner in itertools.product(*((v.min(), v.max()) for v in runner_axes.values())):
+                    runner.replace(**dict(zip(runner_axes, map(float, corner))))
             self.leg_rows[idx] = leg.pack()
             self.leg_rest[idx] = leg.rest_length
             self.leg_min[idx] = leg.min_length
@@ -191,6 +192,14 @@ _VAR_ATTRS = {
 }
 
 
+#: points in the first block of a sweep (all blocks with a Dask client), by method
+FIRST_BLOCK = {"steps_to_fall": 4096, "apex_map": 128}
+#: the largest block, by method
+MAX_BLOCK = {"steps_to_fall": 65536, "apex_map": 4096}
+#: the time (s) a block aims at, after the first
+BLOCK_SECONDS = 0.25
+
+
 def _run_block(method, rows, aux, y0, v0, energy, options):
     """Compute one block of points (also the unit of work sent to Dask workers)."""
     n = rows.shape[0]
@@ -269,7 +278,12 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         NetCDF file saved every ``checkpoint_every`` seconds and when stopped; an
         existing checkpoint of the same sweep is resumed.
     block_size : int, optional
-        Points per compiled batch (the progress and checkpoint granularity).
+        Points per compiled batch (the progress and checkpoint granularity).  By
+        default the first block has ``FIRST_BLOCK`` points and each next one is
+        sized to take about ``BLOCK_SECONDS`` at the speed of the last (at most
+        eight times larger, between ``FIRST_BLOCK`` and ``MAX_BLOCK``), so that a
+        fast leg's sweep is not cut into many short batches; with a Dask
+        ``client`` all blocks have ``FIRST_BLOCK`` points.
     client : dask.distributed.Client, optional
         Run the blocks as tasks on a Dask cluster instead of local threads.
     memory_limit : int, optional
@@ -310,8 +324,9 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
             f"{needed / 2**20:,.0f} MiB for its results, over the limit of {budget / 2**20:,.0f} MiB; "
             "use fewer points or raise memory_limit"
         )
+    adaptive = block_size is None and client is None
     if block_size is None:
-        block_size = 4096 if method == "steps_to_fall" else 128
+        block_size = FIRST_BLOCK[method]
     spec = _spec(grid, options)
     attrs = {"method": method, "leglab_version": __version__, "leg": type(model.leg).__name__,
              "swept": " ".join(grid.axes), "spec": spec, **{f"option_{k}": v for k, v in options.items()}}
@@ -341,8 +356,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         done = (previous[first].values.ravel() != -1)
 
     todo = np.flatnonzero(~done)
-    blocks = [todo[i:i + block_size] for i in range(0, todo.size, block_size)]
-    show = progress if progress is not None else (len(blocks) > 1 and os.isatty(2))
+    show = progress if progress is not None else (todo.size > block_size and os.isatty(2))
     started = time.perf_counter()
     last_save = started
     interrupted = False
@@ -370,10 +384,18 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                             completed=int(done.sum()))
         try:
             if client is None:
-                for flat in blocks:
+                start = 0
+                while start < todo.size:
+                    flat = todo[start:start + block_size]
+                    start += flat.size
+                    t_block = time.perf_counter()
                     rows, y0, v0, energy_ = grid.rows(flat)
                     store(flat, _run_block(method, rows, grid.aux, y0, v0, energy_, options))
                     bar.update(task, advance=flat.size)
+                    if adaptive:  # aim the next block at BLOCK_SECONDS
+                        rate = flat.size / max(time.perf_counter() - t_block, 1e-6)
+                        block_size = int(min(max(rate * BLOCK_SECONDS, FIRST_BLOCK[method]),
+                                             8 * block_size, MAX_BLOCK[method]))
                     if checkpoint is not None and time.perf_counter() - last_save > checkpoint_every:
                         save_checkpoint()
                         last_save = time.perf_counter()
@@ -382,7 +404,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
 
                 aux = client.scatter(grid.aux, broadcast=True)
                 futures = {}
-                for flat in blocks:
+                for flat in (todo[i:i + block_size] for i in range(0, todo.size, block_size)):
                     rows, y0, v0, energy_ = grid.rows(flat)
                     futures[client.submit(_run_block, method, rows, aux, y0, v0, energy_, options,
                                           pure=False)] = flat
