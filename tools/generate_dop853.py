@@ -148,8 +148,8 @@ def lanes_step(kind: str) -> list[str]:
         coeffs, rows = (c.A[s, :s], range(s)) if s < N_STAGES else (c.B, range(N_STAGES))
         name = "n" if s == N_STAGES else "s"
         out += [f"        {name}{k} = y{k} + h * ({scombo(coeffs, rows, k)})" for k in range(4)]
-        out += [f"        ax, az = stance_accel_of(lin, o, LANES, aux, inv_mass, {law}, {name}0, {name}1, "
-                f"{name}2, {name}3)",
+        out += [(f"        ax, az = stance_accel_of(lin, o, LANES, aux, inv_mass, {law}, {name}0, {name}1, "
+                 f"{name}2, {name}3)"),
                 f"        k{s}_0 = {name}2", f"        k{s}_1 = {name}3", f"        k{s}_2 = ax", f"        k{s}_3 = az"]
         out += [f"        lout[{at(LOUT_K + 4 * (s - 1) + k)}] = k{s}_{k}" for k in range(4)]
     out += [f"        lout[{at(LOUT_Y_NEW + k)}] = n{k}" for k in range(4)]

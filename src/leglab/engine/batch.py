@@ -45,13 +45,11 @@ from ._dop853_unrolled import (
 from ._layout import LEG, OUT_WIDTH
 from .step import (
     OK,
-    P_APEX,
-    P_INDEX,
-    P_SPEED,
-    P_STEPS,
     P_WIDTH,
+    clear,
     lane_begin_step,
     lane_finish,
+    lane_point_start,
     lane_run_out,
     lane_stance_over,
     run_points,
@@ -124,13 +122,9 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
     point = points[lane]
     res = results[lane]
     while i < n:
+        lane_point_start(rows, apex_height, speed, i, row, point)
         for q in range(width):
-            row[q] = rows[i, q]
-            lin[(LIN_ROW + q) * LANES + lane] = rows[i, q]
-        point[P_INDEX] = i
-        point[P_STEPS] = 0.0
-        point[P_APEX] = apex_height[i]
-        point[P_SPEED] = speed[i]
+            lin[(LIN_ROW + q) * LANES + lane] = row[q]
         code = OK
         if max_steps > 0:
             code = lane_begin_step(row, aux, rtol, atol, ws, point, res)
@@ -139,8 +133,7 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
                 ls[lane, LS_LIVE] = 1.0
                 return i + stride
         else:
-            for q in range(OUT_WIDTH):
-                res[q] = np.nan
+            clear(res)
         lane_finish(out, count, status, keep_apex, point, res, code)
         i += stride
     ls[lane, LS_LIVE] = 0.0

@@ -282,6 +282,18 @@ def lane_finish(out, count, status, keep_apex, point, res, code):
     status[i] = code
 
 
+@njit(inline="always", **KERNEL)
+def lane_point_start(rows, apex_height, speed, i, row, point):
+    """A lane takes point ``i``: its model row into ``row`` (the lane's own, read at
+    every stage), its start apex and step count into ``point``."""
+    for q in range(row.shape[0]):
+        row[q] = rows[i, q]
+    point[P_INDEX] = i
+    point[P_STEPS] = 0.0
+    point[P_APEX] = apex_height[i]
+    point[P_SPEED] = speed[i]
+
+
 @njit(**KERNEL)
 def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
                i, stride, row, ws, point, res):
@@ -289,12 +301,7 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
     gets to a stance, finishing the others; returns (next i, whether loaded)."""
     n = apex_height.shape[0]
     while i < n:
-        for q in range(row.shape[0]):  # the lane's own row, read at every stage
-            row[q] = rows[i, q]
-        point[P_INDEX] = i
-        point[P_STEPS] = 0.0
-        point[P_APEX] = apex_height[i]
-        point[P_SPEED] = speed[i]
+        lane_point_start(rows, apex_height, speed, i, row, point)
         code = OK
         if max_steps > 0:
             code = lane_begin_step(row, aux, rtol, atol, ws, point, res)

@@ -17,7 +17,6 @@ import xarray as xr
 from .._jit import batch_chunks
 from .._version import __version__
 from .._validate import check_interval
-from ..engine import step as _step
 from ..engine.batch import run_batch
 from ..engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, MODEL_WIDTH,
                               OUT_APEX, OUT_SPEED, OUT_WIDTH, RETRACTION_SPEED)
