@@ -146,57 +146,56 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
     """Judge the lane's step (``stance_check`` and ``stance_advance`` on the lane
     arrays): -2 while its stance goes on, -1 when the next stance of its point is
     set up, else the point's final status."""
-    at = lane
-    h = lin[LIN_H * LANES + at]
-    err = lout[LOUT_ERR * LANES + at]
+    h = lin[LIN_H * LANES + lane]
+    err = lout[LOUT_ERR * LANES + lane]
     if not (err < 1.0):
-        h *= lout[LOUT_SHRINK * LANES + at]
-        lin[LIN_H * LANES + at] = h
-        ls[at, LS_REJECTED] = 1.0
-        if not (h < 1e-14 * ls[at, LS_T_MAX]):
+        h *= lout[LOUT_SHRINK * LANES + lane]
+        lin[LIN_H * LANES + lane] = h
+        ls[lane, LS_REJECTED] = 1.0
+        if not (h < 1e-14 * ls[lane, LS_T_MAX]):
             return -2
         code = st.STEP_FAILED
-        _lane_give(ws, at, lin, lout, ls)
+        _lane_give(ws, lane, lin, lout, ls)
         for k in range(N):
             ws[4][k] = ws[2][k]
     else:
-        g = LOUT_G * LANES + at
-        lift = ls[at, LS_ARMED] != 0.0 and ls[at, LS_G + st.LIFTOFF] < 0.0 and lout[g] >= 0.0
-        ground = ls[at, LS_G + st.GROUND] > 0.0 and lout[g + LANES] <= 0.0
-        reverse = ls[at, LS_G + st.REVERSAL] > 0.0 and lout[g + 2 * LANES] <= 0.0
-        limit = ls[at, LS_G + st.LEG_LIMIT] > 0.0 and lout[g + 3 * LANES] <= 0.0
+        g = LOUT_G * LANES + lane
+        lift = ls[lane, LS_ARMED] != 0.0 and ls[lane, LS_G + st.LIFTOFF] < 0.0 and lout[g] >= 0.0
+        ground = ls[lane, LS_G + st.GROUND] > 0.0 and lout[g + LANES] <= 0.0
+        reverse = ls[lane, LS_G + st.REVERSAL] > 0.0 and lout[g + 2 * LANES] <= 0.0
+        limit = ls[lane, LS_G + st.LEG_LIMIT] > 0.0 and lout[g + 3 * LANES] <= 0.0
         if not (lift or ground or reverse or limit):  # accepted, no event: advance
-            factor = lout[LOUT_GROW * LANES + at]
-            if ls[at, LS_REJECTED] != 0.0 and factor > 1.0:
+            factor = lout[LOUT_GROW * LANES + lane]
+            if ls[lane, LS_REJECTED] != 0.0 and factor > 1.0:
                 factor = 1.0
-            t = ls[at, LS_T] + h
-            ls[at, LS_T] = t
+            t = ls[lane, LS_T] + h
+            ls[lane, LS_T] = t
             for k in range(N):
-                lin[(LIN_Y + k) * LANES + at] = lout[(LOUT_Y_NEW + k) * LANES + at]
-                lin[(LIN_K0 + k) * LANES + at] = lout[(LOUT_K + N * (rk.N_STAGES - 1) + k) * LANES + at]
+                lin[(LIN_Y + k) * LANES + lane] = lout[(LOUT_Y_NEW + k) * LANES + lane]
+                lin[(LIN_K0 + k) * LANES + lane] = lout[(LOUT_K + N * (rk.N_STAGES - 1) + k) * LANES + lane]
             for k in range(st.N_EVENTS):
-                ls[at, LS_G + k] = lout[g + k * LANES]
-            if ls[at, LS_G + st.LIFTOFF] < 0.0:
-                ls[at, LS_ARMED] = 1.0
-            ls[at, LS_REJECTED] = 0.0
-            t_max = ls[at, LS_T_MAX]
+                ls[lane, LS_G + k] = lout[g + k * LANES]
+            if ls[lane, LS_G + st.LIFTOFF] < 0.0:
+                ls[lane, LS_ARMED] = 1.0
+            ls[lane, LS_REJECTED] = 0.0
+            t_max = ls[lane, LS_T_MAX]
             if t < t_max:
-                lin[LIN_H * LANES + at] = min(h * factor, t_max - t)
+                lin[LIN_H * LANES + lane] = min(h * factor, t_max - t)
                 return -2
             code = st.TIMEOUT
-            _lane_give(ws, at, lin, lout, ls)
+            _lane_give(ws, lane, lin, lout, ls)
             ws[8][st.S_T] = t
             for k in range(N):
                 ws[4][k] = ws[2][k]
         else:  # the stance ends in this step: locate the event on the interpolant
-            _lane_give(ws, at, lin, lout, ls)
+            _lane_give(ws, lane, lin, lout, ls)
             K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
-            code, s_first, _ = st.check_events(lrows[at], aux, h, y, y_new, K, F, g_old, g_new,
-                                               ls[at, LS_ARMED] != 0.0)
+            code, s_first, _ = st.check_events(lrows[lane], aux, h, y, y_new, K, F, g_old, g_new,
+                                               ls[lane, LS_ARMED] != 0.0)
             sc[st.S_EVENT] = s_first
             for k in range(N):
                 y_end[k] = rk.dense_component(F, y, s_first, k)
-    return lane_stance_over(lrows[at], aux, rtol, atol, max_steps, ws, points[at], results[at], code)
+    return lane_stance_over(lrows[lane], aux, rtol, atol, max_steps, ws, points[lane], results[lane], code)
 
 
 @njit(**KERNEL)
