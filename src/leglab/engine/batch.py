@@ -74,6 +74,17 @@ N = st.STATE_SIZE
 RUN_OUT = 4
 
 
+@njit(inline="always", **KERNEL)
+def _next_point(i, stride):
+    """The point after ``i`` in a chunk: chunks take groups of ``LANES`` neighbouring
+    points, every ``stride``-th group, so that a chunk's points spread over the
+    batch (the threads' loads even out) while its lanes hold neighbours."""
+    i += 1
+    if i % LANES == 0:
+        i += (stride - 1) * LANES
+    return i
+
+
 @njit(**KERNEL)
 def _lane_take(ws, lane, lin, ls):
     """Lane ``lane``'s stance, as ``stance_begin`` left it in ``ws``, into the lane arrays."""
@@ -131,11 +142,11 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
             if code == OK:
                 _lane_take(ws, lane, lin, ls)
                 ls[lane, LS_LIVE] = 1.0
-                return i + stride
+                return _next_point(i, stride)
         else:
             clear(res)
         lane_finish(out, count, status, keep_apex, point, res, code)
-        i += stride
+        i = _next_point(i, stride)
     ls[lane, LS_LIVE] = 0.0
     lin[LIN_H * LANES + lane] = 0.0
     return i
@@ -273,7 +284,7 @@ def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
     for c in prange(n_chunks):
         if kind >= 0:
             run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                      keep_apex, c, n_chunks, kind, np.zeros((LIN_ROW + width) * LANES),
+                      keep_apex, c * LANES, n_chunks, kind, np.zeros((LIN_ROW + width) * LANES),
                       np.zeros(LOUT_ROWS * LANES), np.zeros((LANES, LS_WIDTH)),
                       np.zeros((LANES, width)), np.zeros((LANES, P_WIDTH)),
                       np.zeros((LANES, OUT_WIDTH)), st.workspace())
