@@ -57,9 +57,22 @@ LOUT_G = LOUT_SHRINK + 1  # event values at the new state (4 rows)
 LOUT_ROWS = LOUT_G + 4
 
 
-def combo(coeffs, rows, k):
-    terms = [f"{float(a)!r} * K[{q}, {k}]" for q, a in zip(rows, coeffs) if a != 0.0]
+def combo(coeffs, rows, k, stage="K[{q}, {k}]"):
+    """``sum(a_q * stage_q[k])`` in the tableau's order, exact zeros left out; ``stage``
+    names stage ``q``'s component ``k``."""
+    terms = [f"{float(a)!r} * {stage.format(q=q, k=k)}" for q, a in zip(rows, coeffs) if a != 0.0]
     return " + ".join(terms) if terms else "0.0"
+
+
+def error_sums(n, indent, y, y_new, stage="K[{q}, {k}]"):
+    """The error norm's two weighted sums ``e5``, ``e3`` (``y``/``y_new`` name component
+    ``{k}`` of the state at either end of the step)."""
+    out = [f"{indent}e5 = 0.0", f"{indent}e3 = 0.0"]
+    for k in range(n):
+        out += [f"{indent}w = 1.0 / (atol + max(abs({y.format(k=k)}), abs({y_new.format(k=k)})) * rtol)",
+                f"{indent}e5 += (({combo(c.E5, range(N_STAGES + 1), k, stage)}) * w) ** 2",
+                f"{indent}e3 += (({combo(c.E3, range(N_STAGES + 1), k, stage)}) * w) ** 2"]
+    return out
 
 
 def stage(lines, s, base, t_expr):
@@ -74,12 +87,8 @@ def error_norm_lines(n: int) -> list[str]:
     """``error_norm`` for a state of size ``n`` (both emitters)."""
     out = ['@njit(cache=True, error_model="numpy", inline="always")',
            "def error_norm(K, h, y, y_new, rtol, atol):",
-           '    """SciPy\'s DOP853 error norm (5th- and 3rd-order estimators combined)."""',
-           "    e5 = 0.0", "    e3 = 0.0"]
-    for k in range(n):
-        out += [f"    w = 1.0 / (atol + max(abs(y[{k}]), abs(y_new[{k}])) * rtol)",
-                f"    e5 += (({combo(c.E5, range(N_STAGES + 1), k)}) * w) ** 2",
-                f"    e3 += (({combo(c.E3, range(N_STAGES + 1), k)}) * w) ** 2"]
+           '    """SciPy\'s DOP853 error norm (5th- and 3rd-order estimators combined)."""']
+    out += error_sums(n, "    ", "y[{k}]", "y_new[{k}]")
     return out + ["    if e5 == 0.0 and e3 == 0.0:", "        return 0.0",
                   f"    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * {n})", "", ""]
 
@@ -101,10 +110,6 @@ def pair_step() -> list[str]:
     """``rk_step2``: :func:`rk_step` for two stances (lanes a and b), stage by stage."""
     lanes = ("a", "b")
 
-    def pcombo(coeffs, rows, k, lane):
-        terms = [f"{float(a)!r} * K_{lane}[{q}, {k}]" for q, a in zip(rows, coeffs) if a != 0.0]
-        return " + ".join(terms) if terms else "0.0"
-
     out = ['@njit(**KERNEL)',
            "def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):",
            '    """:func:`rk_step` for two independent stances at once, their stages interleaved."""',
@@ -113,7 +118,8 @@ def pair_step() -> list[str]:
         for lane in lanes:
             for k in range(4):
                 coeffs, rows = (c.A[s, :s], range(s)) if s < N_STAGES else (c.B, range(N_STAGES))
-                out.append(f"    s{k}_{lane} = y_{lane}[{k}] + h_{lane} * ({pcombo(coeffs, rows, k, lane)})")
+                terms = combo(coeffs, rows, k, "K_" + lane + "[{q}, {k}]")
+                out.append(f"    s{k}_{lane} = y_{lane}[{k}] + h_{lane} * ({terms})")
         for lane in lanes:
             if s == N_STAGES:
                 out += [f"    y_new_{lane}[{k}] = s{k}_{lane}" for k in range(4)]
@@ -129,10 +135,6 @@ def lanes_step(kind: str) -> list[str]:
     def at(row):
         return f"{row * LANES} + l" if row else "l"
 
-    def scombo(coeffs, rows, k):
-        terms = [f"{float(a)!r} * k{q}_{k}" for q, a in zip(rows, coeffs) if a != 0.0]
-        return " + ".join(terms) if terms else "0.0"
-
     law = kind.upper()
     out = ["@njit(**KERNEL)",
            f"def rk_lanes_{kind}(lin, lout, aux, rtol, atol):",
@@ -147,17 +149,13 @@ def lanes_step(kind: str) -> list[str]:
     for s in range(1, N_STAGES + 1):
         coeffs, rows = (c.A[s, :s], range(s)) if s < N_STAGES else (c.B, range(N_STAGES))
         name = "n" if s == N_STAGES else "s"
-        out += [f"        {name}{k} = y{k} + h * ({scombo(coeffs, rows, k)})" for k in range(4)]
+        out += [f"        {name}{k} = y{k} + h * ({combo(coeffs, rows, k, 'k{q}_{k}')})" for k in range(4)]
         out += [(f"        ax, az = stance_accel_of(lin, o, LANES, aux, inv_mass, {law}, {name}0, {name}1, "
                  f"{name}2, {name}3)"),
                 f"        k{s}_0 = {name}2", f"        k{s}_1 = {name}3", f"        k{s}_2 = ax", f"        k{s}_3 = az"]
         out += [f"        lout[{at(LOUT_K + 4 * (s - 1) + k)}] = k{s}_{k}" for k in range(4)]
     out += [f"        lout[{at(LOUT_Y_NEW + k)}] = n{k}" for k in range(4)]
-    out += ["        e5 = 0.0", "        e3 = 0.0"]
-    for k in range(4):
-        out += [f"        w = 1.0 / (atol + max(abs(y{k}), abs(n{k})) * rtol)",
-                f"        e5 += (({scombo(c.E5, range(N_STAGES + 1), k)}) * w) ** 2",
-                f"        e3 += (({scombo(c.E3, range(N_STAGES + 1), k)}) * w) ** 2"]
+    out += error_sums(4, "        ", "y{k}", "n{k}", "k{q}_{k}")
     out += ["        if e5 == 0.0 and e3 == 0.0:", "            err = 0.0", "        else:",
             "            err = abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * 4)",
             f"        lout[{at(LOUT_ERR)}] = err",

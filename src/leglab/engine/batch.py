@@ -163,7 +163,7 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
         h *= lout[LOUT_SHRINK * LANES + lane]
         lin[LIN_H * LANES + lane] = h
         ls[lane, LS_REJECTED] = 1.0
-        if not (h < 1e-14 * ls[lane, LS_T_MAX]):
+        if not st.underflow(h, ls[lane, LS_T_MAX]):
             return -2
         code = st.STEP_FAILED
         _lane_give(ws, lane, lin, lout, ls)
@@ -171,14 +171,12 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
             ws[4][k] = ws[2][k]
     else:
         g = LOUT_G * LANES + lane
-        lift = ls[lane, LS_ARMED] != 0.0 and ls[lane, LS_G + st.LIFTOFF] < 0.0 and lout[g] >= 0.0
-        ground = ls[lane, LS_G + st.GROUND] > 0.0 and lout[g + LANES] <= 0.0
-        reverse = ls[lane, LS_G + st.REVERSAL] > 0.0 and lout[g + 2 * LANES] <= 0.0
-        limit = ls[lane, LS_G + st.LEG_LIMIT] > 0.0 and lout[g + 3 * LANES] <= 0.0
+        lift, ground, reverse, limit = st.crossed(
+            ls[lane, LS_ARMED] != 0.0, ls[lane, LS_G + st.LIFTOFF], lout[g + st.LIFTOFF * LANES],
+            ls[lane, LS_G + st.GROUND], lout[g + st.GROUND * LANES], ls[lane, LS_G + st.REVERSAL],
+            lout[g + st.REVERSAL * LANES], ls[lane, LS_G + st.LEG_LIMIT], lout[g + st.LEG_LIMIT * LANES])
         if not (lift or ground or reverse or limit):  # accepted, no event: advance
-            factor = lout[LOUT_GROW * LANES + lane]
-            if ls[lane, LS_REJECTED] != 0.0 and factor > 1.0:
-                factor = 1.0
+            factor = st.held(lout[LOUT_GROW * LANES + lane], ls[lane, LS_REJECTED] != 0.0)
             t = ls[lane, LS_T] + h
             ls[lane, LS_T] = t
             for k in range(N):
@@ -200,12 +198,7 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
                 ws[4][k] = ws[2][k]
         else:  # the stance ends in this step: locate the event on the interpolant
             _lane_give(ws, lane, lin, lout, ls)
-            K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
-            code, s_first, _ = st.check_events(lrows[lane], aux, h, y, y_new, K, F, g_old, g_new,
-                                               ls[lane, LS_ARMED] != 0.0)
-            sc[st.S_EVENT] = s_first
-            for k in range(N):
-                y_end[k] = rk.dense_component(F, y, s_first, k)
+            code = st.stance_events(lrows[lane], aux, ws)
     return lane_stance_over(lrows[lane], aux, rtol, atol, max_steps, ws, points[lane], results[lane], code)
 
 

@@ -6,7 +6,8 @@ and error norm follow Hairer, Nørsett & Wanner, *Solving Ordinary Differential
 Equations I*, §II.10, as SciPy's ``DOP853`` does, so the two agree step for
 step at equal tolerances.  The step, its error norm and the interpolant are
 written out straight in :mod:`._dop853_unrolled` (generated from the same
-tableau by ``tools/generate_dop853.py``); this module holds the rest.
+tableau by ``tools/generate_dop853.py``), the step-size factors in
+:mod:`._stepsize`; this module holds the rest.
 """
 
 from __future__ import annotations
@@ -21,11 +22,6 @@ from ._dop853_unrolled import dense_coefficients as dense_coefficients
 from ._dop853_unrolled import error_norm as error_norm
 from ._dop853_unrolled import rk_step as rk_step
 from ._dop853_unrolled import rk_step2 as rk_step2
-from ._stepsize import ERROR_EXPONENT as ERROR_EXPONENT
-from ._stepsize import MAX_FACTOR as MAX_FACTOR
-from ._stepsize import MIN_FACTOR as MIN_FACTOR
-from ._stepsize import SAFETY as SAFETY
-from ._stepsize import error_power as error_power
 from ._stepsize import growth, shrink
 from .dynamics import stance_accel
 

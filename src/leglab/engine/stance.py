@@ -65,17 +65,6 @@ def event_values(row, y, g):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _event_at(row, F, y_old, s, which):
-    if which == LIFTOFF or which == LEG_LIMIT:
-        x = rk.dense_component(F, y_old, s, 0)
-        z = rk.dense_component(F, y_old, s, 1)
-        return math.sqrt(x * x + z * z) - row[L_LO if which == LIFTOFF else MIN_LENGTH]
-    elif which == GROUND:
-        return rk.dense_component(F, y_old, s, 1)
-    return rk.dense_component(F, y_old, s, 2)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def _event_slope_at(row, F, y_old, s, which):
     """Event ``which`` on the interpolant at ``s`` and its derivative in ``s``."""
     if which == LIFTOFF or which == LEG_LIMIT:
@@ -129,7 +118,7 @@ def _illinois(row, F, y_old, which, a, b, ga, gb):
         c = (a * gb - b * ga) / (gb - ga)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        gc = _event_at(row, F, y_old, c, which)
+        gc, _ = _event_slope_at(row, F, y_old, c, which)  # (the slope's arithmetic is dropped)
         if gc == 0.0:
             return c
         if (gc > 0.0) == (gb > 0.0):
@@ -150,6 +139,27 @@ def _illinois(row, F, y_old, which, a, b, ga, gb):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def crossed(armed, lift_old, lift_new, ground_old, ground_new, reverse_old, reverse_new, limit_old,
+            limit_new):
+    """Which events a step crossed, from the event values at its ends: lift-off
+    (upward, once ``armed``), ground, reversal and leg limit (downward)."""
+    return (armed and lift_old < 0.0 and lift_new >= 0.0, ground_old > 0.0 and ground_new <= 0.0,
+            reverse_old > 0.0 and reverse_new <= 0.0, limit_old > 0.0 and limit_new <= 0.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def held(factor, rejected):
+    """The step-size factor after an accepted step: no growth right after a rejection."""
+    return 1.0 if rejected and factor > 1.0 else factor
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def underflow(h, t_max):
+    """Whether a rejected step's new size is too small to go on (a failed stance)."""
+    return h < 1e-14 * t_max
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed):
     """The first event in the accepted step, located on the interpolant.
 
@@ -160,10 +170,9 @@ def check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed):
     first = -1
     s_first = 2.0
     have_dense = False
-    lift = armed and g_old[LIFTOFF] < 0.0 and g_new[LIFTOFF] >= 0.0
-    ground = g_old[GROUND] > 0.0 and g_new[GROUND] <= 0.0
-    reverse = g_old[REVERSAL] > 0.0 and g_new[REVERSAL] <= 0.0
-    limit = g_old[LEG_LIMIT] > 0.0 and g_new[LEG_LIMIT] <= 0.0
+    lift, ground, reverse, limit = crossed(armed, g_old[LIFTOFF], g_new[LIFTOFF], g_old[GROUND],
+                                           g_new[GROUND], g_old[REVERSAL], g_new[REVERSAL],
+                                           g_old[LEG_LIMIT], g_new[LEG_LIMIT])
     if not (lift or ground or reverse or limit):
         return first, s_first, have_dense
     rk.dense_coefficients(row, aux, h, y, y_new, K, F)
@@ -225,17 +234,22 @@ def stance_check(row, aux, rtol, atol, ws):
         h *= rk.reject_factor(err)
         sc[S_H] = h
         sc[S_REJECTED] = 1.0
-        if h < 1e-14 * sc[S_T_MAX]:
+        if underflow(h, sc[S_T_MAX]):
             for k in range(STATE_SIZE):
                 y_end[k] = y[k]
             return STEP_FAILED
         return REJECTED
-    factor = rk.step_factor(err)
-    if sc[S_REJECTED] != 0.0 and factor > 1.0:
-        factor = 1.0
-    sc[S_FACTOR] = factor
+    sc[S_FACTOR] = held(rk.step_factor(err), sc[S_REJECTED] != 0.0)
     event_values(row, y_new, g_new)
-    first, s_first, have_dense = check_events(row, aux, h, y, y_new, K, F, g_old, g_new,
+    return stance_events(row, aux, ws)
+
+
+@njit(inline="always", **KERNEL)
+def stance_events(row, aux, ws):
+    """The first event in the accepted step ``S_H`` from ``y`` (-1 for none); after
+    one, its state in ``y_end`` and its fraction of the step in ``S_EVENT``."""
+    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+    first, s_first, have_dense = check_events(row, aux, sc[S_H], y, y_new, K, F, g_old, g_new,
                                               sc[S_ARMED] != 0.0)
     sc[S_DENSE] = 1.0 if have_dense else 0.0
     if first >= 0:
