@@ -249,17 +249,22 @@ def test_interpolant_slope_is_its_derivative():
             assert slope == pytest.approx(central, rel=1e-8, abs=1e-8)
 
 
-@pytest.mark.parametrize("which", ["LIFTOFF", "GROUND"])
+@pytest.mark.parametrize("which", ["LIFTOFF", "GROUND", "UNLOADED"])
 def test_event_root_on_the_interpolant(which):
-    """The event finder (Newton, the Illinois method as fallback) against SciPy's
-    brentq on the same interpolant, over random steps: the leg reaching its lift-off
-    length, and the COM falling through the ground."""
+    """The event finder (Newton, the Illinois method as fallback; Illinois alone for the
+    force) against SciPy's brentq on the same interpolant, over random steps: the leg
+    reaching its lift-off length, the COM falling through the ground, and a damped
+    leg's axial force falling to zero."""
     from leglab.engine import dop853 as rk
     from leglab.engine import stance as st
     from leglab.engine._layout import L_LO
 
     rng = np.random.default_rng(5)
-    row = slip().pack().copy()
+    damping = 3000.0
+    row = (slip().replace(leg=leglab.Damped(slip().leg, damping)) if which == "UNLOADED"
+           else slip()).pack().copy()
+    aux = np.zeros(1)
+    checked = 0
     for _ in range(50):
         y_old = np.array([0.2, 0.9, 5.0, 1.0])
         F = 0.01 * rng.normal(size=(rk.N_DENSE, 4))
@@ -272,6 +277,16 @@ def test_event_root_on_the_interpolant(which):
 
             def g(s):
                 return length(s) - row[L_LO]
+        elif which == "UNLOADED":  # extending fast near the rest length: F = k (L0 - L) - d dL/dt
+            F[0, :2] = [0.1 + 0.05 * rng.random(), 0.05 + 0.05 * rng.random()]
+            y_old[:] = [-0.1, 0.95, 1.0, 0.3]
+
+            def g(s):
+                x, z, vx, vz = (rk.dense_component(F, y_old, s, k) for k in range(4))
+                L = math.hypot(x, z)
+                return (20e3 * (1.0 - L) - damping * (x * vx + z * vz) / L) * L / 80.0
+            if not g(0.0) * g(1.0) < 0:
+                continue
         else:  # z falling through 0
             y_old[1] = 0.05
             F[0, 1] = -0.05 - 0.1 * rng.random()
@@ -280,7 +295,12 @@ def test_event_root_on_the_interpolant(which):
                 return rk.dense_component(F, y_old, s, 1)
         g0, g1 = g(0.0), g(1.0)
         assert g0 * g1 < 0
-        s_ours = st._locate(row, F, y_old, getattr(st, which), g0, g1)
+        if which == "UNLOADED":
+            s_ours = st._illinois(row, aux, F, y_old, st.UNLOADED, 0.0, 1.0, g0, g1)
+        else:
+            s_ours = st._locate(row, aux, F, y_old, getattr(st, which), g0, g1)
         s_ref = brentq(g, 0.0, 1.0, xtol=1e-16)
         assert s_ours == pytest.approx(s_ref, abs=1e-14)
-        assert abs(g(s_ours)) < 1e-15
+        assert abs(g(s_ours)) < 1e-15 * (1.0 if which != "UNLOADED" else 20e3 / 80.0)
+        checked += 1
+    assert checked >= 20

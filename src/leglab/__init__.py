@@ -7,6 +7,7 @@ from ._version import __version__ as __version__
 from .control import PID as PID
 from .control import ControlledHopper as ControlledHopper
 from .control import Terrain as Terrain
+from .engine.status import LiftoffReason as LiftoffReason
 from .engine.status import StepStatus as StepStatus
 from .io import load as load
 from .io import save as save
@@ -34,7 +35,7 @@ from .trajectory import Trajectory as Trajectory
 from .trajectory import simulate as simulate
 
 __all__ = [
-    "AbstractLeg", "ApexMap", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "InterruptedSweepWarning",
+    "AbstractLeg", "ApexMap", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "InterruptedSweepWarning", "LiftoffReason",
     "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
     "Trajectory", "TwoSegment", "__version__", "apex_map", "fixed_points", "load", "save", "simulate",
     "stability_map", "step", "steps_to_fall",

@@ -13,10 +13,10 @@ from ._jit import batch_chunks
 from ._validate import check_interval, check_positive
 from .engine import step as _k
 from .engine.batch import run_batch
-from .engine._layout import (OUT_APEX, OUT_FLIGHT_TIME, OUT_SPEED, OUT_STANCE_TIME,
+from .engine._layout import (OUT_APEX, OUT_FLIGHT_TIME, OUT_LIFTOFF, OUT_SPEED, OUT_STANCE_TIME,
                              OUT_STEP_LENGTH, OUT_WIDTH)
 from .engine.stance import workspace
-from .engine.status import StepStatus
+from .engine.status import LiftoffReason, StepStatus
 from .runner import SpringMass, check_retraction, pack_models
 
 __all__ = ["StepResult", "FallResult", "step", "steps_to_fall", "DEFAULT_RTOL", "DEFAULT_ATOL"]
@@ -32,7 +32,9 @@ class StepResult:
     """One apex-to-apex step (scalars, or arrays for a batch).
 
     ``status`` is a :class:`StepStatus` (an int8 array of its values for a batch);
-    the next apex fields are NaN where the step failed.
+    the next apex fields are NaN where the step failed.  ``liftoff`` says why the
+    foot left the ground (:class:`LiftoffReason`: at the lift-off length, or where
+    the leg force fell to zero first; ``NONE`` where the step failed).
     """
 
     status: StepStatus | np.ndarray
@@ -41,6 +43,12 @@ class StepResult:
     stance_time: float | np.ndarray
     flight_time: float | np.ndarray
     step_length: float | np.ndarray
+    liftoff: LiftoffReason | np.ndarray = LiftoffReason.NONE
+
+
+def _liftoff(values):
+    """Lift-off reasons from the engine's OUT_LIFTOFF column (NaN: none)."""
+    return np.where(np.isnan(values), LiftoffReason.NONE, values).astype(np.int8)
 
 
 @dataclass(frozen=True)
@@ -146,7 +154,8 @@ def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> 
         out = np.empty(OUT_WIDTH)
         code, _ = _k.step_kernel(model.pack(), model.aux, start[0], start[1], rtol, atol, out, 0.0,
                                  _BUF_T, _BUF_Y, _WS)
-        return StepResult(StepStatus(code), *(float(out[k]) for k in _FIELDS))
+        return StepResult(StepStatus(code), *(float(out[k]) for k in _FIELDS),
+                          LiftoffReason(int(_liftoff(out[OUT_LIFTOFF]))))
     rows, aux, y, v, shape, scalar = _prepare(model, apex_height, speed)
     out = np.empty((y.size, OUT_WIDTH))
     count = np.empty(y.size, dtype=np.int32)
@@ -155,9 +164,11 @@ def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> 
         run_batch(rows, aux, y, v, 1, rtol, atol, out, count, status, False, batch_chunks(y.size))
     fields = [out[:, k].reshape(shape) for k in _FIELDS]
     status = status.reshape(shape)
+    liftoff = _liftoff(out[:, OUT_LIFTOFF]).reshape(shape)
     if scalar:
-        return StepResult(StepStatus(int(status)), *(float(f) for f in fields))
-    return StepResult(status, *fields)
+        return StepResult(StepStatus(int(status)), *(float(f) for f in fields),
+                          LiftoffReason(int(liftoff)))
+    return StepResult(status, *fields, liftoff)
 
 
 def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,

@@ -9,7 +9,7 @@ from numba import njit
 
 from .._jit import KERNEL
 from ..legs._laws import PANTOGRAPH, TELESCOPIC
-from ._layout import L_LO, MASS, MIN_LENGTH
+from ._layout import GRAVITY, L_LO, MASS, MIN_LENGTH
 from ._stepsize import growth, shrink
 from .dynamics import stance_accel_im, stance_accel_of
 
@@ -372,7 +372,7 @@ LOUT_ERR = 52
 LOUT_GROW = 53
 LOUT_SHRINK = 54
 LOUT_G = 55
-LOUT_ROWS = 59
+LOUT_ROWS = 60
 
 
 @njit(**KERNEL)
@@ -577,6 +577,7 @@ def rk_lanes_telescopic(lin, lout, aux, rtol, atol):
         lout[896 + l] = n1
         lout[912 + l] = n2
         lout[928 + l] = length - lin[o + MIN_LENGTH * LANES]
+        lout[944 + l] = ax * n0 + (az + lin[o + GRAVITY * LANES]) * n1
 
 
 @njit(**KERNEL)
@@ -781,6 +782,7 @@ def rk_lanes_pantograph(lin, lout, aux, rtol, atol):
         lout[896 + l] = n1
         lout[912 + l] = n2
         lout[928 + l] = length - lin[o + MIN_LENGTH * LANES]
+        lout[944 + l] = ax * n0 + (az + lin[o + GRAVITY * LANES]) * n1
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -24,4 +24,9 @@ OUT_STANCE_TIME = 2
 OUT_FLIGHT_TIME = 3
 OUT_STEP_LENGTH = 4
 OUT_TD_ANGLE = 5
-OUT_WIDTH = 6
+OUT_LIFTOFF = 6  # why the foot left the ground: LIFTOFF_LENGTH or LIFTOFF_FORCE
+OUT_WIDTH = 7
+
+# lift-off reasons, in OUT_LIFTOFF
+LIFTOFF_LENGTH = 0  # the leg re-extended to its lift-off length
+LIFTOFF_FORCE = 1  # the axial leg force fell to zero first (unilateral contact)

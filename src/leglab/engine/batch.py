@@ -171,11 +171,12 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
             ws[4][k] = ws[2][k]
     else:
         g = LOUT_G * LANES + lane
-        lift, ground, reverse, limit = st.crossed(
+        lift, ground, reverse, limit, unload = st.crossed(
             ls[lane, LS_ARMED] != 0.0, ls[lane, LS_G + st.LIFTOFF], lout[g + st.LIFTOFF * LANES],
             ls[lane, LS_G + st.GROUND], lout[g + st.GROUND * LANES], ls[lane, LS_G + st.REVERSAL],
-            lout[g + st.REVERSAL * LANES], ls[lane, LS_G + st.LEG_LIMIT], lout[g + st.LEG_LIMIT * LANES])
-        if not (lift or ground or reverse or limit):  # accepted, no event: advance
+            lout[g + st.REVERSAL * LANES], ls[lane, LS_G + st.LEG_LIMIT], lout[g + st.LEG_LIMIT * LANES],
+            ls[lane, LS_G + st.UNLOADED], lout[g + st.UNLOADED * LANES])
+        if not (lift or ground or reverse or limit or unload):  # accepted, no event: advance
             factor = st.held(lout[LOUT_GROW * LANES + lane], ls[lane, LS_REJECTED] != 0.0)
             t = ls[lane, LS_T] + h
             ls[lane, LS_T] = t

@@ -17,21 +17,26 @@ from numba import njit
 
 from .._jit import KERNEL
 from . import dop853 as rk
-from ._layout import L_LO, MIN_LENGTH
+from ..legs._laws import leg_force
+from ._layout import GRAVITY, L_LO, LEG, MASS, MIN_LENGTH
 
-# stance outcomes
-LIFTOFF = 0
+# stance outcomes; the first N_EVENTS are also the events' indices
+LIFTOFF = 0  # the leg re-extended to its lift-off length
 GROUND = 1
 REVERSAL = 2
 LEG_LIMIT = 3
-TIMEOUT = 4
-STEP_FAILED = 5
+UNLOADED = 4  # the axial leg force fell to zero: the foot leaves the ground (unilateral contact)
+TIMEOUT = 5
+STEP_FAILED = 6
 
 # results of stance_check besides the outcomes above
 ACCEPTED = -1  # no event in the step: advance
 REJECTED = -2  # error too large: the step size is reduced, repeat the step
 
-N_EVENTS = 4
+N_EVENTS = 5
+#: a leg whose force at its lift-off length is above -TIE times its force at the step's start
+#: unloads there to rounding: the stance ends as a lift-off
+TIE = 1e-9
 STATE_SIZE = rk.STATE_SIZE
 
 # the integrator's scalars, in the workspace's last array
@@ -56,12 +61,32 @@ def workspace():
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def event_values(row, y, g):
+def event_values(row, y, ax, az, g):
+    """The events' values at the state ``y`` whose acceleration is ``(ax, az)``.
+
+    The unloading event is ``F·L/m = ax·x + (az + g)·z`` (the stance acceleration is
+    ``F/(m L)·(x, z) - g ŷ``), positive while the leg pushes: it comes free with the
+    acceleration that the Runge–Kutta step computes at its end anyway.
+    """
     length = math.sqrt(y[0] * y[0] + y[1] * y[1])
     g[LIFTOFF] = length - row[L_LO]
     g[GROUND] = y[1]
     g[REVERSAL] = y[2]
     g[LEG_LIMIT] = length - row[MIN_LENGTH]
+    g[UNLOADED] = ax * y[0] + (az + row[GRAVITY]) * y[1]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _unloading_at(row, aux, F, y_old, s):
+    """The unloading event ``F·L/m`` on the interpolant at ``s``, from the force law
+    itself (the interpolant carries no acceleration)."""
+    x = rk.dense_component(F, y_old, s, 0)
+    z = rk.dense_component(F, y_old, s, 1)
+    vx = rk.dense_component(F, y_old, s, 2)
+    vz = rk.dense_component(F, y_old, s, 3)
+    length = math.sqrt(x * x + z * z)
+    rate = (x * vx + z * vz) / length
+    return leg_force(row, LEG, aux, length, rate) * length / row[MASS]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -76,7 +101,7 @@ def _event_slope_at(row, F, y_old, s, which):
 
 
 @njit(**KERNEL)
-def _locate(row, F, y_old, which, g0, g1):
+def _locate(row, aux, F, y_old, which, g0, g1):
     """Root of event ``which`` in s ∈ (0, 1] (g0, g1 bracket it).
 
     Newton's method on the interpolant from the secant's guess, kept inside the
@@ -107,19 +132,22 @@ def _locate(row, F, y_old, which, g0, g1):
         if abs(c_new - c) <= 4e-16:
             return c_new
         c = c_new
-    return _illinois(row, F, y_old, which, a, b, ga, gb)
+    return _illinois(row, aux, F, y_old, which, a, b, ga, gb)
 
 
 @njit(**KERNEL)
-def _illinois(row, F, y_old, which, a, b, ga, gb):
+def _illinois(row, aux, F, y_old, which, a, b, ga, gb):
     """Root of event ``which`` in the bracket [a, b] by the Illinois method."""
     side = 0
     for _ in range(200):
         c = (a * gb - b * ga) / (gb - ga)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        gc, _ = _event_slope_at(row, F, y_old, c, which)  # (the slope's arithmetic is dropped)
-        if gc == 0.0:
+        if which == UNLOADED:
+            gc = _unloading_at(row, aux, F, y_old, c)
+        else:
+            gc, _ = _event_slope_at(row, F, y_old, c, which)  # (the slope's arithmetic is dropped)
+        if gc == 0.0 and which != UNLOADED:  # a force may stay zero (a slack table): find its start
             return c
         if (gc > 0.0) == (gb > 0.0):
             b = c
@@ -140,11 +168,12 @@ def _illinois(row, F, y_old, which, a, b, ga, gb):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def crossed(armed, lift_old, lift_new, ground_old, ground_new, reverse_old, reverse_new, limit_old,
-            limit_new):
+            limit_new, load_old, load_new):
     """Which events a step crossed, from the event values at its ends: lift-off
-    (upward, once ``armed``), ground, reversal and leg limit (downward)."""
+    (upward, once ``armed``), ground, reversal, leg limit and unloading (downward)."""
     return (armed and lift_old < 0.0 and lift_new >= 0.0, ground_old > 0.0 and ground_new <= 0.0,
-            reverse_old > 0.0 and reverse_new <= 0.0, limit_old > 0.0 and limit_new <= 0.0)
+            reverse_old > 0.0 and reverse_new <= 0.0, limit_old > 0.0 and limit_new <= 0.0,
+            load_old > 0.0 and load_new <= 0.0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -165,33 +194,48 @@ def check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed):
 
     Returns ``(which, s, have_dense)``: the event code (-1 for none), its
     fraction of the step, and whether ``F`` now holds the step's interpolant.
-    Lift-off counts only once ``armed`` (the leg has compressed).
+    Lift-off counts only once ``armed`` (the leg has compressed).  Contact is
+    unilateral: the stance also ends where the axial force reaches zero first
+    (a damped leg stops pushing while it extends, a table may reach zero force
+    short of the rest length); where both happen together (an undamped spring
+    unloads at its rest length) it is a lift-off.
     """
     first = -1
     s_first = 2.0
     have_dense = False
-    lift, ground, reverse, limit = crossed(armed, g_old[LIFTOFF], g_new[LIFTOFF], g_old[GROUND],
-                                           g_new[GROUND], g_old[REVERSAL], g_new[REVERSAL],
-                                           g_old[LEG_LIMIT], g_new[LEG_LIMIT])
-    if not (lift or ground or reverse or limit):
+    lift, ground, reverse, limit, unload = crossed(
+        armed, g_old[LIFTOFF], g_new[LIFTOFF], g_old[GROUND], g_new[GROUND], g_old[REVERSAL],
+        g_new[REVERSAL], g_old[LEG_LIMIT], g_new[LEG_LIMIT], g_old[UNLOADED], g_new[UNLOADED])
+    if not (lift or ground or reverse or limit or unload):
         return first, s_first, have_dense
     rk.dense_coefficients(row, aux, h, y, y_new, K, F)
     have_dense = True
     if lift:
-        s_first = _locate(row, F, y, LIFTOFF, g_old[LIFTOFF], g_new[LIFTOFF])
+        s_first = _locate(row, aux, F, y, LIFTOFF, g_old[LIFTOFF], g_new[LIFTOFF])
         first = LIFTOFF
+    if unload:
+        g_end = g_new[UNLOADED]
+        before = True
+        if lift:  # does the leg unload before it reaches its lift-off length?  (If its force
+            # there is zero to rounding, as for an undamped spring at its rest length, no.)
+            g_end = _unloading_at(row, aux, F, y, s_first)
+            before = not g_end > -TIE * g_old[UNLOADED]
+        if before:
+            s_first = _illinois(row, aux, F, y, UNLOADED, 0.0, s_first if lift else 1.0,
+                                g_old[UNLOADED], g_end)
+            first = UNLOADED
     if ground:
-        s = _locate(row, F, y, GROUND, g_old[GROUND], g_new[GROUND])
+        s = _locate(row, aux, F, y, GROUND, g_old[GROUND], g_new[GROUND])
         if s < s_first:
             s_first = s
             first = GROUND
     if reverse:
-        s = _locate(row, F, y, REVERSAL, g_old[REVERSAL], g_new[REVERSAL])
+        s = _locate(row, aux, F, y, REVERSAL, g_old[REVERSAL], g_new[REVERSAL])
         if s < s_first:
             s_first = s
             first = REVERSAL
     if limit:
-        s = _locate(row, F, y, LEG_LIMIT, g_old[LEG_LIMIT], g_new[LEG_LIMIT])
+        s = _locate(row, aux, F, y, LEG_LIMIT, g_old[LEG_LIMIT], g_new[LEG_LIMIT])
         if s < s_first:
             s_first = s
             first = LEG_LIMIT
@@ -210,7 +254,7 @@ def stance_begin(row, aux, y0, t_max, rtol, atol, ws):
     K[0, 2] = ax
     K[0, 3] = az
     h = rk.initial_step(row, aux, y, (y[2], y[3], ax, az), rtol, atol)
-    event_values(row, y, g_old)
+    event_values(row, y, ax, az, g_old)
     sc[S_T] = 0.0
     sc[S_H] = min(h, t_max)
     sc[S_ARMED] = 1.0 if g_old[LIFTOFF] < 0.0 else 0.0
@@ -240,7 +284,7 @@ def stance_check(row, aux, rtol, atol, ws):
             return STEP_FAILED
         return REJECTED
     sc[S_FACTOR] = held(rk.step_factor(err), sc[S_REJECTED] != 0.0)
-    event_values(row, y_new, g_new)
+    event_values(row, y_new, K[rk.N_STAGES, 2], K[rk.N_STAGES, 3], g_new)
     return stance_events(row, aux, ws)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import enum
 
-__all__ = ["StepStatus"]
+__all__ = ["StepStatus", "LiftoffReason"]
 
 
 class StepStatus(enum.IntEnum):
@@ -54,3 +54,21 @@ _MESSAGES = {
                           "or past the end of its force table)",
     StepStatus.LEG_PAST_VERTICAL: "the retracting leg swept past the vertical before touchdown",
 }
+
+
+class LiftoffReason(enum.IntEnum):
+    """Why the foot left the ground at the end of a stance.
+
+    Contact is unilateral: the stance ends when the leg re-extends to its
+    lift-off length (``LENGTH``) or, if that comes first, when the axial leg
+    force falls to zero (``FORCE``: a damped leg that stops pushing while it
+    extends, a force table that reaches zero short of the rest length).
+    ``NONE`` marks a step that ended before lift-off (a fall).
+    """
+
+    NONE = -1
+    LENGTH = 0
+    FORCE = 1
+
+    def __str__(self) -> str:
+        return self.name

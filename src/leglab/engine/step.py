@@ -17,6 +17,9 @@ from ._layout import (
     LEG,
     OUT_APEX,
     OUT_FLIGHT_TIME,
+    OUT_LIFTOFF,
+    LIFTOFF_FORCE,
+    LIFTOFF_LENGTH,
     OUT_SPEED,
     OUT_STANCE_TIME,
     OUT_STEP_LENGTH,
@@ -149,6 +152,7 @@ def after_stance(row, outcome, t_end, y, t_down, speed, x_td, out):
         return NO_LIFTOFF
     if outcome == st.STEP_FAILED:
         return INTEGRATION_FAILED
+    out[OUT_LIFTOFF] = LIFTOFF_FORCE if outcome == st.UNLOADED else LIFTOFF_LENGTH
     vz = y[3]
     if not (math.isfinite(y[0]) and math.isfinite(y[1]) and math.isfinite(y[2]) and math.isfinite(vz)):
         return INTEGRATION_FAILED
