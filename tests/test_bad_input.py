@@ -97,3 +97,30 @@ def test_simulate():
         leglab.simulate(RUNNER, 1.0, 5.0, steps=0)
     with pytest.raises(ValueError, match=r"dt must be > 0 s"):
         leglab.simulate(RUNNER, 1.0, 5.0, dt=0.0)
+
+
+DAMPED = RUNNER.replace(leg=leglab.Damped(LEG, 300.0))
+PUSHING = RUNNER.replace(touchdown_length=0.96, liftoff_length=0.98)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: leglab.fixed_points(DAMPED, 5000.0), r"fixed_points needs an energy-conservative runner"
+                                                  r".*damped \(damping = 300 N·s/m\)"),
+    (lambda: leglab.apex_map(DAMPED, [0.95], 5000.0), r"apex_map needs an energy-conservative"),
+    (lambda: leglab.fixed_points(PUSHING, 5000.0), r"lift-off length \(0\.98 m\) differs from the "
+                                                   r"touchdown length \(0\.96 m\)"),
+    (lambda: leglab.stability_map(DAMPED, {"angle_of_attack": np.radians([66, 68])}, speed=5.0,
+                                  method="apex_map"), r"method='apex_map'\) needs an energy-cons"),
+    (lambda: leglab.stability_map(RUNNER.replace(leg=leglab.Damped(LEG, 0.0)),
+                                  {"damping": np.array([0.0, 10.0])}, speed=5.0,
+                                  method="apex_map"), r"damping = 10 N·s/m"),
+    (lambda: leglab.stability_map(RUNNER, {"liftoff_length": np.array([0.9, 1.0])}, speed=5.0,
+                                  method="apex_map"), r"swept liftoff_length differs"),
+])
+def test_fixed_energy_analysis_refuses_runners_that_do_not_conserve_energy(call, match):
+    """Apex maps at fixed energy would report 'stable fixed points' that are no gaits."""
+    assert not DAMPED.conservative and not PUSHING.conservative and RUNNER.conservative
+    with pytest.raises(ValueError, match=match):
+        call()
+    # counting steps works for any runner
+    assert leglab.steps_to_fall(DAMPED, 1.0, 5.0).steps >= 1

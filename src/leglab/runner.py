@@ -11,6 +11,7 @@ from ._validate import check_angle, check_interval, check_positive
 from .engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, MODEL_WIDTH,
                              RETRACTION_SPEED)
 from .legs import AbstractLeg
+from .legs._laws import DAMPING
 
 __all__ = ["SpringMass", "STANDARD_GRAVITY", "pack_models"]
 
@@ -90,6 +91,27 @@ class SpringMass:
             set_(self, name, float(value))
 
     @property
+    def nonconservative_reason(self) -> str | None:
+        """Why this runner does not conserve its energy from apex to apex, or None if it does.
+
+        Damping in the leg dissipates energy every stance; a lift-off length other
+        than the touchdown length adds or removes the elastic energy between them.
+        """
+        damping = float(self.leg.pack()[DAMPING])
+        if damping > 0.0:
+            return f"the leg is damped (damping = {damping:.6g} N·s/m)"
+        if self.liftoff_length != self.touchdown_length:
+            return (f"the lift-off length ({self.liftoff_length:.6g} m) differs from the touchdown "
+                    f"length ({self.touchdown_length:.6g} m)")
+        return None
+
+    @property
+    def conservative(self) -> bool:
+        """Whether the runner keeps its energy from apex to apex (see
+        :attr:`nonconservative_reason`)."""
+        return self.nonconservative_reason is None
+
+    @property
     def touchdown_height(self) -> float:
         """COM height at touchdown, ``L_td sin α0`` (m)."""
         return float(self.touchdown_length * np.sin(self.angle_of_attack))
@@ -144,6 +166,21 @@ class SpringMass:
         """The leg's table for the engine (empty for closed-form legs)."""
         table = self.leg.table()
         return np.zeros(1) if table is None else table
+
+
+def require_conservative(model: SpringMass, what: str) -> None:
+    """Raise when ``what`` (an analysis at fixed energy) is asked of a runner that does not
+    conserve its energy."""
+    reason = model.nonconservative_reason
+    if reason is None:
+        return
+    raise ValueError(
+        f"{what} needs an energy-conservative runner (the apex map is taken at fixed energy), "
+        f"but {reason}: its energy changes every step, so a fixed point at fixed energy is no "
+        "periodic gait. Count steps instead (leglab.steps_to_fall, or stability_map with "
+        "method='steps_to_fall'), which handle any runner; periodic gaits of damped and driven "
+        "runners need the full apex state (height and speed), the gait analysis planned as "
+        "leglab.find_gait")
 
 
 def check_retraction(model: SpringMass, apex_heights) -> None:

@@ -9,7 +9,7 @@ import numpy as np
 from .._validate import check_interval, check_positive
 from ..engine.stance import workspace
 from ..engine.status import StepStatus
-from ..runner import SpringMass
+from ..runner import SpringMass, require_conservative
 from . import _kernels as k
 
 __all__ = ["ApexMap", "FixedPoint", "FixedPoints", "apex_map", "fixed_points",
@@ -73,9 +73,10 @@ class FixedPoints:
         return self.points[i]
 
 
-def _check(model, energy):
+def _check(model, energy, what):
     if not isinstance(model, SpringMass):
         raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
+    require_conservative(model, what)
     energy = check_positive("energy", energy, "J")
     lo = model.touchdown_height
     e_min = model.mass * model.gravity * lo
@@ -107,7 +108,7 @@ def apex_map(model: SpringMass, apex_height, energy: float, *, rtol=FIXED_POINT_
     >>> m.status.tolist()
     [0, 0]
     """
-    energy = _check(model, energy)
+    energy = _check(model, energy, "apex_map")
     y = np.atleast_1d(np.asarray(apex_height, dtype=float))
     check_interval("apex_height", y, 0.0, np.inf, unit="m")
     row = model.pack()
@@ -145,7 +146,7 @@ def fixed_points(model: SpringMass, energy: float, *, samples: int = 200, xtol: 
     >>> [round(p.apex_height, 4) for p in fp.stable]
     [0.1473]
     """
-    energy = _check(model, energy)
+    energy = _check(model, energy, "fixed_points")
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 3:
         raise ValueError(f"samples must be an integer >= 3; got {samples!r}")
     check_interval("xtol", xtol, 0.0, 1e-3, closed="right", unit="m")

@@ -21,7 +21,7 @@ from ..engine.batch import run_batch
 from ..engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, MODEL_WIDTH,
                               OUT_APEX, OUT_SPEED, OUT_WIDTH, RETRACTION_SPEED)
 from ..engine.status import StepStatus
-from ..runner import SpringMass
+from ..runner import SpringMass, require_conservative
 from ..stability import _kernels as _fp
 from ..stability.fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
 from ..stepping import DEFAULT_ATOL, DEFAULT_RTOL
@@ -59,6 +59,10 @@ class _Grid:
         if not isinstance(sweep, dict) or not 1 <= len(sweep) <= 3:
             raise ValueError(f"sweep must be a dict of one to three parameter axes; got {sweep!r}")
         check_names(sweep, model)
+        if method == "apex_map" and "liftoff_length" in sweep and np.size(sweep["liftoff_length"]) > 1:
+            raise ValueError("stability_map(method='apex_map') needs an energy-conservative runner, "
+                             "but a swept liftoff_length differs from the touchdown length at all but "
+                             "one point; use method='steps_to_fall'")
         fixed_start = {"apex_height": apex_height, "speed": speed, "energy": energy}
         for name, value in fixed_start.items():
             if value is not None and name in sweep:
@@ -107,9 +111,13 @@ class _Grid:
             if lo_follows:
                 changes["liftoff_length"] = None
             runner = model.replace(**changes)  # validates
+            if method == "apex_map":
+                require_conservative(runner, "stability_map(method='apex_map')")
             if runner_axes:  # and so does each corner of the swept runner parameters
                 for corner in itertools.product(*((v.min(), v.max()) for v in runner_axes.values())):
-                    runner.replace(**dict(zip(runner_axes, map(float, corner))))
+                    probe = runner.replace(**dict(zip(runner_axes, map(float, corner))))
+                    if method == "apex_map":
+                        require_conservative(probe, "stability_map(method='apex_map')")
             self.leg_rows[idx] = leg.pack()
             self.leg_rest[idx] = leg.rest_length
             self.leg_min[idx] = leg.min_length
