@@ -60,9 +60,36 @@ def test_to_xarray_and_plots(cheetah_traj):
     assert ds["force_y"].attrs["units"] == "N" and ds.sizes["time"] == tr.time.size
     fig = tr.plot()
     assert len(fig.axes) == 3
+    s = tr.stance(0)
+    vertical = fig.axes[0].lines[0]  # seed Fig. 2.14: vertical force over the first stance
+    np.testing.assert_array_equal(vertical.get_ydata(), s.force_y)
     ax = tr.plot_path()
+    flight, stance = ax.lines[:2]
+    np.testing.assert_array_equal(flight.get_xdata(), tr.x)
+    np.testing.assert_array_equal(flight.get_ydata(), tr.y)
+    np.testing.assert_array_equal(np.isfinite(stance.get_ydata()), tr.phase == 1)
     plt.close("all")
-    assert ax is not None
+
+
+def test_damped_trajectory_reports_the_force_it_integrated():
+    """Forces recomputed from the sampled state by the damped law, written out here; and
+    Newton's law: the sampled acceleration (finite differences of the dense output)
+    equals that force over the mass."""
+    k, d, m = 20e3, 300.0, 80.0
+    runner = leglab.SpringMass(leglab.Damped(leglab.Telescopic(1.0, k), d), m, math.radians(68))
+    s = leglab.simulate(runner, 1.0, 5.0, dt=1e-4).stance(0)
+    foot_x = s.x[0] + math.cos(math.radians(68))
+    rx, ry = s.x - foot_x, s.y
+    L = np.hypot(rx, ry)
+    rate = (rx * s.vx + ry * s.vy) / L
+    force = k * (1.0 - L) - d * rate
+    np.testing.assert_allclose(s.force_x, force * rx / L, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(s.force_y, force * ry / L, rtol=1e-12, atol=1e-9)
+    assert force[-1] == pytest.approx(0.0, abs=1e-6)  # unilateral contact: it ends unloaded
+    assert np.all(force[1:-1] > 0)
+    inner = slice(1, -2)  # equal spacing (the last sample is the event)
+    ax = (s.vx[2:-1] - s.vx[:-3]) / (s.time[2:-1] - s.time[:-3])
+    np.testing.assert_allclose(ax, s.force_x[inner] / m, rtol=1e-5, atol=1e-3)
 
 
 def test_fall_is_recorded():

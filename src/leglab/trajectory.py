@@ -8,9 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .engine import step as _k
-from .engine._layout import OUT_APEX, OUT_SPEED, OUT_STANCE_TIME, OUT_TD_ANGLE, OUT_WIDTH
+from .engine._layout import LEG, OUT_APEX, OUT_SPEED, OUT_STANCE_TIME, OUT_TD_ANGLE, OUT_WIDTH
 from .engine.stance import workspace
 from .engine.status import StepStatus
+from .legs._laws import axial_force
 from .stepping import DEFAULT_ATOL, DEFAULT_RTOL, _check_tolerances, _prepare
 
 __all__ = ["Trajectory", "simulate"]
@@ -48,7 +49,8 @@ class Trajectory:
             "x": ("m", "horizontal COM position"), "y": ("m", "COM height"),
             "vx": ("m/s", "horizontal COM speed"), "vy": ("m/s", "vertical COM speed"),
             "leg_length": ("m", "virtual-leg length (rest length in flight)"),
-            "force_x": ("N", "horizontal ground reaction force"),
+            "force_x": ("N", "horizontal ground reaction force (the integrated leg force, "
+                        "damping included)"),
             "force_y": ("N", "vertical ground reaction force"),
             "phase": ("", "0 flight, 1 stance"), "step": ("", "step index"),
         }
@@ -152,7 +154,7 @@ def simulate(model, apex_height, speed, steps: int = 1, *, dt: float | None = No
         foot = x_apex + v * t_down + model.touchdown_length * math.cos(alpha)
         s = buf_y[:n].copy()  # the buffer is reused by the next step
         length = np.hypot(s[:, 0], s[:, 1])
-        force = leg._force(length)
+        force = axial_force(row[LEG:], aux, length, (s[:, 0] * s[:, 2] + s[:, 1] * s[:, 3]) / length)
         t_td = t_start + t_down
         chunks.append(dict(time=t_td + buf_t[:n], x=foot + s[:, 0], y=s[:, 1], vx=s[:, 2], vy=s[:, 3],
                            leg_length=length, force_x=force * s[:, 0] / length,

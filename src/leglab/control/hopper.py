@@ -12,6 +12,7 @@ import numpy as np
 from .._validate import check_angle, check_interval, check_positive
 from ..engine.status import StepStatus
 from ..legs import AbstractLeg
+from ..legs._laws import LEG_WIDTH, axial_force
 from . import _dynamics as D
 from . import _kernels as k
 from . import _layout as H
@@ -297,7 +298,7 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         on = float(hopper.hip_in_stance)
         samples.append(dict(time=time0 + tt, x=foot_x + st[:, 0], y=foot_z + st[:, 1], vx=st[:, 2], vy=st[:, 3],
                             leg_length=L, leg_angle=th, motor_angle=cmd,
-                            leg_force=hopper.leg._force(L) - _damping(hopper.leg) * rate,
+                            leg_force=axial_force(p[H.LEG:H.LEG + LEG_WIDTH], aux, L, rate),
                             spring_force=on * hopper.rotational_stiffness * (cmd - th) / L,
                             damper_force=-on * hopper.rotational_damping * th_rate / L,
                             phase=np.ones(n, int), step=np.full(n, index)))
@@ -334,12 +335,6 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
     traj = xr.Dataset({key: ("time", v, {"units": units.get(key, "")}) for key, v in fields.items() if key != "time"},
                       coords={"time": ("time", fields.get("time", np.zeros(0)), {"units": "s"})})
     return HopperRun(steps_ds, traj, status)
-
-
-def _damping(leg):
-    from ..legs import Damped
-
-    return leg.damping if isinstance(leg, Damped) else 0.0
 
 
 def _row(index, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, work, status):

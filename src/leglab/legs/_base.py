@@ -54,6 +54,20 @@ class AbstractLeg(abc.ABC):
         """Axial leg force (N) at the given virtual-leg length(s) (m)."""
         return self._force(self._lengths(length))
 
+    def axial_force(self, length, length_rate=0.0) -> np.ndarray:
+        """The axial force (N) that the engine integrates at these lengths (m) and length
+        rates (m/s): the compiled law, damping included, and its smooth continuation a
+        little past the valid range, as in a stance.
+
+        :meth:`force` is the same law written in NumPy, elastic part only; the two are
+        tested against each other.
+        """
+        from ._laws import axial_force
+
+        table = self.table()
+        return axial_force(self.pack(), np.zeros(1) if table is None else table,
+                           check_finite("length", length), check_finite("length_rate", length_rate))
+
     def potential_energy(self, length) -> np.ndarray:
         """Elastic energy (J) stored at the given length(s), zero at the rest length."""
         return self._potential(self._lengths(length))

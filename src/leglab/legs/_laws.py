@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .._jit import KERNEL
@@ -127,3 +128,20 @@ def _other_law(p, o, aux, length, kind):
         # rest_length, aux start, knots
         return _tabulated(aux, int(p[o + 2]), int(p[o + 3]), length)
     return math.nan
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def leg_forces(leg_row, aux, length, length_rate, out):
+    """:func:`leg_force` of the packed leg ``leg_row`` at many states into ``out``:
+    the force the engine integrates, for trajectories, the hopper and plots."""
+    for k in range(length.shape[0]):
+        out[k] = leg_force(leg_row, 0, aux, length[k], length_rate[k])
+
+
+def axial_force(leg_row, aux, length, length_rate):
+    """NumPy front of :func:`leg_forces` (arrays broadcast, float64)."""
+    length, length_rate = np.broadcast_arrays(np.asarray(length, float), np.asarray(length_rate, float))
+    out = np.empty(length.size)
+    leg_forces(np.ascontiguousarray(leg_row, dtype=float), aux, np.ascontiguousarray(length.ravel()),
+               np.ascontiguousarray(length_rate.ravel()), out)
+    return out.reshape(length.shape)
