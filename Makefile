@@ -27,8 +27,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/leg_laws.py
 	$(BIN)/python benchmarks/hopper_speed.py
 
-# numba's cache tracks each kernel's own file only: after editing a kernel that others
-# inline (a force law, the integrator), drop the cache so that they recompile.
+# The kernels' cache is keyed on a hash of the engine's sources (src/leglab/_cache.py), so an
+# edit recompiles on its own; this only frees the disk space of old entries.
 clean-cache:
 	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
 

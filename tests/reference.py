@@ -1,6 +1,6 @@
 """An independent reference for the passive runner: SciPy ``solve_ivp`` with events.
 
-Written from MODEL.md §1 directly, sharing nothing with leglab's engine but
+Written from docs/model.md §1 directly, sharing nothing with leglab's engine but
 the leg's NumPy force law: flight in closed form, stance by DOP853 at tight
 tolerance with terminal events for lift-off, ground contact and reversal.
 Used by the tests and as the baseline of ``benchmarks/step_speed.py``.

@@ -31,11 +31,11 @@ def scipy_hopper(h, y0, v0, steps):
         de = 0.0 if pid_prev is None else e - pid_prev
         pid_prev = e
         l_lo = min(max(l_td + 0.05 * e + 0.01 * pid_i + 0.05 * de, 0.9 * L0), L0)
-        if t_st is None:  # first predictions as in leglab: the passive runner
-            from leglab import step
+        if t_st is None:  # first predictions as in leglab: the passive runner (SciPy's too)
+            from reference import reference_for
 
-            r = step(h.passive(), y0, v0)
-            t_st, t_fl = r.stance_time, r.flight_time
+            r = reference_for(h.passive(), y0, v0)
+            t_st, t_fl = r["stance_time"], r["flight_time"]
         ts = 1e-12 if first else h.swing_fraction * t_fl
 
         def length(t):

@@ -122,5 +122,6 @@ def test_fixed_energy_analysis_refuses_runners_that_do_not_conserve_energy(call,
     assert not DAMPED.conservative and not PUSHING.conservative and RUNNER.conservative
     with pytest.raises(ValueError, match=match):
         call()
-    # counting steps works for any runner
-    assert leglab.steps_to_fall(DAMPED, 1.0, 5.0).steps >= 1
+    # counting steps works for any runner: this one loses energy until it falls
+    fall = leglab.steps_to_fall(DAMPED, 1.0, 5.0)
+    assert 1 < fall.steps < 25 and fall.status.failed

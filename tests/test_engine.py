@@ -91,7 +91,7 @@ def periodic_apex(runner, energy, lo, hi):
     return brentq(excess, lo, hi, xtol=1e-13)
 
 
-# Seed Fig. 2.14 / MODEL.md §4: E from y0 = L0, vx0 = 1.5 m/s; (preload, alpha) -> printed (y*, vx*)
+# Seed Fig. 2.14 / docs/model.md §3: E from y0 = L0, vx0 = 1.5 m/s; (preload, alpha) -> printed (y*, vx*)
 FIG_2_14 = [(0.0, 65.0, 0.1473, 1.581), (0.02, 70.0, 0.1531, 1.545),
             (0.05, 78.0, 0.1589, 1.505), (0.10, 80.0, 0.1716, 1.419)]
 

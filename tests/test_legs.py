@@ -96,3 +96,32 @@ def test_pantograph_force_positive_and_vectorised(nu2, frac, c, p):
     F = leg.force(L)
     assert F.shape == L.shape and np.all(F >= -1e-12 * c)
     np.testing.assert_array_equal(F, [float(leg.force(x)) for x in L])
+
+
+LEGS = st.one_of(
+    st.builds(leglab.Telescopic, st.floats(0.1, 2.0), st.floats(10.0, 1e5)),
+    st.builds(lambda L0, nu2, frac, c, p: leglab.Pantograph(L0, nu2, frac * (1 - nu2), c, p),
+              st.floats(0.1, 2.0), st.floats(0.05, 0.9), st.floats(0.05, 1.0), st.floats(10.0, 1e5),
+              st.floats(0.0, 0.2)),
+    st.builds(leglab.TwoSegment, st.floats(0.1, 1.0), st.floats(0.1, 1.0), st.floats(10.0, 1e4),
+              st.floats(1.8, 3.1)),
+    st.builds(leglab.PowerLaw, st.floats(0.1, 2.0), st.floats(10.0, 1e5), st.floats(0.3, 3.0)),
+    st.builds(lambda n, p: leglab.Tabulated.from_leg(leglab.PowerLaw(1.0, 2e4, p), points=n),
+              st.integers(4, 60), st.floats(0.5, 2.0)),
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(leg=LEGS, frac=st.floats(0.0, 1.0), damping=st.floats(0.0, 1e3), rate=st.floats(-10.0, 10.0))
+def test_compiled_force_equals_the_python_force_of_every_law(leg, frac, damping, rate):
+    """The engine's compiled law (what stance integrates, and what simulate() reports)
+    against each leg's NumPy ``force``, written separately, over its valid lengths."""
+    lo = leg.min_length
+    length = lo + (leg.rest_length - lo) * (0.02 + 0.98 * frac)
+    expected = float(leg.force(length))
+    scale = float(np.max(np.abs(leg.force(np.linspace(lo + 0.02 * (leg.rest_length - lo),
+                                                      leg.rest_length, 5)))))
+    assert float(leg.axial_force(length)) == pytest.approx(expected, rel=1e-11, abs=1e-12 * scale)
+    damped = leglab.Damped(leg, damping)
+    assert float(damped.axial_force(length, rate)) == pytest.approx(
+        expected - damping * rate, rel=1e-11, abs=1e-12 * (scale + damping * 10))

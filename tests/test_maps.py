@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import leglab
@@ -63,10 +63,17 @@ def test_map_labels_and_attrs():
 def test_energy_axis_and_three_dims():
     ds = leglab.stability_map(SLIP, {"angle_of_attack": np.radians([66.0, 68.0]),
                                      "stiffness": np.array([18e3, 20e3]),
-                                     "energy": np.array([4000.0, 4300.0])},
-                              method="apex_map", samples=20)
+                                     "energy": np.array([1700.0, 1785.0])},
+                              method="apex_map", samples=30)
     assert ds["stable"].shape == (2, 2, 2)
-    assert set(np.unique(ds["stable"].values)) <= {0, 1}
+    for i, a in enumerate(ds["angle_of_attack"].values):  # each point as a single search gives it
+        for j, k in enumerate(ds["stiffness"].values):
+            runner = SLIP.replace(angle_of_attack=float(a), leg=leglab.Telescopic(1.0, float(k)))
+            for m, e in enumerate(ds["energy"].values):
+                fp = leglab.fixed_points(runner, float(e), samples=30)
+                assert ds["stable"].values[i, j, m] == int(bool(fp.stable))
+                assert ds["n_fixed_points"].values[i, j, m] == len(fp)
+    assert set(np.unique(ds["stable"].values)) == {0, 1}  # the grid holds both kinds
 
 
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -74,8 +81,7 @@ def test_energy_axis_and_three_dims():
        speed=st.floats(3.0, 7.0), method=st.sampled_from(["steps_to_fall", "apex_map"]))
 def test_netcdf_round_trip_is_identical(tmp_path_factory, alphas, speed, method):
     alphas = np.radians(sorted(alphas))
-    if np.any(np.diff(alphas) <= 0):
-        return
+    assume(np.all(np.diff(alphas) > 0))  # distinct after rounding to radians
     ds = leglab.stability_map(SLIP, {"angle_of_attack": alphas}, method=method, speed=speed,
                               max_steps=4, samples=10)
     path = tmp_path_factory.mktemp("nc") / "map.nc"

@@ -87,7 +87,7 @@ def test_energy_conserved_for_every_conservative_law(leg, rtol, bound):
             break
         y, v = r.apex_height, r.speed
         steps += 1
-    assert steps >= 1
+    assert steps >= 4  # the bound covers several stances (at 66°, 5 m/s some laws fall after 4)
     assert abs(float(runner.energy(y, v)) - e0) / e0 <= bound
 
 
@@ -145,10 +145,19 @@ def test_damping_dissipates_and_zero_damping_is_elastic():
 
 # -- swing-leg retraction ------------------------------------------------------------------
 
-def test_zero_retraction_equals_fixed_angle():
-    slip = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(68))
-    still = slip.replace(retraction_speed=0.0)
-    assert leglab.steps_to_fall(still, 1.0, 5.0) == leglab.steps_to_fall(slip, 1.0, 5.0)
+def test_retraction_lands_at_the_swept_angle():
+    """A retracting leg's step equals the fixed-angle step at its landing angle
+    α_R + ω t_down (the flight's closed form); a still leg is the fixed-angle runner."""
+    alpha_r, omega, y0, v0 = math.radians(66), 0.4, 1.0, 5.0
+    slip = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, alpha_r)
+    moving = slip.replace(retraction_speed=omega)
+    t_td = brentq(lambda t: y0 - 0.5 * G * t * t - math.sin(alpha_r + omega * t), 0.0, 0.45, xtol=1e-15)
+    fixed = slip.replace(angle_of_attack=alpha_r + omega * t_td)
+    r, ref = leglab.step(moving, y0, v0), leglab.step(fixed, y0, v0)
+    assert r.status is StepStatus.OK and r.apex_height != leglab.step(slip, y0, v0).apex_height
+    assert r.apex_height == pytest.approx(ref.apex_height, abs=1e-12)
+    assert r.speed == pytest.approx(ref.speed, abs=1e-12)
+    assert leglab.step(slip.replace(retraction_speed=0.0), y0, v0) == leglab.step(slip, y0, v0)
 
 
 def test_retraction_landing_angle_against_independent_root():
@@ -164,7 +173,14 @@ def test_retraction_landing_angle_against_independent_root():
     assert abs(r.apex_height - ref["apex_height"]) < 1e-9
     traj = leglab.simulate(runner, y0, v0)
     s = traj.stance(0)
-    assert math.atan2(s.y[0], -(s.x[0] - (s.x[0] + math.cos(landing)))) == pytest.approx(landing, abs=1e-9)
+    # the foot lands where the swept leg points: x of the COM at touchdown (closed-form flight)
+    # plus L cos(landing), with the COM at the leg's height L sin(landing)
+    assert s.x[0] == pytest.approx(v0 * t_td, abs=1e-12)
+    assert s.y[0] == pytest.approx(math.sin(landing), abs=1e-12)
+    foot = v0 * t_td + math.cos(landing)
+    rx, ry = s.x - foot, s.y
+    np.testing.assert_allclose(np.hypot(rx, ry)[[0, -1]], [1.0, 1.0], atol=1e-12)
+    assert math.atan2(ry[0], -rx[0]) == pytest.approx(landing, abs=1e-12)
 
 
 def test_retraction_works_in_every_analysis():

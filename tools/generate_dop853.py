@@ -178,7 +178,7 @@ def source() -> str:
            "from ._layout import GRAVITY, L_LO, MASS, MIN_LENGTH", "from ._stepsize import growth, shrink",
            "from .dynamics import stance_accel_im, stance_accel_of",
            "", ""]
-    out += ['@njit(cache=True, error_model="numpy", inline="always")',
+    out += ['@njit(**KERNEL)',
             "def rk_step(row, aux, t, y, h, K, y_new):",
             '    """One DOP853 step from ``y`` with ``K[0]`` = f(y): ``K[1:13]`` (``K[12]`` = f at the',
             '    new point) and ``y_new``."""', "    inv_mass = 1.0 / row[MASS]"]

@@ -140,12 +140,19 @@ class SpringMass:
         return dataclasses.replace(self, **changes)
 
     def pack(self) -> np.ndarray:
-        """The model as a ``MODEL_WIDTH`` float row for the compiled engine (read-only,
-        made on first use: a sweep validates many runners it never packs)."""
+        """The model as a ``MODEL_WIDTH`` float row for the compiled engine (a read-only
+        view, made on first use: a sweep validates many runners it never packs)."""
+        view = self._engine_row().view()
+        view.flags.writeable = False
+        return view
+
+    def _engine_row(self) -> np.ndarray:
+        """The packed row itself, for kernels (which never write it).  Writable, like the
+        rows of a batch, so that single calls and batches share compiled code: numba
+        compiles separately for read-only arrays."""
         row = self.__dict__.get("_row")
         if row is None:
             row = self._pack()
-            row.flags.writeable = False
             object.__setattr__(self, "_row", row)
         return row
 
@@ -190,7 +197,7 @@ def check_retraction(model: SpringMass, apex_heights) -> None:
         return
     from .engine.step import touchdown_time
 
-    row = model.pack()
+    row = model._engine_row()
     worst = float(np.max(apex_heights))  # the longest fall sweeps the leg furthest
     t, _ = touchdown_time(row, worst)
     if t != -2.0:

@@ -6,10 +6,11 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
-from ._jit import batch_chunks
+import threading
+
+from ._jit import compile_notice
 from ._validate import check_interval, check_positive
 from .engine import step as _k
 from .engine.batch import run_batch
@@ -113,9 +114,16 @@ def _scalar_start(model, apex_height, speed):
     return y, v
 
 
-_WS = workspace()
-_BUF_T = np.empty(0)
+_BUF_T = np.empty(0)  # (read-only: empty sample buffers)
 _BUF_Y = np.empty((0, 4))
+_LOCAL = threading.local()  # each thread's own stance workspace for single steps
+
+
+def _workspace():
+    ws = getattr(_LOCAL, "ws", None)
+    if ws is None:
+        ws = _LOCAL.ws = workspace()
+    return ws
 
 
 def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> StepResult:
@@ -152,16 +160,20 @@ def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> 
     start = _scalar_start(model, apex_height, speed)
     if start is not None:
         out = np.empty(OUT_WIDTH)
-        code, _ = _k.step_kernel(model.pack(), model.aux, start[0], start[1], rtol, atol, out, 0.0,
-                                 _BUF_T, _BUF_Y, _WS)
+        args = (model._engine_row(), model.aux, start[0], start[1], rtol, atol, out, 0.0, _BUF_T, _BUF_Y,
+                _workspace())
+        if _k.step_kernel.signatures:
+            code, _ = _k.step_kernel(*args)
+        else:
+            with compile_notice(_k.step_kernel, "single steps"):
+                code, _ = _k.step_kernel(*args)
         return StepResult(StepStatus(code), *(float(out[k]) for k in _FIELDS),
                           LiftoffReason(int(_liftoff(out[OUT_LIFTOFF]))))
     rows, aux, y, v, shape, scalar = _prepare(model, apex_height, speed)
     out = np.empty((y.size, OUT_WIDTH))
     count = np.empty(y.size, dtype=np.int32)
     status = np.empty(y.size, dtype=np.int8)
-    with numba.parallel_chunksize(1):
-        run_batch(rows, aux, y, v, 1, rtol, atol, out, count, status, False, batch_chunks(y.size))
+    run_batch(rows, aux, y, v, 1, rtol, atol, out, count, status, False)
     fields = [out[:, k].reshape(shape) for k in _FIELDS]
     status = status.reshape(shape)
     liftoff = _liftoff(out[:, OUT_LIFTOFF]).reshape(shape)
@@ -192,9 +204,7 @@ def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,
     out = np.empty((y.size, OUT_WIDTH))
     count = np.empty(y.size, dtype=np.int32)
     status = np.empty(y.size, dtype=np.int8)
-    with numba.parallel_chunksize(1):
-        run_batch(rows, aux, y, v, int(max_steps), rtol, atol, out, count, status, True,
-                     batch_chunks(y.size))
+    run_batch(rows, aux, y, v, int(max_steps), rtol, atol, out, count, status, True)
     ya, va = out[:, OUT_APEX].reshape(shape), out[:, OUT_SPEED].reshape(shape)
     if scalar:
         return FallResult(int(count[0]), StepStatus(int(status[0])), float(ya), float(va))

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._jit import compile_notice
 from .engine import step as _k
 from .engine._layout import LEG, OUT_APEX, OUT_SPEED, OUT_STANCE_TIME, OUT_TD_ANGLE, OUT_WIDTH
 from .engine.stance import workspace
@@ -142,7 +143,8 @@ def simulate(model, apex_height, speed, steps: int = 1, *, dt: float | None = No
                            phase=np.full(tt.shape, FLIGHT), step=np.full(tt.shape, index)))
 
     for index in range(steps):
-        status, n = _k.step_kernel(row, aux, y, v, rtol, atol, out, dt, buf_t, buf_y, ws)
+        with compile_notice(_k.step_kernel, "single steps"):
+            status, n = _k.step_kernel(row, aux, y, v, rtol, atol, out, dt, buf_t, buf_y, ws)
         status = StepStatus(status)
         statuses.append(status)
         if status in (StepStatus.APEX_BELOW_TOUCHDOWN, StepStatus.LEG_PAST_VERTICAL):

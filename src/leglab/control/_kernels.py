@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .._jit import KERNEL
+from .._jit import ALLOCATING, KERNEL
 from ..engine.dop853 import N_DENSE, N_EXT, N_STAGES, reject_factor, step_factor
 from ..engine.dop853 import dense_component as _component
 from . import _dop853_hopper as rk
@@ -102,7 +102,7 @@ def _locate(p, aux, F, y_old, t, h, which, g0, g1, g):
     return b
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**ALLOCATING)
 def workspace():
     return (np.empty((N_EXT, N)), np.empty((N_DENSE, N)), np.empty(N), np.empty(N), np.empty(N),
             np.empty(N_EVENTS), np.empty(N_EVENTS), np.empty(N_EVENTS))

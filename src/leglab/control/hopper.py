@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._jit import compile_notice
 from .._validate import check_angle, check_interval, check_positive
 from ..engine.status import StepStatus
 from ..legs import AbstractLeg
@@ -260,7 +261,8 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         p[H.T_SWING] = 1e-12 if from_apex else hopper.swing_fraction * t_flight
         p[H.T_STANCE] = t_stance
         y0 = np.array([theta, theta_rate, 0.0, 0.0, 0.0])
-        outcome, t_fl, n = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
+        with compile_notice(k.integrate_phase, "the controlled hopper"):
+            outcome, t_fl, n = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
         yf = ws[4].copy()
         tt = buf_t[:n].copy()
         xs, zs = x + vx * tt, z + vz * tt - 0.5 * g * tt**2

@@ -14,7 +14,7 @@ from ._stepsize import growth, shrink
 from .dynamics import stance_accel_im, stance_accel_of
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(**KERNEL)
 def rk_step(row, aux, t, y, h, K, y_new):
     """One DOP853 step from ``y`` with ``K[0]`` = f(y): ``K[1:13]`` (``K[12]`` = f at the
     new point) and ``y_new``."""

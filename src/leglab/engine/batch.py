@@ -1,8 +1,9 @@
 """The batch engine: many (model, start) pairs on all threads.
 
 :func:`run_batch` deals the points to chunks over the threads.  A chunk runs
-in :func:`run_lanes` when every leg in the batch follows one of ``LANE_LAWS``,
-else in :func:`leglab.engine.step.run_points` (two stances side by side).
+in :func:`run_lanes` when every leg in the batch follows one of ``LANE_LAWS``
+(:func:`lanes_kernel`), else in :func:`leglab.engine.step.run_points` (two stances
+side by side, :func:`pairs_kernel`).
 
 :func:`run_lanes` is :func:`leglab.engine.step.run_points` for a batch whose legs
 all follow the telescopic or all the pantograph law (the laws inlined into the
@@ -23,6 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from .._jit import KERNEL
+from .._jit import batch_kernel as batch_kernel_of
 from ..legs._laws import PANTOGRAPH, TELESCOPIC
 from . import dop853 as rk
 from . import stance as st
@@ -244,46 +246,54 @@ def run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
                 live -= 1
 
 
-@njit(cache=True, error_model="numpy")
-def lane_law(rows):
+def lane_law(rows) -> int:
     """The law code shared by every leg in ``rows`` if it has a lane kernel, else -1."""
-    n = rows.shape[0]
-    if n == 0:
+    if rows.shape[0] == 0:
         return -1
     kind = rows[0, LEG]
-    for i in range(1, n):
-        if rows[i, LEG] != kind:
-            return -1
-    for law in LANE_LAWS:
-        if kind == law:
-            return law
-    return -1
+    if not np.all(rows[:, LEG] == kind) or int(kind) not in LANE_LAWS:
+        return -1
+    return int(kind)
 
 
-@njit(cache=True, error_model="numpy", parallel=True)
-def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-              n_chunks):
+def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex):
     """:func:`leglab.engine.step.steps_kernel` over many (model row, start) pairs, on all
-    threads.
-
-    Points are dealt to ``n_chunks`` interleaved chunks (see
-    :func:`leglab._jit.batch_chunks`) so that neighbouring, similarly costly
-    points spread over the threads.  A chunk runs its points in SIMD lanes
-    (:func:`run_lanes`) when all legs share a law of ``LANE_LAWS``, else two at a
-    time (:func:`~leglab.engine.step.run_points`).  The kernels keep no reference
-    counts, so the threads share the input arrays without contending.
-    """
-    width = rows.shape[1]
+    threads: in SIMD lanes (:func:`lanes_kernel`) when every leg follows one law of
+    ``LANE_LAWS``, else two at a time (:func:`pairs_kernel`).  Each kernel compiles on
+    its first use, so a batch compiles the path it takes only."""
     kind = lane_law(rows)
+    args = (rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex)
+    if kind >= 0:
+        lanes_kernel(rows.shape[0], *args, kind)
+    else:
+        pairs_kernel(rows.shape[0], *args)
+
+
+@batch_kernel_of("batches of steps")
+def lanes_kernel(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
+                 kind, n_chunks):
+    """The batch engine for legs of one law ``kind`` of ``LANE_LAWS``: points dealt to
+    ``n_chunks`` interleaved chunks (see :func:`leglab._jit.batch_chunks` and
+    :class:`leglab._jit.BatchKernel`), so that neighbouring, similarly costly points
+    spread over the threads; each chunk runs in :func:`run_lanes`.  The kernels keep
+    no reference counts, so the threads share the input arrays without contending."""
+    width = rows.shape[1]
     for c in prange(n_chunks):
-        if kind >= 0:
-            run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                      keep_apex, c * LANES, n_chunks, kind, np.zeros((LIN_ROW + width) * LANES),
-                      np.zeros(LOUT_ROWS * LANES), np.zeros((LANES, LS_WIDTH)),
-                      np.zeros((LANES, width)), np.zeros((LANES, P_WIDTH)),
-                      np.zeros((LANES, OUT_WIDTH)), st.workspace())
-        else:
-            run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                       keep_apex, c, n_chunks, np.empty(width), np.empty(width), st.workspace(),
-                       st.workspace(), np.empty(P_WIDTH), np.empty(P_WIDTH), np.empty(OUT_WIDTH),
-                       np.empty(OUT_WIDTH))
+        run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
+                  keep_apex, c * LANES, n_chunks, kind, np.zeros((LIN_ROW + width) * LANES),
+                  np.zeros(LOUT_ROWS * LANES), np.zeros((LANES, LS_WIDTH)),
+                  np.zeros((LANES, width)), np.zeros((LANES, P_WIDTH)),
+                  np.zeros((LANES, OUT_WIDTH)), st.workspace())
+
+
+@batch_kernel_of("batches of mixed legs")
+def pairs_kernel(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
+                 n_chunks):
+    """The batch engine for any legs: as :func:`lanes_kernel`, each chunk two points at a
+    time (:func:`~leglab.engine.step.run_points`)."""
+    width = rows.shape[1]
+    for c in prange(n_chunks):
+        run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
+                   keep_apex, c, n_chunks, np.empty(width), np.empty(width), st.workspace(),
+                   st.workspace(), np.empty(P_WIDTH), np.empty(P_WIDTH), np.empty(OUT_WIDTH),
+                   np.empty(OUT_WIDTH))

@@ -63,7 +63,7 @@ def initial_step(row, aux, y0, f0, rtol, atol):
     return min(100 * h0, h1)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(**KERNEL)
 def dense_component(F, y_old, s, k):
     """One component of the interpolant at ``s``."""
     acc = 0.0
@@ -76,7 +76,7 @@ def dense_component(F, y_old, s, k):
     return acc + y_old[k]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(**KERNEL)
 def dense_component_slope(F, y_old, s, k):
     """One component of the interpolant at ``s`` and its derivative in ``s``
     (:func:`dense_component` differentiated along its product chain)."""

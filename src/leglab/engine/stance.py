@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .._jit import KERNEL
+from .._jit import ALLOCATING, KERNEL
 from . import dop853 as rk
 from ..legs._laws import leg_force
 from ._layout import GRAVITY, L_LO, LEG, MASS, MIN_LENGTH
@@ -51,7 +51,7 @@ S_DENSE = 7  # 1 when F holds the current step's interpolant
 N_SCALARS = 8
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**ALLOCATING)
 def workspace():
     """Per-thread arrays for one stance:
     ``(K, F, y, y_new, y_end, g_old, g_new, y0, scalars)``."""
@@ -76,7 +76,7 @@ def event_values(row, y, ax, az, g):
     g[UNLOADED] = ax * y[0] + (az + row[GRAVITY]) * y[1]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(**KERNEL)
 def _unloading_at(row, aux, F, y_old, s):
     """The unloading event ``F·L/m`` on the interpolant at ``s``, from the force law
     itself (the interpolant carries no acceleration)."""
@@ -89,7 +89,7 @@ def _unloading_at(row, aux, F, y_old, s):
     return leg_force(row, LEG, aux, length, rate) * length / row[MASS]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(**KERNEL)
 def _event_slope_at(row, F, y_old, s, which):
     """Event ``which`` on the interpolant at ``s`` and its derivative in ``s``."""
     if which == LIFTOFF or which == LEG_LIMIT:
@@ -188,7 +188,7 @@ def underflow(h, t_max):
     return h < 1e-14 * t_max
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(**KERNEL)
 def check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed):
     """The first event in the accepted step, located on the interpolant.
 
@@ -262,7 +262,7 @@ def stance_begin(row, aux, y0, t_max, rtol, atol, ws):
     sc[S_T_MAX] = t_max
 
 
-@njit(inline="always", **KERNEL)
+@njit(**KERNEL)
 def stance_check(row, aux, rtol, atol, ws):
     """Judge the step ``rk_step`` just took (size ``S_H`` from ``y``).
 
@@ -288,7 +288,7 @@ def stance_check(row, aux, rtol, atol, ws):
     return stance_events(row, aux, ws)
 
 
-@njit(inline="always", **KERNEL)
+@njit(**KERNEL)
 def stance_events(row, aux, ws):
     """The first event in the accepted step ``S_H`` from ``y`` (-1 for none); after
     one, its state in ``y_end`` and its fraction of the step in ``S_EVENT``."""

@@ -242,7 +242,7 @@ def lane_begin_step(row, aux, rtol, atol, ws, point, res):
     return OK
 
 
-@njit(inline="always", **KERNEL)
+@njit(**KERNEL)
 def _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res):
     """Judge the lane's Runge–Kutta step and go on; -1 while its point runs on,
     else the point's final status (as :func:`steps_kernel` would end)."""
@@ -256,7 +256,7 @@ def _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res):
     return lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code)
 
 
-@njit(inline="always", **KERNEL)
+@njit(**KERNEL)
 def lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code):
     """The lane's stance ended with outcome ``code`` (its end state in ``ws``): the
     step's result, and the next stance set up in ``ws`` (-1) or the point's final

@@ -43,7 +43,7 @@ class Pantograph(AbstractLeg):
 
     References
     ----------
-    The seed thesis, §2.2, eqs. 2.2.1–2.2.12 (restated in ``shared/spec/MODEL.md`` §2).
+    The seed thesis, §2.2, eqs. 2.2.1–2.2.12 (stated in leglab's ``docs/model.md`` §2).
 
     Examples
     --------

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .._jit import KERNEL
+from .._jit import ALLOCATING, KERNEL, batch_kernel
 from ..engine import stance as st
 from ..engine._layout import ANGLE, GRAVITY, L_TD, LEG, MASS, OUT_APEX, OUT_WIDTH
 from ..engine.step import OK, step_kernel
@@ -122,7 +122,7 @@ def _slope(row, aux, y, energy, lo, hi, rtol, atol, out, buf_t, buf_y, ws):
     return value, abs(d1 - d0) / 3.0 + 1e-12 * abs(value)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**ALLOCATING)
 def fixed_points_kernel(row, aux, energy, n_samples, xtol, rtol, atol, samples_y, samples_p,
                         samples_status, table, ws):
     """All fixed points of P in its domain.
@@ -173,7 +173,7 @@ def _fixed_points(row, aux, energy, n_samples, xtol, rtol, atol, samples_y, samp
     return count
 
 
-@njit(cache=True, error_model="numpy", parallel=True)
+@batch_kernel("fixed-point maps")
 def stable_fixed_point_batch(rows, aux, energy, n_samples, xtol, rtol, atol, out, n_found,
                              n_defined, n_chunks):
     """For each point: the most stable fixed point (smallest |λ|) into ``out[i, FP_*]``,

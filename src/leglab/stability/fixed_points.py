@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._jit import compile_notice
 from .._validate import check_interval, check_positive
 from ..engine.stance import workspace
 from ..engine.status import StepStatus
@@ -111,7 +112,7 @@ def apex_map(model: SpringMass, apex_height, energy: float, *, rtol=FIXED_POINT_
     energy = _check(model, energy, "apex_map")
     y = np.atleast_1d(np.asarray(apex_height, dtype=float))
     check_interval("apex_height", y, 0.0, np.inf, unit="m")
-    row = model.pack()
+    row = model._engine_row()
     out = np.empty(8)
     ws = workspace()
     buf_t, buf_y = np.empty(0), np.empty((0, 4))
@@ -154,7 +155,8 @@ def fixed_points(model: SpringMass, energy: float, *, samples: int = 200, xtol: 
     sp = np.empty(samples)
     ss = np.empty(samples, dtype=np.int8)
     table = np.empty((k.MAX_FIXED_POINTS, k.FP_WIDTH))
-    count = k.fixed_points_kernel(model.pack(), model.aux, energy, samples, xtol, rtol, atol,
-                                  sy, sp, ss, table, workspace())
+    with compile_notice(k.fixed_points_kernel, "fixed points"):
+        count = k.fixed_points_kernel(model._engine_row(), model.aux, energy, samples, xtol, rtol, atol,
+                                      sy, sp, ss, table, workspace())
     points = tuple(FixedPoint(*map(float, table[i])) for i in range(count))
-    return FixedPoints(points, ApexMap(sy, sp, ss, energy, k.domain(model.pack(), energy)))
+    return FixedPoints(points, ApexMap(sy, sp, ss, energy, k.domain(model._engine_row(), energy)))

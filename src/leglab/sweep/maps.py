@@ -10,11 +10,9 @@ import time
 import warnings
 from pathlib import Path
 
-import numba
 import numpy as np
 import xarray as xr
 
-from .._jit import batch_chunks
 from .._version import __version__
 from .._validate import check_interval
 from ..engine.batch import run_batch
@@ -210,22 +208,19 @@ BLOCK_SECONDS = 0.25
 def _run_block(method, rows, aux, y0, v0, energy, options):
     """Compute one block of points (also the unit of work sent to Dask workers)."""
     n = rows.shape[0]
-    chunks = batch_chunks(n)
     if method == "steps_to_fall":
         out = np.empty((n, OUT_WIDTH))
         count = np.empty(n, np.int32)
         status = np.empty(n, np.int8)
-        with numba.parallel_chunksize(1):
-            run_batch(rows, aux, y0, v0, options["max_steps"], options["rtol"],
-                            options["atol"], out, count, status, True, chunks)
+        run_batch(rows, aux, y0, v0, options["max_steps"], options["rtol"], options["atol"], out,
+                  count, status, True)
         return {"steps": count, "status": status, "final_apex_height": out[:, OUT_APEX],
                 "final_speed": out[:, OUT_SPEED]}
     out = np.empty((n, _fp.FP_WIDTH))
     found = np.empty(n, np.int32)
     defined = np.empty(n, np.int32)
-    with numba.parallel_chunksize(1):
-        _fp.stable_fixed_point_batch(rows, aux, energy, options["samples"], options["xtol"],
-                                     options["rtol"], options["atol"], out, found, defined, chunks)
+    _fp.stable_fixed_point_batch(n, rows, aux, energy, options["samples"], options["xtol"],
+                                 options["rtol"], options["atol"], out, found, defined)
     mult = out[:, _fp.FP_MULTIPLIER]
     return {"stable": (np.abs(mult) < 1.0).astype(np.int8), "n_fixed_points": found,
             "defined_samples": defined, "apex_height_star": out[:, _fp.FP_APEX],

@@ -1,0 +1,70 @@
+"""numba's on-disk cache for leglab's kernels, keyed on the engine's whole source.
+
+numba keys a cached kernel on its own file's contents and its own bytecode.  A
+leglab kernel inlines functions from other files (the force laws, the Runge–Kutta
+step, the layouts' constants), so an edit there would leave stale machine code in
+the cache.  The locators below serve leglab's files only and stamp every entry with
+a hash of all the engine's sources: any edit of any of them recompiles every
+kernel, and nothing stale can run.  Where the cache lives follows numba's own
+rules (``NUMBA_CACHE_DIR``, else the package's ``__pycache__``, else the user's
+cache directory).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numba
+from numba.core import caching
+
+PACKAGE = Path(__file__).resolve().parent
+#: the folders and files whose code the kernels compile (directly or inlined)
+ENGINE_SOURCES = ("engine", "legs", "control", "stability", "_jit.py", "_cache.py")
+
+
+def engine_stamp() -> str:
+    """Hash of every engine source file (paths and contents) and of numba's version."""
+    digest = hashlib.sha256(numba.__version__.encode())
+    for entry in ENGINE_SOURCES:
+        path = PACKAGE / entry
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        for f in files:
+            digest.update(str(f.relative_to(PACKAGE)).encode())
+            digest.update(f.read_bytes())
+    return digest.hexdigest()
+
+
+_STAMP = engine_stamp()
+
+
+def _in_package(py_file: str) -> bool:
+    try:
+        return Path(py_file).resolve().is_relative_to(PACKAGE)
+    except (OSError, ValueError):
+        return False
+
+
+class _EngineStamped:
+    """Mixin for numba's locators: leglab files only, stamped with :func:`engine_stamp`."""
+
+    def get_source_stamp(self):
+        return _STAMP
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not _in_package(py_file):
+            return None
+        return super().from_function(py_func, py_file)
+
+
+_LOCATORS = [type(f"Leglab{base.__name__}", (_EngineStamped, base), {})
+             for base in (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
+                          caching.UserWideCacheLocator)]
+
+
+def install() -> None:
+    """Put leglab's locators ahead of numba's (once; before any kernel is decorated)."""
+    classes = caching.CacheImpl._locator_classes
+    if not any(getattr(c, "__name__", "").startswith("Leglab") for c in classes):
+        classes[0:0] = _LOCATORS

@@ -1,0 +1,58 @@
+"""numba's cache for leglab's kernels is keyed on the whole engine's source."""
+
+import shutil
+
+import leglab
+from leglab import _cache
+from leglab.engine import step as step_module
+from leglab.legs import _laws
+
+
+def test_kernels_use_the_engine_stamped_locator():
+    for kernel in (step_module.step_kernel, _laws.leg_force, leglab.engine.batch.lanes_kernel.serial):
+        locator = kernel._cache._impl.locator
+        assert type(locator).__name__.startswith("Leglab")
+        assert locator.get_source_stamp() == _cache.engine_stamp()
+
+
+def test_editing_an_inlined_file_changes_every_kernels_stamp(tmp_path, monkeypatch):
+    """An edit of the force laws (inlined into every stance kernel) must invalidate the
+    cached step kernel too, although step.py itself did not change."""
+    copy = tmp_path / "leglab"
+    shutil.copytree(_cache.PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(_cache, "PACKAGE", copy)
+    before = _cache.engine_stamp()
+    laws = copy / "legs" / "_laws.py"
+    laws.write_text(laws.read_text().replace("force -= damping * length_rate",
+                                             "force -= 2.0 * damping * length_rate"))
+    assert _cache.engine_stamp() != before
+
+
+def test_plain_python_edits_do_not_recompile(tmp_path, monkeypatch):
+    copy = tmp_path / "leglab"
+    shutil.copytree(_cache.PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(_cache, "PACKAGE", copy)
+    before = _cache.engine_stamp()
+    (copy / "cli.py").write_text("# the CLI is not engine code\n")
+    assert _cache.engine_stamp() == before
+
+
+def test_a_slow_first_call_is_announced_once_on_stderr(capsys, monkeypatch):
+    """A kernel not yet run in this process whose call takes over NOTICE_AFTER says why."""
+    import time
+    from types import SimpleNamespace
+
+    from leglab import _jit
+
+    monkeypatch.setattr(_jit, "NOTICE_AFTER", 0.05)
+    fresh = SimpleNamespace(signatures=[])
+    for _ in range(2):
+        with _jit.compile_notice(fresh, "a test kernel"):
+            time.sleep(0.3)
+    with _jit.compile_notice(SimpleNamespace(signatures=["compiled"]), "a warm kernel"):
+        time.sleep(0.3)
+    with _jit.compile_notice(SimpleNamespace(signatures=[]), "a quick kernel"):
+        pass
+    err = capsys.readouterr().err
+    assert err.count("leglab: compiling the engine for a test kernel (first run only") == 1
+    assert "warm" not in err and "quick" not in err
