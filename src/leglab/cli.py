@@ -59,6 +59,12 @@ def _parse_axis(text: str):
         raise ValueError(f"--sweep must look like 'angle_of_attack_deg=40:90:100'; got {text!r}") from None
 
 
+Scheduler = Annotated[Optional[str], typer.Option(
+    "--scheduler", envvar="DASK_SCHEDULER_ADDRESS",
+    help="Address of a Dask scheduler (tcp://host:8786) whose workers run the maps; "
+         "default: this machine's threads.")]
+
+
 @app.command("map")
 def map_command(
     experiment: Annotated[Optional[Path], typer.Argument(help="Experiment TOML file (instead of flags).")] = None,
@@ -71,40 +77,29 @@ def map_command(
     k10: K10 = None, spring_stiffness: Spring = None, nu2: Nu2 = None, d14: D14 = None,
     preload: Preload = None, mass: Mass = 80.0, alpha_deg: AlphaDeg = 68.0,
     touchdown_length: Ltd = None, liftoff_length: Llo = None,
-    out: Out = Path("out"),
+    out: Out = Path("out"), scheduler: Scheduler = None,
 ):
     """Compute a stability map from flags or a TOML experiment file.
 
     Without model flags this is the Seyfarth et al. (2002) reference runner:
     telescopic leg, L0 = 1 m, k = 20 kN/m, m = 80 kg, α0 = 68°.
     """
-    from .experiments import build_model, load_experiment, run_experiment, summarize, to_si, _format_summary
+    from .experiments import _format_summary, summarize
     from .io import save
     from .plot import stable_region, steps_map
-    from .sweep import stability_map
+    from .sweep.backends import connected
 
     try:
-        if experiment is not None:
-            exp = load_experiment(experiment)
-            typer.echo(f"{exp.title} — {exp.figure}")
-            run_experiment(exp, out, echo=typer.echo)
-            return
-        if not sweep:
-            raise ValueError("give an experiment file or at least one --sweep axis")
-        axes = to_si(dict(_parse_axis(s) for s in sweep), "--sweep")
-        config = _model_options(leg, rest_length or 1.0, stiffness, k10, spring_stiffness, nu2, d14,
-                                preload, mass, alpha_deg, touchdown_length, liftoff_length)
-        for name, values in axes.items():  # a swept leg parameter needs no flag of its own
-            if name in ("stiffness", "k10", "spring_stiffness", "nu2", "d14", "preload", "rest_length"):
-                config.setdefault(name, float(values[0]))
-        if leg == "telescopic" and "stiffness" not in config and "k10" not in config:
-            config["stiffness"] = 20e3  # the Seyfarth et al. 2002 reference leg
-        model = build_model(config, "model flags")
-        t0 = time.perf_counter()
-        ds = stability_map(model, axes, method=method, speed=speed, apex_height=apex_height,
-                           max_steps=max_steps)
+        with connected(scheduler) as client:
+            ds, t0 = _map(experiment, sweep, method, speed, apex_height, max_steps, out, client,
+                          dict(leg=leg, rest_length=rest_length, stiffness=stiffness, k10=k10,
+                               spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
+                               mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
+                               liftoff_length=liftoff_length))
     except ValueError as err:
         _fail(err)
+    if ds is None:
+        return
     out.mkdir(parents=True, exist_ok=True)
     save(ds, out / "map.nc")
     import matplotlib
@@ -117,6 +112,32 @@ def map_command(
     summary = {"map": "map", "seconds": time.perf_counter() - t0, **summarize(ds)}
     typer.echo(_format_summary(summary))
     typer.echo(f"wrote {out / 'map.nc'}")
+
+
+def _map(experiment, sweep, method, speed, apex_height, max_steps, out, client, flags):
+    """The map command's work: an experiment file run into ``out`` (returns None, None), or
+    the map from the flags' runner and its start time."""
+    from .experiments import build_model, load_experiment, run_experiment, to_si
+    from .sweep import stability_map
+
+    if experiment is not None:
+        exp = load_experiment(experiment)
+        typer.echo(f"{exp.title} — {exp.figure}")
+        run_experiment(exp, out, echo=typer.echo, client=client)
+        return None, None
+    if not sweep:
+        raise ValueError("give an experiment file or at least one --sweep axis")
+    axes = to_si(dict(_parse_axis(s) for s in sweep), "--sweep")
+    config = _model_options(**(flags | {"rest_length": flags["rest_length"] or 1.0}))
+    for name, values in axes.items():  # a swept leg parameter needs no flag of its own
+        if name in ("stiffness", "k10", "spring_stiffness", "nu2", "d14", "preload", "rest_length"):
+            config.setdefault(name, float(values[0]))
+    if flags["leg"] == "telescopic" and "stiffness" not in config and "k10" not in config:
+        config["stiffness"] = 20e3  # the Seyfarth et al. 2002 reference leg
+    model = build_model(config, "model flags")
+    t0 = time.perf_counter()
+    return stability_map(model, axes, method=method, speed=speed, apex_height=apex_height,
+                         max_steps=max_steps, client=client), t0
 
 
 def _runner(leg, rest_length, stiffness, k10, spring_stiffness, nu2, d14, preload, mass, alpha_deg,
@@ -221,10 +242,11 @@ def reproduce_command(
     name: Annotated[Optional[str], typer.Argument(help="Built-in experiment (see --list).")] = None,
     full: Annotated[bool, typer.Option("--full", help="Published resolution (slow) instead of coarse.")] = False,
     list_: Annotated[bool, typer.Option("--list", help="List the built-in experiments.")] = False,
-    out: Out = Path("out"),
+    out: Out = Path("out"), scheduler: Scheduler = None,
 ):
     """Run a built-in experiment that reproduces a published figure."""
     from .experiments import list_experiments, load_experiment, run_experiment
+    from .sweep.backends import connected
 
     if list_ or name is None:
         for n in list_experiments():
@@ -233,10 +255,12 @@ def reproduce_command(
         return
     try:
         exp = load_experiment(name)
+        with connected(scheduler) as client:
+            typer.echo(f"{exp.title} — {exp.figure}")
+            run_experiment(exp, out, scale=1.0 if full else 0.3, demo=not full, echo=typer.echo,
+                           client=client)
     except ValueError as err:
         _fail(err)
-    typer.echo(f"{exp.title} — {exp.figure}")
-    run_experiment(exp, out, scale=1.0 if full else 0.3, demo=not full, echo=typer.echo)
 
 
 @app.command("demo")
@@ -344,7 +368,7 @@ def compare_designs_command(
 def design_search_command(
     speed: Annotated[float, typer.Option(help="Start apex speed [m/s] (Cheetah Froude 1: 1.25).")] = 1.25,
     resolution: Annotated[int, typer.Option(help="Points per axis of the α0 × k10% plane.")] = 30,
-    out: Out = Path("out"),
+    out: Out = Path("out"), scheduler: Scheduler = None,
 ):
     """Search pantograph (ν2, d14, preload) and two-segment (knee rest angle) designs
     for the largest stable region at the Cheetah's scale (L0 0.16 m, m 0.5 kg)."""
@@ -352,13 +376,16 @@ def design_search_command(
 
     from .design import search_pantograph, search_two_segment
     from .io import save
+    from .sweep.backends import connected
 
     t0 = time.perf_counter()
     plane = {"alpha_deg": np.linspace(40, 89.5, resolution), "k10": np.linspace(50, 2000, resolution)}
     try:
-        panto = search_pantograph(np.round(np.arange(0.1, 0.71, 0.1), 2), np.round(np.arange(0.05, 0.46, 0.05), 2),
-                                  [0.0, 0.02, 0.05], speed=speed, **plane)
-        knee = search_two_segment(np.arange(130, 179, 6), speed=speed, **plane)
+        with connected(scheduler) as client:
+            panto = search_pantograph(np.round(np.arange(0.1, 0.71, 0.1), 2),
+                                      np.round(np.arange(0.05, 0.46, 0.05), 2), [0.0, 0.02, 0.05],
+                                      speed=speed, client=client, **plane)
+            knee = search_two_segment(np.arange(130, 179, 6), speed=speed, client=client, **plane)
     except ValueError as err:
         _fail(err)
     out.mkdir(parents=True, exist_ok=True)

@@ -92,18 +92,20 @@ def compare_designs(designs: dict, speeds, *, alpha_deg=None, k10=None, method="
                "elapsed_s": time.perf_counter() - started})
 
 
-def _score(model, speed, alpha_deg, k10, method):
-    ds = stability_map(model, _plane(alpha_deg, k10), method=method, speed=speed, progress=False)
+def _score(model, speed, alpha_deg, k10, method, client=None):
+    ds = stability_map(model, _plane(alpha_deg, k10), method=method, speed=speed, progress=False,
+                       client=client)
     return float(_stable(ds).mean())
 
 
 def search_pantograph(nu2, d14, preload, *, speed=1.25, rest_length=0.16, mass=0.5,
-                      alpha_deg=None, k10=None, method="steps_to_fall") -> xr.Dataset:
+                      alpha_deg=None, k10=None, method="steps_to_fall", client=None) -> xr.Dataset:
     """Stable fraction of the α0 × k10% plane over a grid of pantograph designs.
 
     Designs with ``d14 > 1 - ν2`` are impossible (the spring would attach beyond the
     segment) and get NaN.  The Cheetah defaults: L0 = 0.16 m, m = 0.5 kg,
-    vx ≈ 1.25 m/s (Froude number 1).
+    vx ≈ 1.25 m/s (Froude number 1).  ``client``: a Dask client whose cluster runs
+    the maps (see :func:`leglab.stability_map`).
     """
     alpha_deg = np.linspace(40, 89.5, 34) if alpha_deg is None else alpha_deg
     k10 = np.linspace(50, 2000, 34) if k10 is None else k10
@@ -115,7 +117,8 @@ def search_pantograph(nu2, d14, preload, *, speed=1.25, rest_length=0.16, mass=0
                 continue
             for k, p in enumerate(preload):
                 leg = Pantograph.from_k10(500.0, rest_length=rest_length, nu2=n, d14=d, preload=p)
-                score[i, j, k] = _score(SpringMass(leg, mass, math.radians(65)), speed, alpha_deg, k10, method)
+                score[i, j, k] = _score(SpringMass(leg, mass, math.radians(65)), speed, alpha_deg, k10,
+                                        method, client)
     best = np.unravel_index(np.nanargmax(score), score.shape)
     return xr.Dataset(
         {"stable_fraction": (("nu2", "d14", "preload"), score,
@@ -128,14 +131,15 @@ def search_pantograph(nu2, d14, preload, *, speed=1.25, rest_length=0.16, mass=0
 
 
 def search_two_segment(rest_angle_deg, *, speed=1.25, rest_length=0.16, mass=0.5, alpha_deg=None,
-                       k10=None, method="steps_to_fall") -> xr.Dataset:
+                       k10=None, method="steps_to_fall", client=None) -> xr.Dataset:
     """Stable fraction of the α0 × k10% plane over knee rest angles (equal segments
-    sized to the rest length)."""
+    sized to the rest length); ``client`` as in :func:`search_pantograph`."""
     alpha_deg = np.linspace(40, 89.5, 34) if alpha_deg is None else alpha_deg
     k10 = np.linspace(50, 2000, 34) if k10 is None else k10
     angles = np.atleast_1d(np.asarray(rest_angle_deg, dtype=float))
     score = np.array([_score(SpringMass(TwoSegment.from_rest_length(rest_length, math.radians(a), k10=500.0),
-                                        mass, math.radians(65)), speed, alpha_deg, k10, method)
+                                        mass, math.radians(65)), speed, alpha_deg, k10, method,
+                         client)
                       for a in angles])
     best = int(np.argmax(score))
     return xr.Dataset(

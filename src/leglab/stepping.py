@@ -117,6 +117,14 @@ def _scalar_start(model, apex_height, speed):
 _BUF_T = np.empty(0)  # (read-only: empty sample buffers)
 _BUF_Y = np.empty((0, 4))
 _LOCAL = threading.local()  # each thread's own stance workspace for single steps
+_STATUS = {int(s): s for s in StepStatus}  # (the enum's own lookup costs microseconds)
+_LIFTOFF = {int(r): r for r in LiftoffReason}
+_WARM = False  # the single-step kernel has run in this process (asking numba costs 6 µs)
+
+
+def _warm():
+    global _WARM
+    _WARM = True
 
 
 def _workspace():
@@ -162,13 +170,15 @@ def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> 
         out = np.empty(OUT_WIDTH)
         args = (model._engine_row(), model.aux, start[0], start[1], rtol, atol, out, 0.0, _BUF_T, _BUF_Y,
                 _workspace())
-        if _k.step_kernel.signatures:
+        if _WARM:
             code, _ = _k.step_kernel(*args)
         else:
             with compile_notice(_k.step_kernel, "single steps"):
                 code, _ = _k.step_kernel(*args)
-        return StepResult(StepStatus(code), *(float(out[k]) for k in _FIELDS),
-                          LiftoffReason(int(_liftoff(out[OUT_LIFTOFF]))))
+            _warm()
+        reason = out[OUT_LIFTOFF]
+        return StepResult(_STATUS[code], *(float(out[k]) for k in _FIELDS),
+                          LiftoffReason.NONE if reason != reason else _LIFTOFF[int(reason)])
     rows, aux, y, v, shape, scalar = _prepare(model, apex_height, speed)
     out = np.empty((y.size, OUT_WIDTH))
     count = np.empty(y.size, dtype=np.int32)

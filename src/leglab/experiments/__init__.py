@@ -249,10 +249,11 @@ def summarize(ds) -> dict:
 
 
 def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool = False,
-                   progress: bool | None = None, echo=print) -> list[dict]:
+                   progress: bool | None = None, echo=print, client=None) -> list[dict]:
     """Run every map of an experiment; write NetCDF and PNG per map into ``out``.
 
-    Returns one summary dict per map.
+    ``client``: a Dask client whose cluster runs the maps (see
+    :func:`leglab.stability_map`).  Returns one summary dict per map.
     """
     import matplotlib
 
@@ -269,14 +270,15 @@ def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool
     for spec in exp.expand(demo=demo, scale=scale):
         model, start = _split_fixed(exp, spec)
         t0 = time.perf_counter()
-        ds = stability_map(model, spec.sweep, method=spec.method, progress=progress, **start)
+        ds = stability_map(model, spec.sweep, method=spec.method, progress=progress, client=client,
+                           **start)
         ds.attrs["experiment"] = exp.name
         ds.attrs["figure"] = exp.figure
         reference = None
         if spec.reference_leg == "telescopic":
             sweep = {("stiffness" if k == "k10" else k): v for k, v in spec.sweep.items()}
             reference = stability_map(reference_model(model), sweep, method=spec.method,
-                                      progress=progress, **start)
+                                      progress=progress, client=client, **start)
             save(reference, out / f"{spec.name}_slip.nc")
         save(ds, out / f"{spec.name}.nc")
         if len(ds.dims) <= 2:

@@ -8,7 +8,6 @@ import math
 import os
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 import xarray as xr
@@ -23,6 +22,8 @@ from ..runner import SpringMass, require_conservative
 from ..stability import _kernels as _fp
 from ..stability.fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
 from ..stepping import DEFAULT_ATOL, DEFAULT_RTOL
+from .backends import FIRST_BLOCK, backend_for
+from .storage import Checkpoint
 from .parameters import (PARAMETERS, build_leg, check_names, current_value, ensure_array,
                          valid_names)
 
@@ -197,15 +198,9 @@ _VAR_ATTRS = {
 }
 
 
-#: points in the first block of a sweep (all blocks with a Dask client), by method
-FIRST_BLOCK = {"steps_to_fall": 4096, "apex_map": 128}
-#: the largest block, by method
-MAX_BLOCK = {"steps_to_fall": 65536, "apex_map": 4096}
-#: the time (s) a block aims at, after the first
-BLOCK_SECONDS = 0.25
 
 
-def _run_block(method, rows, aux, y0, v0, energy, options):
+def _run_block(method, rows, y0, v0, energy, aux, options):
     """Compute one block of points (also the unit of work sent to Dask workers)."""
     n = rows.shape[0]
     if method == "steps_to_fall":
@@ -281,13 +276,12 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         existing checkpoint of the same sweep is resumed.
     block_size : int, optional
         Points per compiled batch (the progress and checkpoint granularity).  By
-        default the first block has ``FIRST_BLOCK`` points and each next one is
-        sized to take about ``BLOCK_SECONDS`` at the speed of the last (at most
-        eight times larger, between ``FIRST_BLOCK`` and ``MAX_BLOCK``), so that a
-        fast leg's sweep is not cut into many short batches; with a Dask
-        ``client`` all blocks have ``FIRST_BLOCK`` points.
+        default sized to the engine's speed on local threads
+        (:class:`leglab.sweep.backends.LocalBackend`), ``FIRST_BLOCK`` points with Dask.
     client : dask.distributed.Client, optional
-        Run the blocks as tasks on a Dask cluster instead of local threads.
+        Run the blocks as tasks on that Dask cluster instead of local threads
+        (:class:`leglab.sweep.backends.DaskBackend`); a worker lost in the middle costs
+        only its unfinished blocks.  The command line's ``--scheduler ADDRESS``.
     memory_limit : int, optional
         Refuse grids whose results would need more bytes (default: half the RAM).
 
@@ -308,6 +302,57 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     [3, 25, 3]
     """
     grid = _Grid(model, sweep, method, apex_height, speed, energy)
+    options = _options(method, max_steps, samples, xtol, rtol, atol)
+    _check_memory(grid, memory_limit)
+    backend = backend_for(client, block_size)
+    spec = _spec(grid, options)
+    attrs = _attrs(grid, options, spec)
+    result = _empty_result(grid, method)
+    done = np.zeros(grid.size, bool)
+    store = Checkpoint(checkpoint, spec, checkpoint_every) if checkpoint is not None else None
+    if store is not None:
+        resumed = store.resume(result, "status" if method == "steps_to_fall" else "stable")
+        if resumed is not None:
+            done = resumed
+    todo = np.flatnonzero(~done)
+    started = time.perf_counter()
+
+    def dataset():
+        attrs.update(complete=int(done.all()), points_done=int(done.sum()), points=grid.size,
+                     elapsed_s=time.perf_counter() - started)
+        return _dataset(grid, result, attrs)
+
+    show = progress if progress is not None else (todo.size > FIRST_BLOCK[method] and os.isatty(2))
+    interrupted = False
+    from rich.progress import Progress
+
+    with Progress(disable=not show, transient=False) as bar:
+        task = bar.add_task(f"{method} map, {grid.size:,} points", total=grid.size,
+                            completed=int(done.sum()))
+        try:
+            for flat, block in backend.blocks(grid, todo, _run_block, options):
+                idx = np.unravel_index(flat, grid.shape)
+                for name, values in block.items():
+                    result[name][idx] = values
+                done[flat] = True
+                bar.update(task, advance=flat.size)
+                if store is not None and store.due():
+                    store.save(dataset())
+        except KeyboardInterrupt:
+            interrupted = True
+    ds = dataset()
+    if store is not None:
+        store.save(ds)
+    if interrupted:
+        where = f"; saved to {str(checkpoint)!r}, rerun to resume" if checkpoint else ""
+        warnings.warn(f"sweep interrupted after {int(done.sum()):,} of {grid.size:,} points: "
+                      f"returning the partial map (status/stable -1 where not computed){where}",
+                      InterruptedSweepWarning, stacklevel=2)
+    return ds
+
+
+def _options(method, max_steps, samples, xtol, rtol, atol):
+    """The numerical options of a sweep, validated, with the method's default tolerances."""
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise ValueError(f"max_steps must be an integer >= 1; got {max_steps!r}")
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 3:
@@ -318,7 +363,11 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                "atol": float(atol if atol is not None else FIXED_POINT_ATOL if tight else DEFAULT_ATOL)}
     check_interval("rtol", options["rtol"], 1e-14, 1e-3, closed="both")
     check_interval("atol", options["atol"], 1e-16, 1e-3, closed="both")
-    needed = grid.size * _BYTES_PER_POINT[method]
+    return options
+
+
+def _check_memory(grid, memory_limit):
+    needed = grid.size * _BYTES_PER_POINT[grid.method]
     budget = _memory_budget() if memory_limit is None else memory_limit
     if needed > budget:
         raise ValueError(
@@ -326,12 +375,14 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
             f"{needed / 2**20:,.0f} MiB for its results, over the limit of {budget / 2**20:,.0f} MiB; "
             "use fewer points or raise memory_limit"
         )
-    adaptive = block_size is None and client is None
-    if block_size is None:
-        block_size = FIRST_BLOCK[method]
-    spec = _spec(grid, options)
-    attrs = {"method": method, "leglab_version": __version__, "leg": type(model.leg).__name__,
-             "swept": " ".join(grid.axes), "spec": spec, **{f"option_{k}": v for k, v in options.items()}}
+
+
+def _attrs(grid, options, spec):
+    """Provenance: method, options, version, and every fixed model parameter."""
+    model = grid.model
+    attrs = {"method": grid.method, "leglab_version": __version__, "leg": type(model.leg).__name__,
+             "swept": " ".join(grid.axes), "spec": spec,
+             **{f"option_{k}": v for k, v in options.items()}}
     derived = {"k10": ("stiffness", "spring_stiffness"), "stiffness": ("k10",),
                "spring_stiffness": ("k10",)}
     hidden = {d for n in grid.axes for d in derived.get(n, ())}
@@ -341,89 +392,4 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         value = grid.fixed.get(name) if PARAMETERS[name].kind == "start" else current_value(model, name)
         if value is not None:
             attrs[f"fixed_{name}"] = float(value)
-
-    result = _empty_result(grid, method)
-    done = np.zeros(grid.size, bool)
-    checkpoint = Path(checkpoint) if checkpoint is not None else None
-    if checkpoint is not None and checkpoint.exists():
-        from ..io import load
-
-        previous = load(checkpoint)
-        if previous.attrs.get("spec") != spec:
-            raise ValueError(f"checkpoint {str(checkpoint)!r} holds a different sweep; "
-                             "remove it or choose another path")
-        first = "status" if method == "steps_to_fall" else "stable"
-        for name in result:
-            result[name][...] = previous[name].values
-        done = (previous[first].values.ravel() != -1)
-
-    todo = np.flatnonzero(~done)
-    show = progress if progress is not None else (todo.size > block_size and os.isatty(2))
-    started = time.perf_counter()
-    last_save = started
-    interrupted = False
-
-    def store(flat, block_result):
-        idx = np.unravel_index(flat, grid.shape)
-        for name, values in block_result.items():
-            result[name][idx] = values
-        done[flat] = True
-
-    def finish(complete):
-        attrs.update(complete=int(complete), points_done=int(done.sum()), points=grid.size,
-                     elapsed_s=time.perf_counter() - started)
-        return _dataset(grid, result, attrs)
-
-    def save_checkpoint():
-        from ..io import save
-
-        save(finish(bool(done.all())), checkpoint)
-
-    from rich.progress import Progress
-
-    with Progress(disable=not show, transient=False) as bar:
-        task = bar.add_task(f"{method} map, {grid.size:,} points", total=grid.size,
-                            completed=int(done.sum()))
-        try:
-            if client is None:
-                start = 0
-                while start < todo.size:
-                    flat = todo[start:start + block_size]
-                    start += flat.size
-                    t_block = time.perf_counter()
-                    rows, y0, v0, energy_ = grid.rows(flat)
-                    store(flat, _run_block(method, rows, grid.aux, y0, v0, energy_, options))
-                    bar.update(task, advance=flat.size)
-                    if adaptive:  # aim the next block at BLOCK_SECONDS
-                        rate = flat.size / max(time.perf_counter() - t_block, 1e-6)
-                        block_size = int(min(max(rate * BLOCK_SECONDS, FIRST_BLOCK[method]),
-                                             8 * block_size, MAX_BLOCK[method]))
-                    if checkpoint is not None and time.perf_counter() - last_save > checkpoint_every:
-                        save_checkpoint()
-                        last_save = time.perf_counter()
-            else:
-                from dask.distributed import as_completed
-
-                aux = client.scatter(grid.aux, broadcast=True)
-                futures = {}
-                for flat in (todo[i:i + block_size] for i in range(0, todo.size, block_size)):
-                    rows, y0, v0, energy_ = grid.rows(flat)
-                    futures[client.submit(_run_block, method, rows, aux, y0, v0, energy_, options,
-                                          pure=False)] = flat
-                for future in as_completed(futures):
-                    flat = futures[future]
-                    store(flat, future.result())
-                    bar.update(task, advance=flat.size)
-        except KeyboardInterrupt:
-            interrupted = True
-    ds = finish(bool(done.all()))
-    if checkpoint is not None:
-        from ..io import save
-
-        save(ds, checkpoint)
-    if interrupted:
-        where = f"; saved to {str(checkpoint)!r}, rerun to resume" if checkpoint else ""
-        warnings.warn(f"sweep interrupted after {int(done.sum()):,} of {grid.size:,} points: "
-                      f"returning the partial map (status/stable -1 where not computed){where}",
-                      InterruptedSweepWarning, stacklevel=2)
-    return ds
+    return attrs
