@@ -32,7 +32,7 @@ class Telescopic(AbstractLeg):
     --------
     >>> import leglab
     >>> leg = leglab.Telescopic(rest_length=1.0, stiffness=20e3)
-    >>> float(leg.force(0.9))
+    >>> round(float(leg.force(0.9)), 9)
     2000.0
     """
 

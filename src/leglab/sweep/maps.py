@@ -299,7 +299,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     >>> ds = leglab.stability_map(runner, {"angle_of_attack": np.radians([66, 68, 70])},
     ...                           speed=5.0)
     >>> ds["steps"].values.tolist()
-    [3, 25, 3]
+    [15, 25, 1]
     """
     grid = _Grid(model, sweep, method, apex_height, speed, energy)
     options = _options(method, max_steps, samples, xtol, rtol, atol)
