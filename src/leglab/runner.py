@@ -219,7 +219,7 @@ def check_retraction(model: SpringMass, apex_heights) -> None:
 
 def pack_models(models) -> tuple[np.ndarray, np.ndarray]:
     """Rows and the shared ``aux`` table for several runners (tables concatenated)."""
-    from .legs._laws import TABULATED
+    from .legs._laws import TAB_AUX_START, TABULATED
 
     rows = np.stack([m.pack() for m in models])
     parts, size = [], 0
@@ -234,6 +234,6 @@ def pack_models(models) -> tuple[np.ndarray, np.ndarray]:
             parts.append(table)
             size += table.size
         if int(rows[k, LEG]) == TABULATED:
-            rows[k, LEG + 2] = offsets[key]
+            rows[k, LEG + TAB_AUX_START] = offsets[key]
     aux = np.concatenate(parts) if parts else np.zeros(1)
     return rows, aux

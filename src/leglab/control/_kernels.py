@@ -8,6 +8,7 @@ be plugged in from Python.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -102,10 +103,24 @@ def _locate(p, aux, F, y_old, t, h, which, g0, g1, g):
     return b
 
 
+class PhaseWorkspace(NamedTuple):
+    """One phase's integrator state (per call; numba passes it as a struct)."""
+
+    K: np.ndarray  # stages (N_EXT × N)
+    F: np.ndarray  # the last step's interpolant coefficients
+    y: np.ndarray  # state at the start of the current step
+    y_new: np.ndarray  # and at its end
+    y_end: np.ndarray  # state where the phase ended
+    g_old: np.ndarray  # event values at y
+    g_new: np.ndarray  # and at y_new
+    g_tmp: np.ndarray  # scratch for the event search
+
+
 @njit(**ALLOCATING)
 def workspace():
-    return (np.empty((N_EXT, N)), np.empty((N_DENSE, N)), np.empty(N), np.empty(N), np.empty(N),
-            np.empty(N_EVENTS), np.empty(N_EVENTS), np.empty(N_EVENTS))
+    """A fresh :class:`PhaseWorkspace`."""
+    return PhaseWorkspace(np.empty((N_EXT, N)), np.empty((N_DENSE, N)), np.empty(N), np.empty(N),
+                          np.empty(N), np.empty(N_EVENTS), np.empty(N_EVENTS), np.empty(N_EVENTS))
 
 
 @njit(**KERNEL)
@@ -119,11 +134,12 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     """Integrate a flight (``p[PHASE] = 0``) or a stance from ``y0``.
 
     Returns ``(outcome, t_end, n_samples)``, the state at the end in the
-    workspace's ``y_end`` (``ws[4]``); with ``sample_dt > 0`` the
+    workspace's ``y_end``; with ``sample_dt > 0`` the
     state is written every ``sample_dt`` into ``buf_t``/``buf_y`` (start and
     event included).
     """
-    K, F, y, y_new, y_event, g_old, g_new, g_tmp = ws
+    K, F, y, y_new, y_event = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    g_old, g_new, g_tmp = ws.g_old, ws.g_new, ws.g_tmp
     flight = p[H.PHASE] == H.FLIGHT
     for k in range(N):
         y[k] = y0[k]

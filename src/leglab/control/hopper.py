@@ -13,7 +13,7 @@ from .._jit import compile_notice
 from .._validate import check_angle, check_interval, check_positive
 from ..engine.status import StepStatus
 from ..legs import AbstractLeg
-from ..legs._laws import LEG_WIDTH, axial_force
+from ..legs._laws import LEG_WIDTH, TAB_AUX_START, axial_force
 from . import _dynamics as D
 from . import _kernels as k
 from . import _layout as H
@@ -129,7 +129,7 @@ class ControlledHopper:
 
     def _row(self):
         p = np.zeros(H.WIDTH)
-        p[H.LEG:H.LEG + 10] = self.leg.pack()
+        p[H.LEG:H.LEG + LEG_WIDTH] = self.leg.pack()
         p[H.G] = self.gravity
         p[H.MASS] = self.mass
         p[H.LEG_MASS] = self.leg_mass
@@ -208,7 +208,7 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
     p[H.N_TERRAIN] = hopper.terrain.x.size
     p[H.TERRAIN_AT] = 0 if table is None else table.size
     if table is not None:
-        p[H.LEG + 2] = 0.0
+        p[H.LEG + TAB_AUX_START] = 0.0
     ws = k.workspace()
     t_limit = 50 * math.sqrt(L0 / g)
     cap = int(t_limit / dt) + 3
@@ -263,7 +263,7 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         y0 = np.array([theta, theta_rate, 0.0, 0.0, 0.0])
         with compile_notice(k.integrate_phase, "the controlled hopper"):
             outcome, t_fl, n = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
-        yf = ws[4].copy()
+        yf = ws.y_end.copy()
         tt = buf_t[:n].copy()
         xs, zs = x + vx * tt, z + vz * tt - 0.5 * g * tt**2
         th = np.array([k.flight_leg_angle(p, t, s) for t, s in zip(tt, buf_y[:n, 0])])
@@ -289,7 +289,7 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         p[H.THETA_TD] = theta_td
         s0 = np.array([xc - foot_x, zc - foot_z, vx, vz - g * t_fl, 0.0])
         outcome, t_st, n = k.integrate_phase(p, aux, s0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
-        ys = ws[4].copy()
+        ys = ws.y_end.copy()
         st = buf_y[:n].copy()
         tt = buf_t[:n].copy()
         L = np.hypot(st[:, 0], st[:, 1])

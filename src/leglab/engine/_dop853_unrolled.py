@@ -9,7 +9,7 @@ from numba import njit
 
 from .._jit import KERNEL
 from ..legs._laws import PANTOGRAPH, TELESCOPIC
-from ._layout import GRAVITY, L_LO, MASS, MIN_LENGTH
+from ._layout import GRAVITY, L_LO, LANES, MASS, MIN_LENGTH
 from ._stepsize import growth, shrink
 from .dynamics import stance_accel_im, stance_accel_of
 
@@ -358,21 +358,6 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     K_b[12, 1] = s3_b
     K_b[12, 2] = ax_b
     K_b[12, 3] = az_b
-
-
-# the lanes' layout (see the generator)
-LANES = 16
-LIN_Y = 0
-LIN_H = 4
-LIN_K0 = 5
-LIN_ROW = 9
-LOUT_K = 0
-LOUT_Y_NEW = 48
-LOUT_ERR = 52
-LOUT_GROW = 53
-LOUT_SHRINK = 54
-LOUT_G = 55
-LOUT_ROWS = 60
 
 
 @njit(**KERNEL)

@@ -28,23 +28,9 @@ from .._jit import batch_kernel as batch_kernel_of
 from ..legs._laws import PANTOGRAPH, TELESCOPIC
 from . import dop853 as rk
 from . import stance as st
-from ._dop853_unrolled import (
-    LANES,
-    LIN_H,
-    LIN_K0,
-    LIN_ROW,
-    LIN_Y,
-    LOUT_ERR,
-    LOUT_G,
-    LOUT_GROW,
-    LOUT_K,
-    LOUT_ROWS,
-    LOUT_SHRINK,
-    LOUT_Y_NEW,
-    rk_lanes_pantograph,
-    rk_lanes_telescopic,
-)
-from ._layout import LEG, OUT_WIDTH
+from ._dop853_unrolled import rk_lanes_pantograph, rk_lanes_telescopic
+from ._layout import (LANES, LEG, LIN_H, LIN_K0, LIN_ROW, LIN_Y, LOUT_ERR, LOUT_G, LOUT_GROW,
+                      LOUT_K, LOUT_ROWS, LOUT_SHRINK, LOUT_Y_NEW, OUT_WIDTH)
 from .step import (
     OK,
     P_WIDTH,
@@ -90,7 +76,7 @@ def _next_point(i, stride):
 @njit(**KERNEL)
 def _lane_take(ws, lane, lin, ls):
     """Lane ``lane``'s stance, as ``stance_begin`` left it in ``ws``, into the lane arrays."""
-    K, _, y, _, _, g_old, _, _, sc = ws
+    K, y, g_old, sc = ws.K, ws.y, ws.g_old, ws.scalars
     for k in range(N):
         lin[(LIN_Y + k) * LANES + lane] = y[k]
         lin[(LIN_K0 + k) * LANES + lane] = K[0, k]
@@ -107,7 +93,7 @@ def _lane_take(ws, lane, lin, ls):
 def _lane_give(ws, lane, lin, lout, ls):
     """The lane's current step into the scalar workspace ``ws``: its state and
     step size; after a pass of ``rk_lanes_*``, also the step's stages and end."""
-    K, _, y, y_new, _, g_old, g_new, _, sc = ws
+    K, y, y_new, g_old, g_new, sc = ws.K, ws.y, ws.y_new, ws.g_old, ws.g_new, ws.scalars
     for k in range(N):
         y[k] = lin[(LIN_Y + k) * LANES + lane]
         y_new[k] = lout[(LOUT_Y_NEW + k) * LANES + lane]
@@ -170,7 +156,7 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
         code = st.STEP_FAILED
         _lane_give(ws, lane, lin, lout, ls)
         for k in range(N):
-            ws[4][k] = ws[2][k]
+            ws.y_end[k] = ws.y[k]
     else:
         g = LOUT_G * LANES + lane
         lift, ground, reverse, limit, unload = st.crossed(
@@ -196,9 +182,9 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
                 return -2
             code = st.TIMEOUT
             _lane_give(ws, lane, lin, lout, ls)
-            ws[8][st.S_T] = t
+            ws.scalars[st.S_T] = t
             for k in range(N):
-                ws[4][k] = ws[2][k]
+                ws.y_end[k] = ws.y[k]
         else:  # the stance ends in this step: locate the event on the interpolant
             _lane_give(ws, lane, lin, lout, ls)
             code = st.stance_events(lrows[lane], aux, ws)

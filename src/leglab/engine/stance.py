@@ -4,13 +4,14 @@ A stance is three calls around each Runge–Kutta step: :func:`stance_begin`
 once, then per step ``rk_step`` and :func:`stance_check`, and
 :func:`stance_advance` after each accepted step without an event.  The
 integrator's state lives in the per-thread workspace of :func:`workspace`
-(arrays, and the scalars in its last array), so that a batch kernel can run
+(:class:`StanceWorkspace`: arrays, and the scalars in its last array), so that a batch kernel can run
 two stances side by side (``rk_step2``) and :func:`integrate_stance` one.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -18,6 +19,7 @@ from numba import njit
 from .._jit import ALLOCATING, KERNEL
 from . import dop853 as rk
 from ..legs._laws import leg_force
+from . import _layout
 from ._layout import GRAVITY, L_LO, LEG, MASS, MIN_LENGTH
 
 # stance outcomes; the first N_EVENTS are also the events' indices
@@ -33,7 +35,7 @@ STEP_FAILED = 6
 ACCEPTED = -1  # no event in the step: advance
 REJECTED = -2  # error too large: the step size is reduced, repeat the step
 
-N_EVENTS = 5
+N_EVENTS = _layout.N_EVENTS
 #: a leg whose force at its lift-off length is above -TIE times its force at the step's start
 #: unloads there to rounding: the stance ends as a lift-off
 TIE = 1e-9
@@ -51,13 +53,27 @@ S_DENSE = 7  # 1 when F holds the current step's interpolant
 N_SCALARS = 8
 
 
+class StanceWorkspace(NamedTuple):
+    """One stance's integrator state (per thread; numba passes it as a struct)."""
+
+    K: np.ndarray  # stages (N_EXT × 4): K[0] = f at the state, K[1..12] the step's
+    F: np.ndarray  # the last step's interpolant coefficients (N_DENSE × 4)
+    y: np.ndarray  # state at the start of the current step
+    y_new: np.ndarray  # state at its end
+    y_end: np.ndarray  # state where the stance ended (an event, a failure, the time limit)
+    g_old: np.ndarray  # event values at y (N_EVENTS)
+    g_new: np.ndarray  # and at y_new
+    y0: np.ndarray  # touchdown state of the stance
+    scalars: np.ndarray  # the integrator's scalars, slots S_*
+
+
 @njit(**ALLOCATING)
 def workspace():
-    """Per-thread arrays for one stance:
-    ``(K, F, y, y_new, y_end, g_old, g_new, y0, scalars)``."""
+    """A fresh :class:`StanceWorkspace`."""
     n = STATE_SIZE
-    return (np.empty((rk.N_EXT, n)), np.empty((rk.N_DENSE, n)), np.empty(n), np.empty(n),
-            np.empty(n), np.empty(N_EVENTS), np.empty(N_EVENTS), np.empty(n), np.zeros(N_SCALARS))
+    return StanceWorkspace(np.empty((rk.N_EXT, n)), np.empty((rk.N_DENSE, n)), np.empty(n),
+                           np.empty(n), np.empty(n), np.empty(N_EVENTS), np.empty(N_EVENTS),
+                           np.empty(n), np.zeros(N_SCALARS))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -245,7 +261,8 @@ def check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed):
 @njit(**KERNEL)
 def stance_begin(row, aux, y0, t_max, rtol, atol, ws):
     """Set up a stance from the touchdown state ``y0`` (relative to the foot)."""
-    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
     for k in range(STATE_SIZE):
         y[k] = y0[k]
     ax, az = rk.stance_accel(row, 0, aux, y[0], y[1], y[2], y[3])
@@ -271,7 +288,8 @@ def stance_check(row, aux, rtol, atol, ws):
     call :func:`stance_advance`) or the first event's outcome, its state in
     ``y_end`` and its fraction of the step in ``S_EVENT``.
     """
-    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
     h = sc[S_H]
     err = rk.error_norm(K, h, y, y_new, rtol, atol)
     if not (err < 1.0):
@@ -292,7 +310,8 @@ def stance_check(row, aux, rtol, atol, ws):
 def stance_events(row, aux, ws):
     """The first event in the accepted step ``S_H`` from ``y`` (-1 for none); after
     one, its state in ``y_end`` and its fraction of the step in ``S_EVENT``."""
-    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
     first, s_first, have_dense = check_events(row, aux, sc[S_H], y, y_new, K, F, g_old, g_new,
                                               sc[S_ARMED] != 0.0)
     sc[S_DENSE] = 1.0 if have_dense else 0.0
@@ -307,7 +326,8 @@ def stance_events(row, aux, ws):
 def stance_advance(ws):
     """Move to the end of the accepted step; False (``y_end`` = the state) once the
     time limit is reached."""
-    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
     t = sc[S_T] + sc[S_H]
     sc[S_T] = t
     for k in range(STATE_SIZE):
@@ -330,7 +350,7 @@ def stance_advance(ws):
 @njit(inline="always", **KERNEL)
 def stance_end_time(ws, outcome):
     """Time from touchdown to the end of a stance that ended with ``outcome``."""
-    sc = ws[8]
+    sc = ws.scalars
     if outcome == TIMEOUT or outcome == STEP_FAILED:
         return sc[S_T]
     return sc[S_T] + sc[S_EVENT] * sc[S_H]
@@ -341,11 +361,12 @@ def integrate_stance(row, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, w
     """Integrate one stance from touchdown state ``y0`` (relative to the foot).
 
     Returns ``(outcome, t_end, n_samples)``; the state at the end is the
-    workspace's ``y_end`` (``ws[4]``).  With ``sample_dt > 0`` the state is
+    workspace's ``y_end``.  With ``sample_dt > 0`` the state is
     also written every ``sample_dt`` into ``buf_t``/``buf_y`` (touchdown and
     the end included), up to their capacity.
     """
-    K, F, y, y_new, y_end, g_old, g_new, _, sc = ws
+    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
     n = STATE_SIZE
     stance_begin(row, aux, y0, t_max, rtol, atol, ws)
     sample = sample_dt > 0.0

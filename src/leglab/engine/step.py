@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from .._jit import KERNEL
+from ..legs._laws import REST_LENGTH
 from . import dop853 as rk
 from . import stance as st
 from ._layout import (
@@ -134,7 +135,7 @@ def touchdown(row, apex_height, speed, y0):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def stance_time_limit(row):
-    return STANCE_TIME_LIMIT * math.sqrt(row[LEG + 1] / row[GRAVITY])
+    return STANCE_TIME_LIMIT * math.sqrt(row[LEG + REST_LENGTH] / row[GRAVITY])
 
 
 @njit(**KERNEL)
@@ -177,10 +178,10 @@ def step_kernel(row, aux, apex_height, speed, rtol, atol, out, sample_dt, buf_t,
     """One step from apex ``(apex_height, speed)``; writes ``out[OUT_WIDTH]``.
 
     Returns ``(status, n_samples)``; ``ws`` is a :func:`~leglab.engine.stance.workspace`
-    (its last array holds the touchdown state).
+    (its ``y0`` holds the touchdown state).
     """
     clear(out)
-    y0 = ws[7]
+    y0 = ws.y0
     t_down, alpha = touchdown(row, apex_height, speed, y0)
     out[OUT_TD_ANGLE] = alpha
     if t_down < 0.0:
@@ -188,7 +189,7 @@ def step_kernel(row, aux, apex_height, speed, rtol, atol, out, sample_dt, buf_t,
     x_td = y0[0]
     outcome, t_end, n_samples = st.integrate_stance(row, aux, y0, stance_time_limit(row), rtol, atol,
                                                     sample_dt, buf_t, buf_y, ws)
-    return after_stance(row, outcome, t_end, ws[4], t_down, speed, x_td, out), n_samples
+    return after_stance(row, outcome, t_end, ws.y_end, t_down, speed, x_td, out), n_samples
 
 
 @njit(**KERNEL)
@@ -231,7 +232,7 @@ def lane_begin_step(row, aux, rtol, atol, ws, point, res):
     """Touchdown from the lane's last apex and the stance set up; OK, or the
     status that ends the point before any stance."""
     clear(res)
-    y0 = ws[7]
+    y0 = ws.y0
     t_down, alpha = touchdown(row, point[P_APEX], point[P_SPEED], y0)
     res[OUT_TD_ANGLE] = alpha
     if t_down < 0.0:
@@ -261,7 +262,7 @@ def lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code):
     """The lane's stance ended with outcome ``code`` (its end state in ``ws``): the
     step's result, and the next stance set up in ``ws`` (-1) or the point's final
     status."""
-    status = after_stance(row, code, st.stance_end_time(ws, code), ws[4], point[P_T_DOWN],
+    status = after_stance(row, code, st.stance_end_time(ws, code), ws.y_end, point[P_T_DOWN],
                           point[P_SPEED], point[P_X_TD], res)
     if status != OK:
         return status
@@ -322,7 +323,7 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
 def lane_run_out(row, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws, point, res):
     """Run a lane's current point to its end alone."""
     while True:
-        rk.rk_step(row, aux, 0.0, ws[2], ws[8][st.S_H], ws[0], ws[3])
+        rk.rk_step(row, aux, 0.0, ws.y, ws.scalars[st.S_H], ws.K, ws.y_new)
         code = _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res)
         if code >= 0:
             lane_finish(out, count, status, keep_apex, point, res, code)
@@ -340,11 +341,11 @@ def run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
                            keep_apex, i, stride, row_a, ws_a, point_a, res_a)
     i, live_b = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
                            keep_apex, i, stride, row_b, ws_b, point_b, res_b)
-    sc_a = ws_a[8]
-    sc_b = ws_b[8]
+    sc_a = ws_a.scalars
+    sc_b = ws_b.scalars
     while live_a and live_b:
-        rk.rk_step2(row_a, row_b, aux, ws_a[2], ws_b[2], sc_a[st.S_H], sc_b[st.S_H], ws_a[0],
-                    ws_b[0], ws_a[3], ws_b[3])
+        rk.rk_step2(row_a, row_b, aux, ws_a.y, ws_b.y, sc_a[st.S_H], sc_b[st.S_H], ws_a.K,
+                    ws_b.K, ws_a.y_new, ws_b.y_new)
         code = _lane_after_rk(row_a, aux, rtol, atol, max_steps, ws_a, point_a, res_a)
         if code >= 0:
             lane_finish(out, count, status, keep_apex, point_a, res_a, code)

@@ -7,7 +7,7 @@ import abc
 import numpy as np
 
 from .._validate import check_finite
-from ._laws import LEG_WIDTH
+from ._laws import pack_law
 
 __all__ = ["AbstractLeg"]
 
@@ -37,8 +37,8 @@ class AbstractLeg(abc.ABC):
         """Stored energy relative to the rest length, on validated lengths."""
 
     @abc.abstractmethod
-    def _law(self) -> tuple[int, tuple[float, ...]]:
-        """The compiled law code and its parameters."""
+    def _law(self) -> tuple[int, dict[str, float]]:
+        """The compiled law code and its parameters by name (``_laws.LAW_PARAMETERS``)."""
 
     # -- public, vectorised over leg length ---------------------------------
     def _lengths(self, length) -> np.ndarray:
@@ -92,7 +92,4 @@ class AbstractLeg(abc.ABC):
     def pack(self) -> np.ndarray:
         """The leg as a ``LEG_WIDTH`` float row for the compiled engine."""
         kind, params = self._law()
-        row = np.zeros(LEG_WIDTH)
-        row[0] = kind
-        row[1 : 1 + len(params)] = params
-        return row
+        return pack_law(kind, **params)

@@ -23,6 +23,7 @@ from numba import njit
 from .._jit import KERNEL
 
 LEG_WIDTH = 10
+LAW = 0  # slot of the law code
 DAMPING = LEG_WIDTH - 1  # slot of the leg damping coefficient (N·s/m)
 
 TELESCOPIC = 0
@@ -30,6 +31,47 @@ PANTOGRAPH = 1
 TWO_SEGMENT = 2
 POWER_LAW = 3
 TABULATED = 4
+
+#: The packed leg's layout, declared once: each law's parameters by name, in the slots after
+#: the law code.  The leg classes pack by these names (:func:`pack_law`) and the force laws
+#: read the slot constants below, derived from this table.
+LAW_PARAMETERS = {
+    TELESCOPIC: ("rest_length", "stiffness"),
+    PANTOGRAPH: ("rest_length", "j", "h", "i", "spring_stiffness", "d_pre", "d0"),
+    TWO_SEGMENT: ("rest_length", "thigh", "shank", "knee_stiffness", "rest_angle"),
+    POWER_LAW: ("rest_length", "stiffness", "exponent"),
+    TABULATED: ("rest_length", "aux_start", "knots"),
+}
+
+
+def slot(law: int, name: str) -> int:
+    """The packed leg's slot of parameter ``name`` of ``law``."""
+    return LAW + 1 + LAW_PARAMETERS[law].index(name)
+
+
+def pack_law(law: int, **params: float) -> np.ndarray:
+    """A packed leg row of ``law`` from its parameters by name (all of them, no others)."""
+    names = LAW_PARAMETERS[law]
+    if set(params) != set(names):
+        raise TypeError(f"law {law} takes the parameters {names}; got {tuple(params)}")
+    row = np.zeros(LEG_WIDTH)
+    row[LAW] = law
+    for name, value in params.items():
+        row[slot(law, name)] = value
+    return row
+
+
+REST_LENGTH = 1  # every law's first parameter
+assert all(slot(law, "rest_length") == REST_LENGTH for law in LAW_PARAMETERS)
+assert max(len(p) for p in LAW_PARAMETERS.values()) < DAMPING
+TEL_STIFFNESS = slot(TELESCOPIC, "stiffness")
+PAN_J, PAN_H, PAN_I = slot(PANTOGRAPH, "j"), slot(PANTOGRAPH, "h"), slot(PANTOGRAPH, "i")
+PAN_SPRING, PAN_PRELOAD, PAN_D0 = (slot(PANTOGRAPH, "spring_stiffness"), slot(PANTOGRAPH, "d_pre"),
+                                   slot(PANTOGRAPH, "d0"))
+TWO_THIGH, TWO_SHANK = slot(TWO_SEGMENT, "thigh"), slot(TWO_SEGMENT, "shank")
+TWO_KNEE, TWO_REST_ANGLE = slot(TWO_SEGMENT, "knee_stiffness"), slot(TWO_SEGMENT, "rest_angle")
+POW_STIFFNESS, POW_EXPONENT = slot(POWER_LAW, "stiffness"), slot(POWER_LAW, "exponent")
+TAB_AUX_START, TAB_KNOTS = slot(TABULATED, "aux_start"), slot(TABULATED, "knots")
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -75,7 +117,7 @@ def leg_force(p, o, aux, length, length_rate):
     :func:`_other_law`, which keeps the inlined stage code (and the compile
     time) small.
     """
-    return leg_force_of(p, o, 1, aux, length, length_rate, int(p[o]))
+    return leg_force_of(p, o, 1, aux, length, length_rate, int(p[o + LAW]))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -88,17 +130,16 @@ def leg_force_of(p, o, s, aux, length, length_rate, kind):
     that law's arithmetic, the same operations as in the scalar engine.
     """
     if kind == TELESCOPIC:
-        # rest_length, stiffness
-        force = p[o + 2 * s] * (p[o + s] - length)
+        force = p[o + TEL_STIFFNESS * s] * (p[o + REST_LENGTH * s] - length)
     elif kind == PANTOGRAPH:
-        # rest_length, j, h, i, c_spring, d_pre, d0
-        j = p[o + 2 * s]
-        h = p[o + 3 * s]
-        i = p[o + 4 * s]
+        j = p[o + PAN_J * s]
+        h = p[o + PAN_H * s]
+        i = p[o + PAN_I * s]
         ratio = i / j
         d2 = i * i + h * h - ratio * (j * j + h * h - length * length)
         d = math.sqrt(d2)
-        force = (length / d) * ratio * p[o + 5 * s] * (p[o + 7 * s] - d + p[o + 6 * s])
+        force = (length / d) * ratio * p[o + PAN_SPRING * s] * (p[o + PAN_D0 * s] - d
+                                                                + p[o + PAN_PRELOAD * s])
     else:
         force = _other_law(p, o, aux, length, kind)  # scalar rows only (s = 1)
     damping = p[o + DAMPING * s]
@@ -111,22 +152,19 @@ def leg_force_of(p, o, s, aux, length, length_rate, kind):
 def _other_law(p, o, aux, length, kind):
     """The force of the laws that do not inline into the stages (N, no damping)."""
     if kind == TWO_SEGMENT:
-        # rest_length, thigh, shank, knee stiffness, rest angle
-        a = p[o + 2]
-        b = p[o + 3]
+        a = p[o + TWO_THIGH]
+        b = p[o + TWO_SHANK]
         cos_phi = (a * a + b * b - length * length) / (2.0 * a * b)
         # past full extension or flexion (trial stages only): stay finite
         cos_phi = min(max(cos_phi, -1.0 + 1e-12), 1.0 - 1e-12)
-        moment = p[o + 4] * (p[o + 5] - math.acos(cos_phi))
+        moment = p[o + TWO_KNEE] * (p[o + TWO_REST_ANGLE] - math.acos(cos_phi))
         sin_phi = math.sqrt(1.0 - cos_phi * cos_phi)  # φ in (0, π)
         return moment * length / (a * b * sin_phi)  # M / (dL/dφ)
-    if kind == POWER_LAW:
-        # rest_length, stiffness, exponent; odd continuation beyond the rest length
-        dl = p[o + 1] - length
-        return p[o + 2] * math.copysign(abs(dl) ** p[o + 3], dl)
+    if kind == POWER_LAW:  # odd continuation beyond the rest length
+        dl = p[o + REST_LENGTH] - length
+        return p[o + POW_STIFFNESS] * math.copysign(abs(dl) ** p[o + POW_EXPONENT], dl)
     if kind == TABULATED:
-        # rest_length, aux start, knots
-        return _tabulated(aux, int(p[o + 2]), int(p[o + 3]), length)
+        return _tabulated(aux, int(p[o + TAB_AUX_START]), int(p[o + TAB_KNOTS]), length)
     return math.nan
 
 

@@ -68,7 +68,8 @@ class PowerLaw(AbstractLeg):
         return self.stiffness * np.abs(self.rest_length - length) ** (p + 1) / (p + 1)
 
     def _law(self):
-        return POWER_LAW, (self.rest_length, self.stiffness, self.exponent)
+        return POWER_LAW, {"rest_length": self.rest_length, "stiffness": self.stiffness,
+                           "exponent": self.exponent}
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,7 +157,8 @@ class Tabulated(AbstractLeg):
 
     def _law(self):
         # the aux start is filled in when the runner packs its tables
-        return TABULATED, (self.rest_length, 0.0, float(self.lengths.size))
+        return TABULATED, {"rest_length": self.rest_length, "aux_start": 0.0,
+                           "knots": float(self.lengths.size)}
 
     def table(self):
         return self._table

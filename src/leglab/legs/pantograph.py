@@ -153,8 +153,9 @@ class Pantograph(AbstractLeg):
         return 0.5 * self.spring_stiffness * ((self.max_spring_length - d + dp) ** 2 - dp**2)
 
     def _law(self):
-        return PANTOGRAPH, (self.rest_length, self.j, self.h, self.i,
-                            self.spring_stiffness, self.preload_length, self.max_spring_length)
+        return PANTOGRAPH, {"rest_length": self.rest_length, "j": self.j, "h": self.h, "i": self.i,
+                            "spring_stiffness": self.spring_stiffness, "d_pre": self.preload_length,
+                            "d0": self.max_spring_length}
 
     def _k10(self) -> float:
         # the spring alone, without preload

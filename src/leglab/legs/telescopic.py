@@ -59,4 +59,4 @@ class Telescopic(AbstractLeg):
         return 0.5 * self.stiffness * (self.rest_length - length) ** 2
 
     def _law(self):
-        return TELESCOPIC, (self.rest_length, self.stiffness)
+        return TELESCOPIC, {"rest_length": self.rest_length, "stiffness": self.stiffness}

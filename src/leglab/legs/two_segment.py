@@ -100,8 +100,9 @@ class TwoSegment(AbstractLeg):
         return 0.5 * self.knee_stiffness * (self.rest_angle - self._phi(length)) ** 2
 
     def _law(self):
-        return TWO_SEGMENT, (self.rest_length, self.thigh_length, self.shank_length,
-                             self.knee_stiffness, self.rest_angle)
+        return TWO_SEGMENT, {"rest_length": self.rest_length, "thigh": self.thigh_length,
+                             "shank": self.shank_length, "knee_stiffness": self.knee_stiffness,
+                             "rest_angle": self.rest_angle}
 
     @classmethod
     def from_rest_length(cls, rest_length: float, rest_angle: float, *, k10: float) -> TwoSegment:

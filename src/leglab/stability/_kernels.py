@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit, prange
 
 from .._jit import ALLOCATING, KERNEL, batch_kernel
+from ..legs._laws import REST_LENGTH
 from ..engine import stance as st
 from ..engine._layout import ANGLE, GRAVITY, L_TD, LEG, MASS, OUT_APEX, OUT_WIDTH
 from ..engine.step import OK, step_kernel
@@ -110,7 +111,7 @@ def _central(row, aux, y, h, energy, rtol, atol, out, buf_t, buf_y, ws):
 @njit(**KERNEL)
 def _slope(row, aux, y, energy, lo, hi, rtol, atol, out, buf_t, buf_y, ws):
     """P'(y) by Richardson-extrapolated central differences; (value, error estimate)."""
-    h = 1e-4 * row[LEG + 1]
+    h = 1e-4 * row[LEG + REST_LENGTH]
     room = min(y - lo, hi - y) * 0.5
     if room < h:
         h = room
