@@ -154,7 +154,12 @@ def _mixed_runners(law, n, rng):
         leg = leglab.Pantograph.from_k10(200 + 1800 * k, rest_length=0.16, nu2=0.5, d14=0.1, preload=0.02)
         return leglab.SpringMass(leg, 0.5, math.radians(55 + 30 * a))
 
-    make = {"telescopic": [telescopic], "pantograph": [pantograph], "mixed": [telescopic, pantograph]}[law]
+    def power_law(k, a):
+        leg = leglab.PowerLaw.from_k10(5e3 + 35e3 * k, rest_length=1.0, exponent=0.7 + 1.3 * a)
+        return leglab.SpringMass(leg, 80.0, math.radians(55 + 25 * k))
+
+    make = {"telescopic": [telescopic], "pantograph": [pantograph], "power_law": [power_law],
+            "mixed": [telescopic, pantograph, power_law]}[law]
     runners = [make[q % len(make)](*rng.random(2)) for q in range(n)]
     scale = np.array([r.leg.rest_length for r in runners])
     ys = np.maximum(scale * rng.uniform(0.9, 1.3, n), [r.touchdown_height for r in runners])
@@ -162,7 +167,7 @@ def _mixed_runners(law, n, rng):
     return runners, ys, vs
 
 
-@pytest.mark.parametrize("law", ["telescopic", "pantograph", "mixed"])
+@pytest.mark.parametrize("law", ["telescopic", "pantograph", "power_law", "mixed"])
 def test_batch_equals_chained_single_steps(law):
     """Batches of one law run their points in SIMD lanes (``leglab.engine.batch``),
     mixed batches two at a time (``rk_step2``); a point takes its lane as soon as the

@@ -25,10 +25,10 @@ from numba import njit, prange
 
 from .._jit import KERNEL
 from .._jit import batch_kernel as batch_kernel_of
-from ..legs._laws import PANTOGRAPH, TELESCOPIC
+from ..legs._laws import PANTOGRAPH, POWER_LAW, TELESCOPIC
 from . import dop853 as rk
 from . import stance as st
-from ._dop853_unrolled import rk_lanes_pantograph, rk_lanes_telescopic
+from ._dop853_unrolled import rk_lanes_pantograph, rk_lanes_power_law, rk_lanes_telescopic
 from ._layout import (LANES, LEG, LIN_H, LIN_K0, LIN_ROW, LIN_Y, LOUT_ERR, LOUT_G, LOUT_GROW,
                       LOUT_K, LOUT_ROWS, LOUT_SHRINK, LOUT_Y_NEW, OUT_WIDTH)
 from .step import (
@@ -44,7 +44,7 @@ from .step import (
 )
 
 #: the law codes with a lane kernel
-LANE_LAWS = (TELESCOPIC, PANTOGRAPH)
+LANE_LAWS = (TELESCOPIC, PANTOGRAPH, POWER_LAW)
 
 # a lane's integrator scalars, in ``ls[lane]``
 LS_T = 0  # time since touchdown at the start of the current step
@@ -213,8 +213,10 @@ def run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
             return
         if kind == TELESCOPIC:
             rk_lanes_telescopic(lin, lout, aux, rtol, atol)
-        else:
+        elif kind == PANTOGRAPH:
             rk_lanes_pantograph(lin, lout, aux, rtol, atol)
+        else:
+            rk_lanes_power_law(lin, lout, aux, rtol, atol)
         for lane in range(LANES):
             if ls[lane, LS_LIVE] == 0.0:
                 continue

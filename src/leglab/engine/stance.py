@@ -303,7 +303,19 @@ def stance_check(row, aux, rtol, atol, ws):
         return REJECTED
     sc[S_FACTOR] = held(rk.step_factor(err), sc[S_REJECTED] != 0.0)
     event_values(row, y_new, K[rk.N_STAGES, 2], K[rk.N_STAGES, 3], g_new)
+    if not any_crossed(sc[S_ARMED] != 0.0, g_old, g_new):  # most steps: no call
+        sc[S_DENSE] = 0.0
+        return ACCEPTED
     return stance_events(row, aux, ws)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def any_crossed(armed, g_old, g_new):
+    """Whether the step crossed any event (see :func:`crossed`)."""
+    lift, ground, reverse, limit, unload = crossed(
+        armed, g_old[LIFTOFF], g_new[LIFTOFF], g_old[GROUND], g_new[GROUND], g_old[REVERSAL],
+        g_new[REVERSAL], g_old[LEG_LIMIT], g_new[LEG_LIMIT], g_old[UNLOADED], g_new[UNLOADED])
+    return lift or ground or reverse or limit or unload
 
 
 @njit(**KERNEL)

@@ -112,10 +112,10 @@ def leg_force(p, o, aux, length, length_rate):
     length, length_rate : float
         Leg length (m) and its rate (m/s).
 
-    The telescopic and pantograph laws are written in here, so that they
-    inline into every integrator stage; the others sit behind one call to
-    :func:`_other_law`, which keeps the inlined stage code (and the compile
-    time) small.
+    The laws that the batch engine runs in SIMD lanes (telescopic, pantograph,
+    power law) are written in :func:`leg_force_of`, so that they inline into every
+    integrator stage; the others sit behind one call to :func:`_other_law`, which
+    keeps the inlined stage code (and the compile time) small.
     """
     return leg_force_of(p, o, 1, aux, length, length_rate, int(p[o + LAW]))
 
@@ -140,6 +140,9 @@ def leg_force_of(p, o, s, aux, length, length_rate, kind):
         d = math.sqrt(d2)
         force = (length / d) * ratio * p[o + PAN_SPRING * s] * (p[o + PAN_D0 * s] - d
                                                                 + p[o + PAN_PRELOAD * s])
+    elif kind == POWER_LAW:  # odd continuation beyond the rest length
+        dl = p[o + REST_LENGTH * s] - length
+        force = p[o + POW_STIFFNESS * s] * math.copysign(abs(dl) ** p[o + POW_EXPONENT * s], dl)
     else:
         force = _other_law(p, o, aux, length, kind)  # scalar rows only (s = 1)
     damping = p[o + DAMPING * s]
@@ -160,9 +163,6 @@ def _other_law(p, o, aux, length, kind):
         moment = p[o + TWO_KNEE] * (p[o + TWO_REST_ANGLE] - math.acos(cos_phi))
         sin_phi = math.sqrt(1.0 - cos_phi * cos_phi)  # φ in (0, π)
         return moment * length / (a * b * sin_phi)  # M / (dL/dφ)
-    if kind == POWER_LAW:  # odd continuation beyond the rest length
-        dl = p[o + REST_LENGTH] - length
-        return p[o + POW_STIFFNESS] * math.copysign(abs(dl) ** p[o + POW_EXPONENT], dl)
     if kind == TABULATED:
         return _tabulated(aux, int(p[o + TAB_AUX_START]), int(p[o + TAB_KNOTS]), length)
     return math.nan
