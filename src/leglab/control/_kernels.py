@@ -14,7 +14,8 @@ import numpy as np
 from numba import njit
 
 from .._jit import ALLOCATING, KERNEL
-from ..engine.dop853 import N_DENSE, N_EXT, N_STAGES, reject_factor, step_factor
+from ..engine.dop853 import (N_DENSE, N_EXT, N_STAGES, initial_final, initial_trial, reject_factor,
+                             step_factor)
 from ..engine.dop853 import dense_component as _component
 from . import _dop853_hopper as rk
 from . import _layout as H
@@ -154,7 +155,11 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     d = hopper_rhs(p, aux, t, y[0], y[1], y[2], y[3], y[4])
     for k in range(N):
         K[0, k] = d[k]
-    h = 1e-5
+    # Hairer's starting step, as the passive stance takes it (its two halves are shared)
+    h0, d1 = initial_trial(y, d, rtol, atol)
+    f1 = hopper_rhs(p, aux, h0, y[0] + h0 * d[0], y[1] + h0 * d[1], y[2] + h0 * d[2],
+                    y[3] + h0 * d[3], y[4] + h0 * d[4])
+    h = initial_final(y, d, f1, h0, d1, rtol, atol)
     h_min = 1e-14 * t_max
     events(p, aux, t, y[0], y[1], y[2], y[3], g_old)
     # flight: touchdown counts once the foot has left the ground; stance: lift-off once compressed

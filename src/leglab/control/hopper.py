@@ -167,6 +167,9 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         rtol: float = 1e-10, atol: float = 1e-12) -> HopperRun:
     """Run the hopper from an apex for ``steps`` steps (or until the COM passes ``until_x``).
 
+    Each step is an apex (the controller sets the lift-off length), a flight and a
+    stance; the phases are integrated by the compiled engine, the step loop here.
+
     Parameters
     ----------
     apex_height, speed : float
@@ -183,160 +186,213 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
     -------
     HopperRun
     """
-    import xarray as xr
-
-    from ..stepping import step as passive_step
-
-    if not isinstance(hopper, ControlledHopper):
-        raise ValueError(f"hopper must be a leglab.ControlledHopper; got {hopper!r}")
-    L0, g, m = hopper.leg.rest_length, hopper.gravity, hopper.mass
-    check_positive("speed", speed, "m/s")
-    ground0 = float(hopper.terrain.height(x0))
-    if not apex_height - ground0 >= hopper.touchdown_length * math.sin(hopper.angle_of_attack):
-        raise ValueError(f"apex_height must be >= the touchdown height above the ground "
-                         f"({ground0 + hopper.touchdown_length * math.sin(hopper.angle_of_attack):.6g} m); "
-                         f"got {apex_height:.6g} m")
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
-    check_interval("sensing_error", sensing_error, 0.0, 1.0, closed="left")
-    dt = math.sqrt(L0 / g) / 200 if dt is None else check_positive("dt", dt, "s")
+    sim = _Simulation(hopper, apex_height, speed, steps, x0, dt, sensing_error, rtol, atol)
     rng = np.random.default_rng(seed)
-
-    p = hopper._row()
-    table = hopper.leg.table()
-    aux = np.concatenate([table if table is not None else np.zeros(0), hopper.terrain.table()])
-    p[H.N_TERRAIN] = hopper.terrain.x.size
-    p[H.TERRAIN_AT] = 0 if table is None else table.size
-    if table is not None:
-        p[H.LEG + TAB_AUX_START] = 0.0
-    ws = k.workspace()
-    t_limit = 50 * math.sqrt(L0 / g)
-    cap = int(t_limit / dt) + 3
-    buf_t, buf_y = np.empty(cap), np.empty((cap, H.STATE_SIZE))
-
-    # first predictions from the passive runner
-    passive = hopper.passive()
-    first = passive_step(passive, apex_height, speed) if apex_height - ground0 >= passive.touchdown_height else None
-    t_stance = first.stance_time if first is not None and np.isfinite(first.stance_time) else math.pi * math.sqrt(m / max(hopper.leg.k10, 1e-9))
-    t_flight = first.flight_time if first is not None and np.isfinite(first.flight_time) else 2 * math.sqrt(2 * L0 / g)
-
-    controller = hopper.controller
-    controller.reset(float(hopper.energy(apex_height, speed)))
-    rows = []
-    samples = []
-    status = StepStatus.OK
-    # flight state: starts at the apex with the leg at rest at α0
-    time0 = 0.0
-    x, z, vx, vz = x0, apex_height, speed, 0.0
-    theta, theta_rate = hopper.angle_of_attack, 0.0
-    from_apex = True
+    state = _FlightStart(x0, apex_height, speed, 0.0, hopper.angle_of_attack, 0.0, from_apex=True)
     for index in range(steps):
-        if until_x is not None and x >= until_x:
+        if until_x is not None and state.x >= until_x:
             break
-        # apex of this flight (closed form) and the controller's lift-off length
-        t_apex = max(vz, 0.0) / g
-        apex_x, apex_y = x + vx * t_apex, z + vz * t_apex - 0.5 * g * t_apex**2
-        if vz < 0:
-            status = StepStatus.LIFTOFF_DOWNWARD
+        if state.vz < 0:
+            sim.status = StepStatus.LIFTOFF_DOWNWARD
             break
         if energy_kick is not None and energy_kick[0] == index:
-            vx2 = vx * vx + 2 * energy_kick[1] / m
-            if vx2 <= 0:
-                raise ValueError(f"energy_kick removes more than the kinetic energy at step {index}")
-            vx = math.sqrt(vx2)
+            state = state.kicked(energy_kick[1], hopper.mass, index)
+        apex = sim.apex(index, state, rng)
+        touchdown = sim.flight(index, state, apex)
+        if touchdown is None:
+            break
+        state = sim.stance(index, apex, touchdown)
+        if state is None:
+            break
+    return sim.result()
+
+
+@dataclass(frozen=True)
+class _FlightStart:
+    """The state a flight starts from: the COM, the leg angle and its rate."""
+
+    x: float
+    z: float
+    vx: float
+    vz: float
+    theta: float
+    theta_rate: float
+    from_apex: bool = False
+
+    def kicked(self, delta_energy, mass, index):
+        vx2 = self.vx * self.vx + 2 * delta_energy / mass
+        if vx2 <= 0:
+            raise ValueError(f"energy_kick removes more than the kinetic energy at step {index}")
+        return dataclasses.replace(self, vx=math.sqrt(vx2))
+
+
+class _Simulation:
+    """One run's set-up, the phases of a step, and the records they leave."""
+
+    def __init__(self, hopper, apex_height, speed, steps, x0, dt, sensing_error, rtol, atol):
+        from ..stepping import step as passive_step
+
+        if not isinstance(hopper, ControlledHopper):
+            raise ValueError(f"hopper must be a leglab.ControlledHopper; got {hopper!r}")
+        L0, g, m = hopper.leg.rest_length, hopper.gravity, hopper.mass
+        check_positive("speed", speed, "m/s")
+        self.ground0 = ground0 = float(hopper.terrain.height(x0))
+        if not apex_height - ground0 >= hopper.touchdown_length * math.sin(hopper.angle_of_attack):
+            raise ValueError(f"apex_height must be >= the touchdown height above the ground "
+                             f"({ground0 + hopper.touchdown_length * math.sin(hopper.angle_of_attack):.6g}"
+                             f" m); got {apex_height:.6g} m")
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+            raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
+        self.sensing_error = check_interval("sensing_error", sensing_error, 0.0, 1.0, closed="left")
+        dt = math.sqrt(L0 / g) / 200 if dt is None else check_positive("dt", dt, "s")
+        self.hopper, self.rtol, self.atol, self.dt = hopper, rtol, atol, dt
+        self.passive_step = passive_step
+
+        p = self.p = hopper._row()
+        table = hopper.leg.table()
+        self.aux = np.concatenate([table if table is not None else np.zeros(0), hopper.terrain.table()])
+        p[H.N_TERRAIN] = hopper.terrain.x.size
+        p[H.TERRAIN_AT] = 0 if table is None else table.size
+        if table is not None:
+            p[H.LEG + TAB_AUX_START] = 0.0
+        self.ws = k.workspace()
+        self.t_limit = 50 * math.sqrt(L0 / g)
+        cap = int(self.t_limit / dt) + 3
+        self.buf_t, self.buf_y = np.empty(cap), np.empty((cap, H.STATE_SIZE))
+
+        # first predictions from the passive runner
+        self.passive = passive = hopper.passive()
+        first = passive_step(passive, apex_height, speed) \
+            if apex_height - ground0 >= passive.touchdown_height else None
+        self.t_stance = first.stance_time if first is not None and np.isfinite(first.stance_time) \
+            else math.pi * math.sqrt(m / max(hopper.leg.k10, 1e-9))
+        self.t_flight = first.flight_time if first is not None and np.isfinite(first.flight_time) \
+            else 2 * math.sqrt(2 * L0 / g)
+        hopper.controller.reset(float(hopper.energy(apex_height, speed)))
+        self.rows, self.samples = [], []
+        self.status = StepStatus.OK
+        self.time0 = 0.0
+
+    def apex(self, index, state, rng):
+        """The apex of this flight (closed form), the energy there and the controller's
+        lift-off length; the predicted phase durations with the model predictor."""
+        hopper, g = self.hopper, self.hopper.gravity
+        t_apex = max(state.vz, 0.0) / g
+        apex_x = state.x + state.vx * t_apex
+        apex_y = state.z + state.vz * t_apex - 0.5 * g * t_apex**2
+        vx = state.vx
         energy = float(hopper.energy(apex_y, vx))
-        seen = vx * (1 + sensing_error * rng.uniform(-1, 1)) if sensing_error else vx
-        l_lo = float(controller.liftoff_length(float(hopper.energy(apex_y, seen)), hopper))
-        check_interval("liftoff_length", l_lo, hopper.leg.min_length, L0, closed="right", unit="m",
-                       hint="the controller's output must lie in the leg's range")
-        if hopper.predictor == "model":
-            pred = passive_step(passive.replace(liftoff_length=l_lo), apex_y - ground0, vx) \
-                if apex_y - ground0 >= passive.touchdown_height else None
-            if pred is not None and pred.status is StepStatus.OK:
-                t_stance, t_flight = pred.stance_time, pred.flight_time
-        # flight: from lift-off (or the start apex) to touchdown
+        seen = vx * (1 + self.sensing_error * rng.uniform(-1, 1)) if self.sensing_error else vx
+        l_lo = float(hopper.controller.liftoff_length(float(hopper.energy(apex_y, seen)), hopper))
+        check_interval("liftoff_length", l_lo, hopper.leg.min_length, hopper.leg.rest_length,
+                       closed="right", unit="m", hint="the controller's output must lie in the leg's range")
+        if hopper.predictor == "model" and apex_y - self.ground0 >= self.passive.touchdown_height:
+            pred = self.passive_step(self.passive.replace(liftoff_length=l_lo), apex_y - self.ground0, vx)
+            if pred.status is StepStatus.OK:
+                self.t_stance, self.t_flight = pred.stance_time, pred.flight_time
+        return {"x": apex_x, "y": apex_y, "vx": vx, "energy": energy, "l_lo": l_lo,
+                "from_apex": state.from_apex}
+
+    def flight(self, index, state, apex):
+        """Flight from lift-off (or the start apex) to touchdown: the touchdown (COM, foot,
+        leg angle, flight time), or None after a fall."""
+        hopper, p, g = self.hopper, self.p, self.hopper.gravity
+        x, z, vx, vz = state.x, state.z, state.vx, state.vz
         p[H.PHASE] = H.FLIGHT
         p[H.X0], p[H.Z0], p[H.VX0], p[H.VZ0] = x, z, vx, vz
-        p[H.L_LO] = l_lo
-        p[H.T_SWING] = 1e-12 if from_apex else hopper.swing_fraction * t_flight
-        p[H.T_STANCE] = t_stance
-        y0 = np.array([theta, theta_rate, 0.0, 0.0, 0.0])
+        p[H.L_LO] = apex["l_lo"]
+        p[H.T_SWING] = 1e-12 if state.from_apex else hopper.swing_fraction * self.t_flight
+        p[H.T_STANCE] = self.t_stance
+        y0 = np.array([state.theta, state.theta_rate, 0.0, 0.0, 0.0])
         with compile_notice(k.integrate_phase, "the controlled hopper"):
-            outcome, t_fl, n = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
-        yf = ws.y_end.copy()
-        tt = buf_t[:n].copy()
-        xs, zs = x + vx * tt, z + vz * tt - 0.5 * g * tt**2
-        th = np.array([k.flight_leg_angle(p, t, s) for t, s in zip(tt, buf_y[:n, 0])])
+            outcome, t_fl, n = k.integrate_phase(p, self.aux, y0, self.t_limit, self.rtol, self.atol,
+                                                 self.dt, self.buf_t, self.buf_y, self.ws)
+        yf = self.ws.y_end.copy()
+        tt = self.buf_t[:n].copy()
+        th = np.array([k.flight_leg_angle(p, t, s) for t, s in zip(tt, self.buf_y[:n, 0])])
         lens = np.array([D.flight_length(p, t) for t in tt]) if n else np.zeros(0)
         cmd = np.array([D.motor_angle(p, t) for t in tt]) if n else np.zeros(0)
-        samples.append(dict(time=time0 + tt, x=xs, y=zs, vx=np.full(n, vx), vy=vz - g * tt, leg_length=lens,
-                            leg_angle=th, motor_angle=cmd, leg_force=np.zeros(n), spring_force=np.zeros(n),
-                            damper_force=np.zeros(n), phase=np.zeros(n, int), step=np.full(n, index)))
+        zero = np.zeros(n)
+        self.samples.append(dict(time=self.time0 + tt, x=x + vx * tt, y=z + vz * tt - 0.5 * g * tt**2,
+                                 vx=np.full(n, vx), vy=vz - g * tt, leg_length=lens, leg_angle=th,
+                                 motor_angle=cmd, leg_force=zero, spring_force=zero, damper_force=zero,
+                                 phase=np.zeros(n, int), step=np.full(n, index)))
         if outcome != k.TOUCHDOWN:
-            status = StepStatus.FELL_OVERRAN if outcome == k.GROUND else StepStatus.NO_LIFTOFF
-            rows.append(_row(index, apex_x, apex_y, vx, energy, l_lo, math.nan, t_fl, math.nan, status))
-            break
+            self.status = StepStatus.FELL_OVERRAN if outcome == k.GROUND else StepStatus.NO_LIFTOFF
+            self._record(index, apex, math.nan, t_fl, math.nan)
+            return None
         theta_td = float(k.flight_leg_angle(p, t_fl, yf[0]))
         length_td = float(D.flight_length(p, t_fl))
         xc, zc = x + vx * t_fl, z + vz * t_fl - 0.5 * g * t_fl**2
         foot_x = xc + length_td * math.cos(theta_td)
-        foot_z = float(hopper.terrain.height(foot_x))
-        time0 += t_fl
-        flight_time = t_fl
-        # stance: COM relative to the foot
+        self.time0 += t_fl
+        return {"com": (xc, zc, vx, vz - g * t_fl), "foot": (foot_x, float(hopper.terrain.height(foot_x))),
+                "theta": theta_td, "time": t_fl}
+
+    def stance(self, index, apex, touchdown):
+        """Stance from touchdown to lift-off: the next flight's start, or None after a fall."""
+        hopper, p = self.hopper, self.p
+        (xc, zc, vx, vz), (foot_x, foot_z) = touchdown["com"], touchdown["foot"]
         p[H.PHASE] = H.STANCE
         p[H.X_FOOT], p[H.Z_FOOT] = foot_x, foot_z
-        p[H.THETA_TD] = theta_td
-        s0 = np.array([xc - foot_x, zc - foot_z, vx, vz - g * t_fl, 0.0])
-        outcome, t_st, n = k.integrate_phase(p, aux, s0, t_limit, rtol, atol, dt, buf_t, buf_y, ws)
-        ys = ws.y_end.copy()
-        st = buf_y[:n].copy()
-        tt = buf_t[:n].copy()
+        p[H.THETA_TD] = touchdown["theta"]
+        s0 = np.array([xc - foot_x, zc - foot_z, vx, vz, 0.0])
+        outcome, t_st, n = k.integrate_phase(p, self.aux, s0, self.t_limit, self.rtol, self.atol,
+                                             self.dt, self.buf_t, self.buf_y, self.ws)
+        ys = self.ws.y_end.copy()
+        st, tt = self.buf_y[:n].copy(), self.buf_t[:n].copy()
         L = np.hypot(st[:, 0], st[:, 1])
         rate = (st[:, 0] * st[:, 2] + st[:, 1] * st[:, 3]) / L
         th = np.arctan2(st[:, 1], -st[:, 0])
         th_rate = (st[:, 1] * st[:, 2] - st[:, 0] * st[:, 3]) / L**2
         cmd = np.array([D.motor_angle(p, t) for t in tt]) if n else np.zeros(0)
         on = float(hopper.hip_in_stance)
-        samples.append(dict(time=time0 + tt, x=foot_x + st[:, 0], y=foot_z + st[:, 1], vx=st[:, 2], vy=st[:, 3],
-                            leg_length=L, leg_angle=th, motor_angle=cmd,
-                            leg_force=axial_force(p[H.LEG:H.LEG + LEG_WIDTH], aux, L, rate),
-                            spring_force=on * hopper.rotational_stiffness * (cmd - th) / L,
-                            damper_force=-on * hopper.rotational_damping * th_rate / L,
-                            phase=np.ones(n, int), step=np.full(n, index)))
-        time0 += t_st
+        self.samples.append(dict(time=self.time0 + tt, x=foot_x + st[:, 0], y=foot_z + st[:, 1],
+                                 vx=st[:, 2], vy=st[:, 3], leg_length=L, leg_angle=th, motor_angle=cmd,
+                                 leg_force=axial_force(p[H.LEG:H.LEG + LEG_WIDTH], self.aux, L, rate),
+                                 spring_force=on * hopper.rotational_stiffness * (cmd - th) / L,
+                                 damper_force=-on * hopper.rotational_damping * th_rate / L,
+                                 phase=np.ones(n, int), step=np.full(n, index)))
+        self.time0 += t_st
         if outcome != k.LIFTOFF:
             code = _OUTCOME_STATUS[outcome]
             if code is None:
                 code = StepStatus.FELL_SLOWED if ys[0] < 0 else StepStatus.FELL_OVERRAN
-            status = code
-            rows.append(_row(index, apex_x, apex_y, vx, energy, l_lo, t_st, flight_time, math.nan, status))
-            break
-        work = float(ys[4])
-        rows.append(_row(index, apex_x, apex_y, vx, energy, l_lo, t_st, flight_time, work, StepStatus.OK))
-        # lift-off: the next flight, the leg leaving at its kinematic angle and rate
-        x, z, vx, vz = foot_x + ys[0], foot_z + ys[1], ys[2], ys[3]
-        L = math.hypot(ys[0], ys[1])
-        theta = math.atan2(ys[1], -ys[0])
-        theta_rate = (ys[1] * ys[2] - ys[0] * ys[3]) / L**2
+            self.status = code
+            self._record(index, apex, t_st, touchdown["time"], math.nan)
+            return None
+        self._record(index, apex, t_st, touchdown["time"], float(ys[4]), StepStatus.OK)
         if hopper.predictor == "last":
-            t_stance = t_st
-            if not from_apex:
-                t_flight = flight_time
-        from_apex = False
-    steps_ds = xr.Dataset(
-        {name: ("step", np.array([r[name] for r in rows]), {"units": u})
-         for name, u in (("apex_x", "m"), ("apex_height", "m"), ("speed", "m/s"), ("energy", "J"),
-                         ("liftoff_length", "m"), ("stance_time", "s"), ("flight_time", "s"),
-                         ("hip_work", "J"), ("status", ""))},
-        coords={"step": np.arange(len(rows))},
-        attrs={"final_status": status.name, "model": repr(hopper)})
-    fields = {key: np.concatenate([s[key] for s in samples]) for key in samples[0]} if samples else {}
-    units = {"x": "m", "y": "m", "vx": "m/s", "vy": "m/s", "leg_length": "m", "leg_angle": "rad",
-             "motor_angle": "rad", "leg_force": "N", "spring_force": "N", "damper_force": "N"}
-    traj = xr.Dataset({key: ("time", v, {"units": units.get(key, "")}) for key, v in fields.items() if key != "time"},
-                      coords={"time": ("time", fields.get("time", np.zeros(0)), {"units": "s"})})
-    return HopperRun(steps_ds, traj, status)
+            self.t_stance = t_st
+            if not apex["from_apex"]:
+                self.t_flight = touchdown["time"]
+        # lift-off: the next flight, the leg leaving at its kinematic angle and rate
+        L = math.hypot(ys[0], ys[1])
+        return _FlightStart(foot_x + ys[0], foot_z + ys[1], ys[2], ys[3], math.atan2(ys[1], -ys[0]),
+                            (ys[1] * ys[2] - ys[0] * ys[3]) / L**2)
+
+    def _record(self, index, apex, t_st, t_fl, work, status=None):
+        self.rows.append(_row(index, apex["x"], apex["y"], apex["vx"], apex["energy"], apex["l_lo"],
+                              t_st, t_fl, work, self.status if status is None else status))
+
+    def result(self) -> HopperRun:
+        import xarray as xr
+
+        rows, samples = self.rows, self.samples
+        steps_ds = xr.Dataset(
+            {name: ("step", np.array([r[name] for r in rows]), {"units": u})
+             for name, u in (("apex_x", "m"), ("apex_height", "m"), ("speed", "m/s"), ("energy", "J"),
+                             ("liftoff_length", "m"), ("stance_time", "s"), ("flight_time", "s"),
+                             ("hip_work", "J"), ("status", ""))},
+            coords={"step": np.arange(len(rows))},
+            attrs={"final_status": self.status.name, "model": repr(self.hopper)})
+        fields = {key: np.concatenate([s[key] for s in samples]) for key in samples[0]} if samples else {}
+        units = {"x": "m", "y": "m", "vx": "m/s", "vy": "m/s", "leg_length": "m", "leg_angle": "rad",
+                 "motor_angle": "rad", "leg_force": "N", "spring_force": "N", "damper_force": "N"}
+        traj = xr.Dataset({key: ("time", v, {"units": units.get(key, "")})
+                           for key, v in fields.items() if key != "time"},
+                          coords={"time": ("time", fields.get("time", np.zeros(0)), {"units": "s"})})
+        return HopperRun(steps_ds, traj, self.status)
 
 
 def _row(index, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, work, status):

@@ -32,10 +32,11 @@ STATE_SIZE = 4
 
 
 
-@njit(**KERNEL)
-def initial_step(row, aux, y0, f0, rtol, atol):
-    """Hairer's starting step size (SciPy's ``select_initial_step``, order 7)."""
-    n = STATE_SIZE
+@njit(cache=True, error_model="numpy", inline="always")
+def initial_trial(y0, f0, rtol, atol):
+    """First half of Hairer's starting step size (SciPy's ``select_initial_step``):
+    the trial step ``h0`` and the scaled slope norm ``d1``, for a state of any size."""
+    n = len(y0)
     d0 = 0.0
     d1 = 0.0
     for k in range(n):
@@ -44,13 +45,13 @@ def initial_step(row, aux, y0, f0, rtol, atol):
         d1 += (f0[k] / sc) ** 2
     d0 = math.sqrt(d0 / n)
     d1 = math.sqrt(d1 / n)
-    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-    x = y0[0] + h0 * f0[0]
-    z = y0[1] + h0 * f0[1]
-    vx = y0[2] + h0 * f0[2]
-    vz = y0[3] + h0 * f0[3]
-    ax, az = stance_accel(row, 0, aux, x, z, vx, vz)
-    f1 = (vx, vz, ax, az)
+    return (1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1), d1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def initial_final(y0, f0, f1, h0, d1, rtol, atol):
+    """Second half: the starting step from the slope ``f1`` at ``y0 + h0 f0`` (order 7)."""
+    n = len(y0)
     d2 = 0.0
     for k in range(n):
         sc = atol + abs(y0[k]) * rtol
@@ -61,6 +62,19 @@ def initial_step(row, aux, y0, f0, rtol, atol):
     else:
         h1 = math.sqrt(math.sqrt(math.sqrt(0.01 / max(d1, d2))))  # (0.01 / max) ** (1 / 8)
     return min(100 * h0, h1)
+
+
+@njit(**KERNEL)
+def initial_step(row, aux, y0, f0, rtol, atol):
+    """Hairer's starting step size for the passive stance (``f0`` = f at ``y0``); the
+    controlled hopper's phases use the same two halves with their own right-hand side."""
+    h0, d1 = initial_trial(y0, f0, rtol, atol)
+    x = y0[0] + h0 * f0[0]
+    z = y0[1] + h0 * f0[1]
+    vx = y0[2] + h0 * f0[2]
+    vz = y0[3] + h0 * f0[3]
+    ax, az = stance_accel(row, 0, aux, x, z, vx, vz)
+    return initial_final(y0, f0, (vx, vz, ax, az), h0, d1, rtol, atol)
 
 
 @njit(**KERNEL)
