@@ -87,6 +87,7 @@ def batch_kernel(what: str):
 #: a kernel's first call that takes longer than this (s) says why on stderr
 NOTICE_AFTER = 1.0
 _NOTICED: set[str] = set()
+_WARM: set[int] = set()  # kernels (by id) known to have run in this process
 
 
 class compile_notice:
@@ -96,7 +97,11 @@ class compile_notice:
 
     def __init__(self, dispatcher, what: str):
         self._timer = None
-        if dispatcher.signatures or what in _NOTICED:
+        self._key = id(dispatcher)
+        if self._key in _WARM or what in _NOTICED:
+            return
+        if dispatcher.signatures:  # (asking numba costs microseconds: once per kernel)
+            _WARM.add(self._key)
             return
         self._timer = threading.Timer(NOTICE_AFTER, self._say, args=(what,))
         self._timer.daemon = True
@@ -116,4 +121,6 @@ class compile_notice:
     def __exit__(self, *exc):
         if self._timer is not None:
             self._timer.cancel()
+            if exc[0] is None:
+                _WARM.add(self._key)
         return False

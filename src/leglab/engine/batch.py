@@ -148,10 +148,10 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
     h = lin[LIN_H * LANES + lane]
     err = lout[LOUT_ERR * LANES + lane]
     if not (err < 1.0):
-        h *= lout[LOUT_SHRINK * LANES + lane]
+        h, failed = st.after_rejection(h, lout[LOUT_SHRINK * LANES + lane], ls[lane, LS_T_MAX])
         lin[LIN_H * LANES + lane] = h
         ls[lane, LS_REJECTED] = 1.0
-        if not st.underflow(h, ls[lane, LS_T_MAX]):
+        if not failed:
             return -2
         code = st.STEP_FAILED
         _lane_give(ws, lane, lin, lout, ls)
@@ -166,19 +166,18 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
             ls[lane, LS_G + st.UNLOADED], lout[g + st.UNLOADED * LANES])
         if not (lift or ground or reverse or limit or unload):  # accepted, no event: advance
             factor = st.held(lout[LOUT_GROW * LANES + lane], ls[lane, LS_REJECTED] != 0.0)
-            t = ls[lane, LS_T] + h
+            t, h_next, more = st.after_acceptance(ls[lane, LS_T], h, factor, ls[lane, LS_T_MAX])
             ls[lane, LS_T] = t
             for k in range(N):
                 lin[(LIN_Y + k) * LANES + lane] = lout[(LOUT_Y_NEW + k) * LANES + lane]
                 lin[(LIN_K0 + k) * LANES + lane] = lout[(LOUT_K + N * (rk.N_STAGES - 1) + k) * LANES + lane]
             for k in range(st.N_EVENTS):
                 ls[lane, LS_G + k] = lout[g + k * LANES]
-            if ls[lane, LS_G + st.LIFTOFF] < 0.0:
-                ls[lane, LS_ARMED] = 1.0
+            ls[lane, LS_ARMED] = 1.0 if st.armed_after(ls[lane, LS_ARMED] != 0.0,
+                                                       ls[lane, LS_G + st.LIFTOFF]) else 0.0
             ls[lane, LS_REJECTED] = 0.0
-            t_max = ls[lane, LS_T_MAX]
-            if t < t_max:
-                lin[LIN_H * LANES + lane] = min(h * factor, t_max - t)
+            if more:
+                lin[LIN_H * LANES + lane] = h_next
                 return -2
             code = st.TIMEOUT
             _lane_give(ws, lane, lin, lout, ls)

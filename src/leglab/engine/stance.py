@@ -204,6 +204,31 @@ def underflow(h, t_max):
     return h < 1e-14 * t_max
 
 
+# The step-size decisions, in one place for the scalar stance (stance_check,
+# stance_advance) and the batch engine's SIMD lanes (batch._lane_judge).
+
+@njit(cache=True, error_model="numpy", inline="always")
+def after_rejection(h, shrink_factor, t_max):
+    """A rejected step: the smaller step size to retry with, and whether it underflowed."""
+    h = h * shrink_factor
+    return h, underflow(h, t_max)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def after_acceptance(t, h, factor, t_max):
+    """An accepted step without event from time ``t``: the time at its end, the next
+    step's size (grown by ``factor``, not past the time limit) and whether the stance
+    goes on (False: the time limit is reached)."""
+    t = t + h
+    return t, min(h * factor, t_max - t), t < t_max
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def armed_after(armed, lift):
+    """Lift-off counts once the leg has been shorter than its lift-off length."""
+    return armed or lift < 0.0
+
+
 @njit(**KERNEL)
 def check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed):
     """The first event in the accepted step, located on the interpolant.
@@ -293,10 +318,10 @@ def stance_check(row, aux, rtol, atol, ws):
     h = sc[S_H]
     err = rk.error_norm(K, h, y, y_new, rtol, atol)
     if not (err < 1.0):
-        h *= rk.reject_factor(err)
+        h, failed = after_rejection(h, rk.reject_factor(err), sc[S_T_MAX])
         sc[S_H] = h
         sc[S_REJECTED] = 1.0
-        if underflow(h, sc[S_T_MAX]):
+        if failed:
             for k in range(STATE_SIZE):
                 y_end[k] = y[k]
             return STEP_FAILED
@@ -340,22 +365,20 @@ def stance_advance(ws):
     time limit is reached."""
     K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
     g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
-    t = sc[S_T] + sc[S_H]
+    t, h_next, more = after_acceptance(sc[S_T], sc[S_H], sc[S_FACTOR], sc[S_T_MAX])
     sc[S_T] = t
     for k in range(STATE_SIZE):
         y[k] = y_new[k]
         K[0, k] = K[rk.N_STAGES, k]
     for k in range(N_EVENTS):
         g_old[k] = g_new[k]
-    if g_old[LIFTOFF] < 0.0:
-        sc[S_ARMED] = 1.0
+    sc[S_ARMED] = 1.0 if armed_after(sc[S_ARMED] != 0.0, g_old[LIFTOFF]) else 0.0
     sc[S_REJECTED] = 0.0
-    t_max = sc[S_T_MAX]
-    if not (t < t_max):
+    if not more:
         for k in range(STATE_SIZE):
             y_end[k] = y[k]
         return False
-    sc[S_H] = min(sc[S_H] * sc[S_FACTOR], t_max - t)
+    sc[S_H] = h_next
     return True
 
 
