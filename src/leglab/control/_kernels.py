@@ -17,6 +17,8 @@ from .._jit import ALLOCATING, KERNEL
 from ..engine.dop853 import (N_DENSE, N_EXT, N_STAGES, initial_final, initial_trial, reject_factor,
                              step_factor)
 from ..engine.dop853 import dense_component as _component
+from ..engine._roots import illinois_guess, illinois_update
+from ..engine.stance import after_acceptance, after_rejection, held
 from . import _dop853_hopper as rk
 from . import _layout as H
 from ._dynamics import flight_length, hopper_rhs, motor_angle, terrain_height
@@ -73,6 +75,7 @@ def _event_at(p, aux, F, y_old, t, h, s, which, g):
 
 @njit(**KERNEL)
 def _locate(p, aux, F, y_old, t, h, which, g0, g1, g):
+    """Root of event ``which`` on the interpolant in s ∈ (0, 1], by the Illinois method."""
     a = 0.0
     b = 1.0
     ga = g0
@@ -81,24 +84,11 @@ def _locate(p, aux, F, y_old, t, h, which, g0, g1, g):
         return 1.0
     side = 0
     for _ in range(200):
-        c = (a * gb - b * ga) / (gb - ga)
-        if not (a < c < b):
-            c = 0.5 * (a + b)
+        c = illinois_guess(a, b, ga, gb)
         gc = _event_at(p, aux, F, y_old, t, h, c, which, g)
         if gc == 0.0:
             return c
-        if (gc > 0.0) == (gb > 0.0):
-            b = c
-            gb = gc
-            if side == -1:
-                ga *= 0.5
-            side = -1
-        else:
-            a = c
-            ga = gc
-            if side == 1:
-                gb *= 0.5
-            side = 1
+        a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, gc)
         if b - a < 4e-16:
             break
     return b
@@ -159,26 +149,22 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     h0, d1 = initial_trial(y, d, rtol, atol)
     f1 = hopper_rhs(p, aux, h0, y[0] + h0 * d[0], y[1] + h0 * d[1], y[2] + h0 * d[2],
                     y[3] + h0 * d[3], y[4] + h0 * d[4])
-    h = initial_final(y, d, f1, h0, d1, rtol, atol)
-    h_min = 1e-14 * t_max
+    h = min(initial_final(y, d, f1, h0, d1, rtol, atol), t_max)
     events(p, aux, t, y[0], y[1], y[2], y[3], g_old)
     # flight: touchdown counts once the foot has left the ground; stance: lift-off once compressed
     armed = g_old[0] > 0.0 if flight else g_old[0] < 0.0
-    while t < t_max:
+    more = True
+    while more:
         rejected = False
-        while True:
-            if h > t_max - t:
-                h = t_max - t
+        while True:  # the step-size decisions are the passive stance's (engine.stance)
             rk.rk_step(p, aux, t, y, h, K, y_new)
             err = rk.error_norm(K, h, y, y_new, rtol, atol)
             if err < 1.0:
-                factor = step_factor(err)
-                if rejected and factor > 1.0:
-                    factor = 1.0
+                factor = held(step_factor(err), rejected)
                 break
-            h *= reject_factor(err)
+            h, failed = after_rejection(h, reject_factor(err), t_max)
             rejected = True
-            if h < h_min:
+            if failed:
                 _copy(y, y_event)
                 return STEP_FAILED, t, n_samples
         events(p, aux, t + h, y_new[0], y_new[1], y_new[2], y_new[3], g_new)
@@ -227,7 +213,7 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
             else:
                 outcome = (LIFTOFF, GROUND, REVERSAL, LEG_LIMIT)[first]
             return outcome, t_event, n_samples
-        t += h
+        t, h, more = after_acceptance(t, h, factor, t_max)
         for k in range(N):
             y[k] = y_new[k]
             K[0, k] = K[N_STAGES, k]
@@ -235,6 +221,5 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
             g_old[k] = g_new[k]
         if not armed:
             armed = g_old[0] > 0.0 if flight else g_old[0] < 0.0
-        h *= factor
     _copy(y, y_event)
     return TIMEOUT, t, n_samples

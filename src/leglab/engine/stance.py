@@ -20,6 +20,7 @@ from .._jit import ALLOCATING, KERNEL
 from . import dop853 as rk
 from ..legs._laws import leg_force
 from . import _layout
+from ._roots import illinois_guess, illinois_update
 from ._layout import GRAVITY, L_LO, LEG, MASS, MIN_LENGTH
 
 # stance outcomes; the first N_EVENTS are also the events' indices
@@ -156,27 +157,14 @@ def _illinois(row, aux, F, y_old, which, a, b, ga, gb):
     """Root of event ``which`` in the bracket [a, b] by the Illinois method."""
     side = 0
     for _ in range(200):
-        c = (a * gb - b * ga) / (gb - ga)
-        if not (a < c < b):
-            c = 0.5 * (a + b)
+        c = illinois_guess(a, b, ga, gb)
         if which == UNLOADED:
             gc = _unloading_at(row, aux, F, y_old, c)
         else:
             gc, _ = _event_slope_at(row, F, y_old, c, which)  # (the slope's arithmetic is dropped)
         if gc == 0.0 and which != UNLOADED:  # a force may stay zero (a slack table): find its start
             return c
-        if (gc > 0.0) == (gb > 0.0):
-            b = c
-            gb = gc
-            if side == -1:
-                ga *= 0.5
-            side = -1
-        else:
-            a = c
-            ga = gc
-            if side == 1:
-                gb *= 0.5
-            side = 1
+        a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, gc)
         if b - a < 4e-16:
             break
     return b

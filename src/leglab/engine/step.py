@@ -11,6 +11,7 @@ from .._jit import KERNEL
 from ..legs._laws import REST_LENGTH
 from . import dop853 as rk
 from . import stance as st
+from ._roots import illinois_guess, illinois_update
 from ._layout import (
     ANGLE,
     GRAVITY,
@@ -94,22 +95,9 @@ def touchdown_time(row, apex_height):
     for _ in range(100):
         if fb == 0.0 or b - a <= 1e-16 * b:
             break
-        c = (a * fb - b * fa) / (fb - fa)
-        if not (a < c < b):
-            c = 0.5 * (a + b)
+        c = illinois_guess(a, b, fa, fb)
         fc = _clearance(apex_height, g, l_td, a0, w, c)
-        if (fc > 0.0) == (fb > 0.0):
-            b = c
-            fb = fc
-            if side == -1:
-                fa *= 0.5
-            side = -1
-        else:
-            a = c
-            fa = fc
-            if side == 1:
-                fb *= 0.5
-            side = 1
+        a, b, fa, fb, side = illinois_update(a, b, fa, fb, side, c, fc)
     return b, a0 + w * b
 
 
