@@ -9,7 +9,7 @@ from leglab.legs import _laws
 
 
 def test_kernels_use_the_engine_stamped_locator():
-    for kernel in (step_module.step_kernel, _laws.leg_force, leglab.engine.batch.lanes_kernel.serial):
+    for kernel in (step_module.step_kernel, _laws.leg_force, leglab.engine.batch.lanes_kernel.kernel):
         locator = kernel._cache._impl.locator
         assert type(locator).__name__.startswith("Leglab")
         assert locator.get_source_stamp() == _cache.engine_stamp()

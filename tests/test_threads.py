@@ -1,7 +1,7 @@
 """leglab called from many Python threads at once: the same numbers as serial calls.
 
-The kernels keep no shared mutable state and release the GIL; a batch that finds the
-parallel kernel busy runs its serial twin (see leglab._jit.BatchKernel).
+The kernels keep no shared mutable state and release the GIL; batches run their chunks
+on a shared pool of threads (see leglab._jit.BatchKernel).
 """
 
 import math
@@ -35,8 +35,8 @@ def test_eight_threads_give_the_serial_results():
     assert any(len(s[-1]) for s in serial)  # the comparison covered fixed points
 
 
-def test_serial_twin_equals_the_parallel_kernel():
-    """The serial batch kernel (one chunk) against the parallel one, bit for bit."""
+def test_chunks_on_the_pool_equal_one_chunk():
+    """The batch dealt to 16 chunks on the thread pool against one chunk, bit for bit."""
     from leglab.engine.batch import lane_law, lanes_kernel
     from leglab.engine._layout import OUT_WIDTH
     from leglab.runner import pack_models
@@ -45,11 +45,13 @@ def test_serial_twin_equals_the_parallel_kernel():
     y = np.full(100, 1.0)
     v = np.linspace(4.0, 6.0, 100)
     results = []
-    for kernel, chunks in ((lanes_kernel.parallel, 8), (lanes_kernel.serial, 1)):
+    for chunks in (16, 1):
         out = np.empty((100, OUT_WIDTH))
         count = np.empty(100, np.int32)
         status = np.empty(100, np.int8)
-        kernel(rows, aux, y, v, 25, 1e-10, 1e-12, out, count, status, True, lane_law(rows), chunks)
+        for c in range(chunks):
+            lanes_kernel.kernel(rows, aux, y, v, 25, 1e-10, 1e-12, out, count, status, True,
+                                lane_law(rows), c, chunks)
         results.append((out.copy(), count.copy(), status.copy()))
     for a, b in zip(*results):
         np.testing.assert_array_equal(a, b)

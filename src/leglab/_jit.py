@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import threading
-import types
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
 from numba import njit
@@ -28,59 +28,93 @@ ALLOCATING = {"cache": True, "error_model": "numpy", "nogil": True}
 
 #: chunks per thread of a batch kernel (see :func:`batch_chunks`)
 CHUNKS_PER_THREAD = 8
+#: batches smaller than this run in the calling thread
+MIN_PARALLEL = 32
 
-# numba's default threading layer (workqueue) runs one parallel kernel at a time in a
-# process: a second caller, from another Python thread, takes the serial twin instead.
-_GATE = threading.Lock()
 
 
 def batch_chunks(n_points: int) -> int:
     """How many interleaved chunks a batch kernel deals ``n_points`` to.
 
-    One on one thread; otherwise several per thread, which numba hands out one at
-    a time (the kernel runs inside ``numba.parallel_chunksize(1)``), so that a
-    thread whose chunks held cheap points (runs that fell at once) takes more.
+    One on one thread (``numba.get_num_threads()``, set by ``NUMBA_NUM_THREADS`` or
+    ``numba.set_num_threads``) or for a small batch; otherwise several per thread, handed
+    out one at a time, so that a thread whose chunks held cheap points (runs that fell
+    at once) takes more.
     """
     threads = numba.get_num_threads()
-    return 1 if threads == 1 else max(1, min(n_points, CHUNKS_PER_THREAD * threads))
+    if threads == 1 or n_points < MIN_PARALLEL:
+        return 1
+    return min(n_points, CHUNKS_PER_THREAD * threads)
 
 
 class BatchKernel:
-    """A batch kernel whose last argument is its chunk count, compiled twice from one
-    function: parallel over numba's threads, and serial for callers that find the
-    parallel one busy (another Python thread runs it), each compiled on first use.
+    """A batch kernel run chunk by chunk on a pool of Python threads.
 
-    ``kernel(n_points, *args)`` runs it.  The serial twin is a copy of the function
-    under its own name, so that numba's cache keeps the two apart.
+    The kernel's last two arguments are ``(chunk, n_chunks)``: it computes the one chunk
+    ``chunk`` of the batch dealt into ``n_chunks``.  It is compiled once, serial (no
+    ``prange``, whose lowering costs numba seconds per kernel), and releases the GIL, so
+    that the pool's threads run it in parallel; each takes the next chunk when it is done
+    (the threads' loads even out).  Calls from several Python threads share the pool.
+    ``kernel(n_points, *args)`` runs the batch.
     """
 
     def __init__(self, func, what: str):
         self.py_func = func
         self.what = what
-        self.parallel = njit(parallel=True, **ALLOCATING)(func)
-        twin = types.FunctionType(func.__code__, func.__globals__, func.__name__ + "_serial",
-                                  func.__defaults__, func.__closure__)
-        twin.__qualname__ = func.__qualname__ + "_serial"
-        twin.__module__ = func.__module__
-        twin.__doc__ = func.__doc__
-        self.serial = njit(**ALLOCATING)(twin)
+        self.kernel = njit(**ALLOCATING)(func)
         self.__doc__ = func.__doc__
         self.__name__ = func.__name__
 
     def __call__(self, n_points, *args):
-        if _GATE.acquire(blocking=False):
-            try:
-                with numba.parallel_chunksize(1), compile_notice(self.parallel, self.what):
-                    return self.parallel(*args, batch_chunks(n_points))
-            finally:
-                _GATE.release()
-        with compile_notice(self.serial, self.what + " (serial)"):
-            return self.serial(*args, 1)
+        kernel = self.kernel
+        n_chunks = batch_chunks(n_points)
+        first = 0
+        if id(kernel) not in _WARM:  # compile in this thread, before the pool calls it
+            with compile_notice(kernel, self.what):
+                kernel(*args, 0, n_chunks)
+            _WARM.add(id(kernel))
+            first = 1
+        if first == n_chunks:
+            return
+        if n_chunks == 1:
+            kernel(*args, 0, 1)
+            return
+        todo = iter(range(first, n_chunks))
+        lock = threading.Lock()
+
+        def work():
+            while True:
+                with lock:
+                    chunk = next(todo, None)
+                if chunk is None:
+                    return
+                kernel(*args, chunk, n_chunks)
+
+        helpers = [_pool().submit(work) for _ in range(numba.get_num_threads() - 1)]
+        work()  # the calling thread takes chunks too
+        for helper in helpers:
+            helper.result()
+
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+_POOLS_LOCK = threading.Lock()
+
+
+def _pool() -> ThreadPoolExecutor:
+    """The shared pool of helper threads, one fewer than ``numba.get_num_threads()`` (the
+    caller is the last), one pool per thread count."""
+    threads = numba.get_num_threads()
+    with _POOLS_LOCK:
+        pool = _POOLS.get(threads)
+        if pool is None:
+            pool = _POOLS[threads] = ThreadPoolExecutor(max(threads - 1, 1),
+                                                        thread_name_prefix="leglab")
+        return pool
 
 
 def batch_kernel(what: str):
-    """Decorator: the function as a :class:`BatchKernel` (its loop over chunks a
-    ``prange``); ``what`` names it in the first-compile notice."""
+    """Decorator: the function as a :class:`BatchKernel`; ``what`` names it in the
+    first-compile notice."""
     return lambda func: BatchKernel(func, what)
 
 

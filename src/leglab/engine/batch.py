@@ -21,7 +21,7 @@ for bit (a test checks this).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .._jit import KERNEL
 from .._jit import batch_kernel as batch_kernel_of
@@ -195,7 +195,7 @@ def run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
               first, stride, kind, lin, lout, ls, lrows, points, results, ws):
     """:func:`leglab.engine.step.run_points` for legs of law ``kind`` (one of
     ``LANE_LAWS``), ``LANES`` points at a time."""
-    i = np.int64(first)  # a prange index may be unsigned: keep index arithmetic signed
+    i = np.int64(first)  # keep index arithmetic signed
     live = 0
     for lane in range(LANES):
         i = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
@@ -258,29 +258,25 @@ def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
 
 @batch_kernel_of("batches of steps")
 def lanes_kernel(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-                 kind, n_chunks):
-    """The batch engine for legs of one law ``kind`` of ``LANE_LAWS``: points dealt to
-    ``n_chunks`` interleaved chunks (see :func:`leglab._jit.batch_chunks` and
-    :class:`leglab._jit.BatchKernel`), so that neighbouring, similarly costly points
-    spread over the threads; each chunk runs in :func:`run_lanes`.  The kernels keep
-    no reference counts, so the threads share the input arrays without contending."""
+                 kind, chunk, n_chunks):
+    """The batch engine for legs of one law ``kind`` of ``LANE_LAWS``: chunk ``chunk`` of
+    the points dealt to ``n_chunks`` interleaved chunks (see :func:`leglab._jit.batch_chunks`
+    and :class:`leglab._jit.BatchKernel`), so that neighbouring, similarly costly points
+    spread over the threads, in :func:`run_lanes`.  The kernels keep no reference counts,
+    so the threads share the input arrays without contending."""
     width = rows.shape[1]
-    for c in prange(n_chunks):
-        run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                  keep_apex, c * LANES, n_chunks, kind, np.zeros((LIN_ROW + width) * LANES),
-                  np.zeros(LOUT_ROWS * LANES), np.zeros((LANES, LS_WIDTH)),
-                  np.zeros((LANES, width)), np.zeros((LANES, P_WIDTH)),
-                  np.zeros((LANES, OUT_WIDTH)), st.workspace())
+    run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
+              chunk * LANES, n_chunks, kind, np.zeros((LIN_ROW + width) * LANES),
+              np.zeros(LOUT_ROWS * LANES), np.zeros((LANES, LS_WIDTH)), np.zeros((LANES, width)),
+              np.zeros((LANES, P_WIDTH)), np.zeros((LANES, OUT_WIDTH)), st.workspace())
 
 
 @batch_kernel_of("batches of mixed legs")
 def pairs_kernel(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-                 n_chunks):
+                 chunk, n_chunks):
     """The batch engine for any legs: as :func:`lanes_kernel`, each chunk two points at a
     time (:func:`~leglab.engine.step.run_points`)."""
     width = rows.shape[1]
-    for c in prange(n_chunks):
-        run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                   keep_apex, c, n_chunks, np.empty(width), np.empty(width), st.workspace(),
-                   st.workspace(), np.empty(P_WIDTH), np.empty(P_WIDTH), np.empty(OUT_WIDTH),
-                   np.empty(OUT_WIDTH))
+    run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
+               chunk, n_chunks, np.empty(width), np.empty(width), st.workspace(), st.workspace(),
+               np.empty(P_WIDTH), np.empty(P_WIDTH), np.empty(OUT_WIDTH), np.empty(OUT_WIDTH))

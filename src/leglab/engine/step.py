@@ -324,7 +324,7 @@ def run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
     """:func:`steps_kernel` for the points ``first, first + stride, ...`` of a batch,
     two at a time: lanes a and b step their stances together (``rk_step2``), each
     taking the next point as soon as its own ends."""
-    i = np.int64(first)  # a prange index may be unsigned: keep index arithmetic signed
+    i = np.int64(first)  # keep index arithmetic signed
     i, live_a = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
                            keep_apex, i, stride, row_a, ws_a, point_a, res_a)
     i, live_b = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,

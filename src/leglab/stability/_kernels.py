@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .._jit import ALLOCATING, KERNEL, batch_kernel
 from ..legs._laws import REST_LENGTH
@@ -176,31 +176,31 @@ def _fixed_points(row, aux, energy, n_samples, xtol, rtol, atol, samples_y, samp
 
 @batch_kernel("fixed-point maps")
 def stable_fixed_point_batch(rows, aux, energy, n_samples, xtol, rtol, atol, out, n_found,
-                             n_defined, n_chunks):
-    """For each point: the most stable fixed point (smallest |λ|) into ``out[i, FP_*]``,
-    the number of fixed points and the number of samples where P is defined."""
+                             n_defined, chunk, n_chunks):
+    """For each point of chunk ``chunk`` (every ``n_chunks``-th from it): the most stable
+    fixed point (smallest |λ|) into ``out[i, FP_*]``, the number of fixed points and the
+    number of samples where P is defined (see :class:`leglab._jit.BatchKernel`)."""
     n = rows.shape[0]
-    for c in prange(n_chunks):
-        ws = st.workspace()
-        sy = np.empty(n_samples)
-        sp = np.empty(n_samples)
-        ss = np.empty(n_samples, dtype=np.int8)
-        table = np.empty((MAX_FIXED_POINTS, FP_WIDTH))
-        row = np.empty(rows.shape[1])
-        for i in range(c, n, n_chunks):
-            for q in range(rows.shape[1]):  # a copy, not a view: no shared reference counts
-                row[q] = rows[i, q]
-            count = fixed_points_kernel(row, aux, energy[i], n_samples, xtol, rtol, atol,
-                                        sy, sp, ss, table, ws)
-            n_found[i] = count
-            defined = 0
-            for k in range(n_samples):
-                if not math.isnan(sp[k]):
-                    defined += 1
-            n_defined[i] = defined
-            best = -1
-            for k in range(count):
-                if best < 0 or abs(table[k, FP_MULTIPLIER]) < abs(table[best, FP_MULTIPLIER]):
-                    best = k
-            for q in range(FP_WIDTH):
-                out[i, q] = table[best, q] if best >= 0 else math.nan
+    ws = st.workspace()
+    sy = np.empty(n_samples)
+    sp = np.empty(n_samples)
+    ss = np.empty(n_samples, dtype=np.int8)
+    table = np.empty((MAX_FIXED_POINTS, FP_WIDTH))
+    row = np.empty(rows.shape[1])
+    for i in range(chunk, n, n_chunks):
+        for q in range(rows.shape[1]):  # a copy, not a view: no shared reference counts
+            row[q] = rows[i, q]
+        count = fixed_points_kernel(row, aux, energy[i], n_samples, xtol, rtol, atol,
+                                    sy, sp, ss, table, ws)
+        n_found[i] = count
+        defined = 0
+        for k in range(n_samples):
+            if not math.isnan(sp[k]):
+                defined += 1
+        n_defined[i] = defined
+        best = -1
+        for k in range(count):
+            if best < 0 or abs(table[k, FP_MULTIPLIER]) < abs(table[best, FP_MULTIPLIER]):
+                best = k
+        for q in range(FP_WIDTH):
+            out[i, q] = table[best, q] if best >= 0 else math.nan
