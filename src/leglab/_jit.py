@@ -81,9 +81,10 @@ class BatchKernel:
             return
         todo = iter(range(first, n_chunks))
         lock = threading.Lock()
+        stop = threading.Event()
 
         def work():
-            while True:
+            while not stop.is_set():
                 with lock:
                     chunk = next(todo, None)
                 if chunk is None:
@@ -91,9 +92,14 @@ class BatchKernel:
                 kernel(*args, chunk, n_chunks)
 
         helpers = [_pool().submit(work) for _ in range(numba.get_num_threads() - 1)]
-        work()  # the calling thread takes chunks too
-        for helper in helpers:
-            helper.result()
+        try:
+            work()  # the calling thread takes chunks too
+        except BaseException:  # Ctrl-C: the helpers finish their chunk and take no more
+            stop.set()
+            raise
+        finally:
+            for helper in helpers:
+                helper.result()
 
 
 _POOLS: dict[int, ThreadPoolExecutor] = {}
