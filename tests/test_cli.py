@@ -13,6 +13,13 @@ def run(*args):
     return result.exit_code, result.output
 
 
+def test_version():
+    from leglab import __version__
+
+    code, out = run("--version")
+    assert code == 0 and out.strip() == f"leglab {__version__}"
+
+
 def test_help_on_every_command():
     for cmd in ([], ["map"], ["poincare"], ["fixed-points"], ["reproduce"], ["demo"]):
         code, out = run(*cmd, "--help")
@@ -58,6 +65,22 @@ def test_degrees_and_radians_at_the_edge(tmp_path):
     assert code == 2 and "angle_of_attack_deg" in out
     code, out = run("map", "--sweep", "stiffnes=1:2:3", "--speed", "5", "--out", str(tmp_path))
     assert code == 2 and "did you mean 'stiffness'" in out
+
+
+def test_bad_values_are_reported_in_the_units_and_names_typed(tmp_path):
+    code, out = run("map", "--sweep", "angle_of_attack_deg=50:100:10", "--speed", "5", "--out",
+                    str(tmp_path))
+    assert code == 2
+    assert "angle_of_attack_deg must be in (0, 90) deg; got values up to 100" in out
+    code, out = run("fixed-points", "--alpha-deg", "95", "--speed", "1.5")
+    assert code == 2 and "--alpha-deg must be in (0, 90) deg; got 95" in out
+    toml = tmp_path / "bad.toml"
+    toml.write_text('title = "t"\nfigure = "f"\n[model]\nleg = "telescopic"\nrest_length = 1.0\n'
+                    'stiffness = 2e4\nmass = 80.0\nangle_of_attack_deg = 120.0\n[[maps]]\nname = "a"\n'
+                    'method = "steps_to_fall"\nfixed = { speed = 5.0 }\n'
+                    'sweep = { stiffness = [1e4, 2e4, 3] }\n')
+    code, out = run("map", str(toml), "--out", str(tmp_path / "o"))
+    assert code != 0 and "angle_of_attack_deg must be in (0, 90) deg; got 120" in out
 
 
 def test_fixed_points_and_poincare(tmp_path):

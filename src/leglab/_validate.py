@@ -73,7 +73,13 @@ def check_interval(
         lb = "[" if closed in ("left", "both") else "("
         rb = "]" if closed in ("right", "both") else ")"
         u = f" {unit}" if unit else ""
-        msg = f"{name} must be in {lb}{low:.6g}, {high:.6g}{rb}{u}; got {_fmt(value)}"
+        if arr.ndim == 0:
+            got = _fmt(value)
+        elif not np.all(hi_ok):
+            got = f"values up to {np.max(arr):.6g}"
+        else:
+            got = f"values down to {np.min(arr):.6g}"
+        msg = f"{name} must be in {lb}{low:.6g}, {high:.6g}{rb}{u}; got {got}"
         if hint:
             msg += f" ({hint})"
         raise ValueError(msg)

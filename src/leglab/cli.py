@@ -27,6 +27,24 @@ def _model_options(leg, rest_length, stiffness, k10, spring_stiffness, nu2, d14,
     return {k: v for k, v in config.items() if v is not None}
 
 
+def _version(value: bool):
+    if value:
+        from ._version import __version__
+
+        typer.echo(f"leglab {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                                help="Print leglab's version and exit.")] = False):
+    """leglab: stability of compliant legs for running robots."""
+
+
+#: how the command line names the model flags that the config calls otherwise
+FLAG_NAMES = {"angle_of_attack_deg": "--alpha-deg"}
+
+
 def _fail(err: Exception):
     typer.secho(f"error: {err}", fg="red", err=True)
     raise typer.Exit(2)
@@ -134,7 +152,7 @@ def _map(experiment, sweep, method, speed, apex_height, max_steps, out, client, 
             config.setdefault(name, float(values[0]))
     if flags["leg"] == "telescopic" and "stiffness" not in config and "k10" not in config:
         config["stiffness"] = 20e3  # the Seyfarth et al. 2002 reference leg
-    model = build_model(config, "model flags")
+    model = build_model(config, "model flags", FLAG_NAMES)
     t0 = time.perf_counter()
     return stability_map(model, axes, method=method, speed=speed, apex_height=apex_height,
                          max_steps=max_steps, client=client), t0
@@ -146,7 +164,7 @@ def _runner(leg, rest_length, stiffness, k10, spring_stiffness, nu2, d14, preloa
 
     return build_model(_model_options(leg, rest_length, stiffness, k10, spring_stiffness, nu2, d14,
                                       preload, mass, alpha_deg, touchdown_length, liftoff_length),
-                       "model flags")
+                       "model flags", FLAG_NAMES)
 
 
 def _energy(model, energy, speed, apex_height):

@@ -38,14 +38,20 @@ _RUNNER_FIELDS = ("mass", "angle_of_attack", "touchdown_length", "liftoff_length
                   "retraction_speed")
 
 
-_ANGLES = ("angle_of_attack", "rest_angle")
+#: angle parameters given in degrees at the human edges, with their valid range (deg)
+_ANGLES = {"angle_of_attack": (0.0, 90.0), "rest_angle": (0.0, 180.0)}
 
 
-def to_si(values: dict, where: str) -> dict:
+def to_si(values: dict, where: str, names: dict | None = None) -> dict:
     """Convert a human-edge mapping (``*_deg`` angles) to SI/radian names and values.
 
-    Raises for radians given where degrees are expected and the reverse.
+    Angles are checked in the units and names the user typed (``names`` maps a key to
+    how it was given, e.g. ``{"angle_of_attack_deg": "--alpha-deg"}``).  Raises for
+    radians given where degrees are expected and the reverse.
     """
+    from .._validate import check_interval
+
+    names = names or {}
     out = {}
     for key, value in values.items():
         if key.endswith("_deg"):
@@ -56,6 +62,12 @@ def to_si(values: dict, where: str) -> dict:
             if arr.size and np.all(np.abs(arr) <= math.pi / 2) and np.any(arr != 0):
                 raise ValueError(f"{where}: {key} = {value!r} looks like radians; "
                                  "give degrees (e.g. 68), as the name says")
+            low, high = _ANGLES[name]
+            try:
+                check_interval(names.get(key, key), arr if arr.ndim else float(arr), low, high,
+                               unit="deg")
+            except ValueError as err:
+                raise ValueError(f"{where}: {err}") from None
             out[name] = np.radians(arr) if arr.ndim else math.radians(float(arr))
         elif key in _ANGLES:
             raise ValueError(f"{where}: angles in config files and at the CLI are in degrees; "
@@ -65,9 +77,10 @@ def to_si(values: dict, where: str) -> dict:
     return out
 
 
-def build_model(config: dict, where: str = "model") -> SpringMass:
-    """A :class:`SpringMass` from a ``[model]`` table (degrees converted)."""
-    config = to_si(dict(config), where)
+def build_model(config: dict, where: str = "model", names: dict | None = None) -> SpringMass:
+    """A :class:`SpringMass` from a ``[model]`` table (degrees converted; ``names`` as in
+    :func:`to_si`)."""
+    config = to_si(dict(config), where, names)
     kind = config.pop("leg", None)
     if kind not in LEGS:
         raise ValueError(f"{where}: leg must be one of {sorted(LEGS)}; got {kind!r}")
