@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-PHONY_TARGETS := demo test bench clean clean-cache
+PHONY_TARGETS := demo test bench clean clean-cache wheel-check
 .PHONY: $(PHONY_TARGETS)
 
 $(BIN)/python:
@@ -20,6 +20,18 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The packaged wheel installs in a fresh venv and runs a small map from the command line there.
+WHEEL_VENV ?= build/wheel-venv
+wheel-check: $(STAMP)
+	$(BIN)/python -m pip install --quiet build
+	rm -rf build/dist $(WHEEL_VENV)
+	$(BIN)/python -m build --wheel --outdir build/dist .
+	$(PYTHON) -m venv $(WHEEL_VENV)
+	$(WHEEL_VENV)/bin/python -m pip install --quiet build/dist/leglab-*.whl
+	cd build && $(abspath $(WHEEL_VENV))/bin/leglab --version
+	cd build && $(abspath $(WHEEL_VENV))/bin/leglab map --sweep angle_of_attack_deg=64:72:3 --speed 5 --out wheel-map
+	test -f build/wheel-map/map.nc
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/step_speed.py

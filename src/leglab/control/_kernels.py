@@ -18,7 +18,8 @@ from ..engine.dop853 import (N_DENSE, N_EXT, N_STAGES, initial_final, initial_tr
                              step_factor)
 from ..engine.dop853 import dense_component as _component
 from ..engine._roots import illinois_guess, illinois_update
-from ..engine.stance import after_acceptance, after_rejection, held
+from ..engine.stance import (after_acceptance, after_rejection, armed_after, falls_through, held,
+                             rises_through)
 from . import _dop853_hopper as rk
 from . import _layout as H
 from ._dynamics import flight_length, hopper_rhs, motor_angle, terrain_height
@@ -171,14 +172,12 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
         first = -1
         s_first = 2.0
         have_dense = False
-        for which in range(N_EVENTS):
-            if which == 0:
-                if flight:
-                    crossed = armed and g_old[0] > 0.0 and g_new[0] <= 0.0
-                else:
-                    crossed = armed and g_old[0] < 0.0 and g_new[0] >= 0.0
+        for which in range(N_EVENTS):  # crossing rules shared with the passive stance
+            if which == 0:  # touchdown falls through zero, lift-off rises through it
+                crossed = armed and (falls_through(g_old[0], g_new[0]) if flight
+                                     else rises_through(g_old[0], g_new[0]))
             else:
-                crossed = g_old[which] > 0.0 and g_new[which] <= 0.0
+                crossed = falls_through(g_old[which], g_new[which])
             if crossed:
                 if not have_dense:
                     rk.dense_coefficients(p, aux, t, h, y, y_new, K, F)
@@ -219,7 +218,7 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
             K[0, k] = K[N_STAGES, k]
         for k in range(N_EVENTS):
             g_old[k] = g_new[k]
-        if not armed:
-            armed = g_old[0] > 0.0 if flight else g_old[0] < 0.0
+        if not armed:  # flight: once the foot is off the ground; stance: as the passive stance
+            armed = g_old[0] > 0.0 if flight else armed_after(armed, g_old[0])
     _copy(y, y_event)
     return TIMEOUT, t, n_samples

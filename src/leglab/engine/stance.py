@@ -171,13 +171,25 @@ def _illinois(row, aux, F, y_old, which, a, b, ga, gb):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def falls_through(old, new):
+    """An event value crossed zero downward in the step (from above to at or below)."""
+    return old > 0.0 and new <= 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rises_through(old, new):
+    """An event value crossed zero upward in the step (from below to at or above)."""
+    return old < 0.0 and new >= 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def crossed(armed, lift_old, lift_new, ground_old, ground_new, reverse_old, reverse_new, limit_old,
             limit_new, load_old, load_new):
     """Which events a step crossed, from the event values at its ends: lift-off
     (upward, once ``armed``), ground, reversal, leg limit and unloading (downward)."""
-    return (armed and lift_old < 0.0 and lift_new >= 0.0, ground_old > 0.0 and ground_new <= 0.0,
-            reverse_old > 0.0 and reverse_new <= 0.0, limit_old > 0.0 and limit_new <= 0.0,
-            load_old > 0.0 and load_new <= 0.0)
+    return (armed and rises_through(lift_old, lift_new), falls_through(ground_old, ground_new),
+            falls_through(reverse_old, reverse_new), falls_through(limit_old, limit_new),
+            falls_through(load_old, load_new))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
