@@ -32,7 +32,6 @@ CHUNKS_PER_THREAD = 8
 MIN_PARALLEL = 32
 
 
-
 def batch_chunks(n_points: int) -> int:
     """How many interleaved chunks a batch kernel deals ``n_points`` to.
 
@@ -52,9 +51,10 @@ class BatchKernel:
 
     The kernel's last two arguments are ``(chunk, n_chunks)``: it computes the one chunk
     ``chunk`` of the batch dealt into ``n_chunks``.  It is compiled once, serial (no
-    ``prange``, whose lowering costs numba seconds per kernel), and releases the GIL, so
-    that the pool's threads run it in parallel; each takes the next chunk when it is done
-    (the threads' loads even out).  Calls from several Python threads share the pool.
+    ``prange``: numba's default threading layer runs one parallel kernel at a time in a
+    process), and releases the GIL, so that the calling thread and the pool's threads run
+    it in parallel; each takes the next chunk when it is done (the threads' loads even
+    out).  Calls from several Python threads share the pool.
     ``kernel(n_points, *args)`` runs the batch.
     """
 

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
-import threading
 
 from ._jit import compile_notice
 from ._validate import check_interval, check_positive

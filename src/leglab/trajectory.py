@@ -116,7 +116,7 @@ def simulate(model, apex_height, speed, steps: int = 1, *, dt: float | None = No
     if not scalar:
         raise ValueError("simulate takes one SpringMass and a scalar start state")
     row = rows[0]
-    leg, g, L0 = model.leg, model.gravity, model.leg.rest_length
+    g, L0 = model.gravity, model.leg.rest_length
     if dt is None:
         dt = math.sqrt(L0 / g) / 400
     from ._validate import check_positive

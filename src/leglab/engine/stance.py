@@ -286,8 +286,7 @@ def check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed):
 @njit(**KERNEL)
 def stance_begin(row, aux, y0, t_max, rtol, atol, ws):
     """Set up a stance from the touchdown state ``y0`` (relative to the foot)."""
-    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
-    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
+    K, y, g_old, sc = ws.K, ws.y, ws.g_old, ws.scalars
     for k in range(STATE_SIZE):
         y[k] = y0[k]
     ax, az = rk.stance_accel(row, 0, aux, y[0], y[1], y[2], y[3])
@@ -313,7 +312,7 @@ def stance_check(row, aux, rtol, atol, ws):
     call :func:`stance_advance`) or the first event's outcome, its state in
     ``y_end`` and its fraction of the step in ``S_EVENT``.
     """
-    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    K, y, y_new, y_end = ws.K, ws.y, ws.y_new, ws.y_end
     g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
     h = sc[S_H]
     err = rk.error_norm(K, h, y, y_new, rtol, atol)
@@ -363,7 +362,7 @@ def stance_events(row, aux, ws):
 def stance_advance(ws):
     """Move to the end of the accepted step; False (``y_end`` = the state) once the
     time limit is reached."""
-    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    K, y, y_new, y_end = ws.K, ws.y, ws.y_new, ws.y_end
     g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
     t, h_next, more = after_acceptance(sc[S_T], sc[S_H], sc[S_FACTOR], sc[S_T_MAX])
     sc[S_T] = t
@@ -401,7 +400,7 @@ def integrate_stance(row, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, w
     the end included), up to their capacity.
     """
     K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
-    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
+    sc = ws.scalars
     n = STATE_SIZE
     stance_begin(row, aux, y0, t_max, rtol, atol, ws)
     sample = sample_dt > 0.0
