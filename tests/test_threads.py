@@ -56,3 +56,19 @@ def test_chunks_on_the_pool_equal_one_chunk():
     for a, b in zip(*results):
         np.testing.assert_array_equal(a, b)
     assert results[0][1].max() == 25 and results[0][1].min() < 25
+
+
+def test_batches_in_a_forked_child():
+    """A process forked after the pool started (multiprocessing's default on Linux) makes its
+    own pool: its batches do not wait on threads it does not have."""
+    import multiprocessing
+
+    ys, vs = np.full(64, 1.0), np.linspace(4.0, 6.0, 64)
+    here = leglab.steps_to_fall(SLIP, ys, vs).steps  # starts the pool in this process
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        there = pool.apply_async(_child_batch, (ys, vs)).get(timeout=120)
+    np.testing.assert_array_equal(there, here)
+
+
+def _child_batch(ys, vs):
+    return leglab.steps_to_fall(SLIP, ys, vs).steps
