@@ -17,7 +17,9 @@ from leglab.cli import app
 distributed = pytest.importorskip("distributed")
 
 SLIP = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(68))
-SWEEP = {"angle_of_attack": np.radians(np.linspace(60, 75, 24)), "stiffness": np.linspace(1e4, 4e4, 8)}
+SWEEP = {"angle_of_attack": np.radians(np.linspace(60, 75, 32)), "stiffness": np.linspace(1e4, 4e4, 8)}
+BLOCK = 4
+N_BLOCKS = 32 * 8 // BLOCK
 
 
 @pytest.fixture(scope="module")
@@ -33,14 +35,14 @@ def finished_tasks(client):
 
 
 def test_sweep_survives_a_killed_worker(cluster):
-    local = leglab.stability_map(SLIP, SWEEP, method="apex_map", speed=5.0, samples=40)
+    local = leglab.stability_map(SLIP, SWEEP, method="apex_map", speed=5.0, samples=60)
     with distributed.Client(cluster) as client:
         client.wait_for_workers(2)
         box = {}
 
         def sweep():
-            box["ds"] = leglab.stability_map(SLIP, SWEEP, method="apex_map", speed=5.0, samples=40,
-                                             client=client, block_size=4)
+            box["ds"] = leglab.stability_map(SLIP, SWEEP, method="apex_map", speed=5.0, samples=60,
+                                             client=client, block_size=BLOCK)
 
         runner = threading.Thread(target=sweep)
         runner.start()
@@ -54,7 +56,7 @@ def test_sweep_survives_a_killed_worker(cluster):
         runner.join(300)
         assert not runner.is_alive()
     ds = box["ds"]
-    assert 3 <= done_before < 48  # killed in the middle: 48 blocks of 4 points
+    assert 3 <= done_before < N_BLOCKS  # killed in the middle of the sweep
     assert ds.attrs["complete"] == 1
     for name in ("stable", "n_fixed_points", "apex_height_star", "multiplier"):
         np.testing.assert_array_equal(ds[name].values, local[name].values)
