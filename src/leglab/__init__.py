@@ -23,7 +23,9 @@ from .runner import SpringMass as SpringMass
 from .stability import ApexMap as ApexMap
 from .stability import FixedPoint as FixedPoint
 from .stability import FixedPoints as FixedPoints
+from .stability import Gait as Gait
 from .stability import apex_map as apex_map
+from .stability import find_gait as find_gait
 from .stability import fixed_points as fixed_points
 from .stepping import FallResult as FallResult
 from .stepping import StepResult as StepResult
@@ -35,8 +37,8 @@ from .trajectory import Trajectory as Trajectory
 from .trajectory import simulate as simulate
 
 __all__ = [
-    "AbstractLeg", "ApexMap", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "InterruptedSweepWarning", "LiftoffReason",
+    "AbstractLeg", "ApexMap", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
     "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
-    "Trajectory", "TwoSegment", "__version__", "apex_map", "fixed_points", "load", "save", "simulate",
+    "Trajectory", "TwoSegment", "__version__", "apex_map", "find_gait", "fixed_points", "load", "save", "simulate",
     "stability_map", "step", "steps_to_fall",
 ]

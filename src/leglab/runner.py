@@ -184,10 +184,9 @@ def require_conservative(model: SpringMass, what: str) -> None:
     raise ValueError(
         f"{what} needs an energy-conservative runner (the apex map is taken at fixed energy), "
         f"but {reason}: its energy changes every step, so a fixed point at fixed energy is no "
-        "periodic gait. Count steps instead (leglab.steps_to_fall, or stability_map with "
-        "method='steps_to_fall'), which handle any runner; periodic gaits of damped and driven "
-        "runners need the full apex state (height and speed), the gait analysis planned as "
-        "leglab.find_gait")
+        "periodic gait. Find its gaits on the full apex state (height and speed) with "
+        "leglab.find_gait, or count steps (leglab.steps_to_fall, stability_map with "
+        "method='steps_to_fall'); both handle any runner")
 
 
 def check_retraction(model: SpringMass, apex_heights) -> None:

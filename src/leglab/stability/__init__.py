@@ -5,5 +5,7 @@ from .fixed_points import FixedPoint as FixedPoint
 from .fixed_points import FixedPoints as FixedPoints
 from .fixed_points import apex_map as apex_map
 from .fixed_points import fixed_points as fixed_points
+from .gaits import Gait as Gait
+from .gaits import find_gait as find_gait
 
-__all__ = ["ApexMap", "FixedPoint", "FixedPoints", "apex_map", "fixed_points"]
+__all__ = ["ApexMap", "FixedPoint", "FixedPoints", "Gait", "apex_map", "find_gait", "fixed_points"]

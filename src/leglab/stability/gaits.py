@@ -1,0 +1,234 @@
+"""Periodic gaits of any passive runner: the full apex map, its fixed points and all multipliers.
+
+The apex map takes the apex state z = (apex height, speed) to the next one, P(z).  A
+period-k gait is a fixed point of P^k; its Floquet multipliers are the eigenvalues of
+the Jacobian of P^k there, and it is stable when all non-trivial ones lie inside the unit
+circle.  A conservative runner keeps its energy, so one multiplier is 1 (the direction
+along which the energy changes) and is marked trivial; its gaits are sought at the
+guess's energy, where the map is one-dimensional (the other multiplier is then
+:func:`leglab.fixed_points`' λ).  Runners that do not conserve energy (damped legs,
+lift-off lengths other than the touchdown length) are solved in both coordinates.
+
+The Jacobian comes from central differences of the compiled apex map, extrapolated by
+Richardson (two step sizes), with an error estimate; the engine integrates at tight
+tolerances (rtol 1e-12) so that the differences resolve it.  See docs/model.md §3.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import check_positive
+from ..runner import SpringMass
+from ..stepping import steps_to_fall
+from .fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
+
+__all__ = ["Gait", "find_gait"]
+
+#: relative step of the central differences (times the rest length, or the speed)
+DIFFERENCE_STEP = 1e-5
+#: a residual below this (m and m/s) is a converged gait
+RESIDUAL_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A periodic gait (or the reason none was found from the guess).
+
+    Attributes
+    ----------
+    apex_height, speed : float
+        The gait's apex state (m, m/s).
+    period : int
+        Steps per period.
+    multipliers : ndarray of complex
+        Eigenvalues of the Jacobian of the period map at the gait.
+    trivial : ndarray of bool
+        Which multipliers belong to the energy direction of a conservative runner (= 1).
+    multiplier_error : float
+        Estimated error of the multipliers (from the Richardson extrapolation).
+    residual : float
+        |P^k(z) - z| at the result (m and m/s together, max norm).
+    iterations : int
+        Newton iterations taken.
+    status : str
+        ``"converged"``, ``"not_converged"`` (no gait within the iteration limit) or
+        ``"fell"`` (the period map is not defined near the guess: the runner falls).
+    """
+
+    model: SpringMass = field(repr=False)
+    apex_height: float
+    speed: float
+    period: int
+    multipliers: np.ndarray
+    trivial: np.ndarray
+    multiplier_error: float
+    residual: float
+    iterations: int
+    status: str
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    @property
+    def stable(self) -> bool:
+        """All non-trivial multipliers inside the unit circle (False if not converged)."""
+        nontrivial = np.abs(self.multipliers[~self.trivial])
+        return self.converged and bool(np.all(nontrivial < 1.0))
+
+    def simulate(self, periods: int = 1, **kwargs):
+        """The gait's trajectory over ``periods`` periods (:func:`leglab.simulate`)."""
+        from ..trajectory import simulate
+
+        return simulate(self.model, self.apex_height, self.speed, steps=periods * self.period,
+                        **kwargs)
+
+
+def _period_map(model, y, v, period):
+    """P^period at many apex states: (next heights, next speeds), NaN where the runner falls."""
+    y = np.asarray(y, dtype=float)
+    v = np.asarray(v, dtype=float)
+    out_y = np.full(y.shape, np.nan)
+    out_v = np.full(y.shape, np.nan)
+    ok = (y >= model.touchdown_height) & (v > 0)
+    if ok.any():
+        r = steps_to_fall(model, y[ok], v[ok], max_steps=period, rtol=FIXED_POINT_RTOL,
+                          atol=FIXED_POINT_ATOL)
+        done = np.asarray(r.steps) == period
+        idx = np.flatnonzero(ok)[done]
+        out_y[idx] = np.asarray(r.apex_height)[done]
+        out_v[idx] = np.asarray(r.speed)[done]
+    return out_y, out_v
+
+
+def _jacobian(model, y, v, period):
+    """Jacobian of P^period at (y, v) by Richardson-extrapolated central differences;
+    (J, error estimate), NaN where a perturbed step falls."""
+    hy = DIFFERENCE_STEP * model.leg.rest_length
+    hv = DIFFERENCE_STEP * v
+    room = y - model.touchdown_height  # stay above the touchdown height
+    if room < 2 * hy:
+        hy = 0.5 * room
+    ys, vs = [], []
+    for h in (1.0, 0.5):
+        ys += [y + h * hy, y - h * hy, y, y]
+        vs += [v, v, v + h * hv, v - h * hv]
+    py, pv = _period_map(model, ys, vs, period)
+    P = np.stack([py, pv])  # (2, 8)
+
+    def central(k):
+        c = P[:, 4 * k:4 * k + 4]
+        scale = 0.5 if k else 1.0
+        return np.column_stack([(c[:, 0] - c[:, 1]) / (2 * scale * hy),
+                                (c[:, 2] - c[:, 3]) / (2 * scale * hv)])
+
+    d0, d1 = central(0), central(1)
+    J = (4.0 * d1 - d0) / 3.0
+    return J, float(np.max(np.abs(d1 - d0)) / 3.0)
+
+
+def _damped_step(model, y, v, step, r, period, energy):
+    """The Newton step, halved until the period map is defined there and the residual
+    shrinks (at most 30 halvings); None if no such point.  At fixed ``energy`` the speed
+    follows the apex height."""
+    norm = np.max(np.abs(r))
+    scale = 1.0
+    for _ in range(30):
+        y_new = y + scale * step[0]
+        v_new = float(model.speed_at(y_new, energy)) if energy is not None else v + scale * step[1]
+        if np.isfinite(y_new) and np.isfinite(v_new) and y_new >= model.touchdown_height and v_new > 0:
+            py, pv = _period_map(model, [y_new], [v_new], period)
+            if np.isfinite(py[0]) and max(abs(py[0] - y_new), abs(pv[0] - v_new)) < norm:
+                return float(y_new), float(v_new)
+        scale *= 0.5
+    return None
+
+
+def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: int = 1,
+              max_iterations: int = 20) -> Gait:
+    """A periodic gait near the apex state ``(apex_height, speed)``, by Newton's method.
+
+    Parameters
+    ----------
+    model : SpringMass
+        Any passive runner: conservative or not (damped legs, pre-compressed landing with
+        any lift-off length, retraction, every leg law).
+    apex_height, speed : float
+        The guess (m, m/s).  For a conservative runner the gait is sought at the guess's
+        energy.
+    period : int
+        Steps per period (1: a period-1 gait).
+    max_iterations : int
+        Newton iterations before giving up (status ``"not_converged"``).
+
+    Returns
+    -------
+    Gait
+        A guess from which Newton does not converge returns a Gait whose status says so.
+
+    Examples
+    --------
+    >>> import numpy as np, leglab
+    >>> leg = leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
+    >>> runner = leglab.SpringMass(leg, 0.5, np.radians(65))
+    >>> energy = runner.energy(0.16, 1.5)  # seed Fig. 2.14: y0 = L0, vx0 = 1.5 m/s
+    >>> gait = leglab.find_gait(runner, 0.147, float(runner.speed_at(0.147, energy)))
+    >>> round(gait.apex_height, 4), gait.status, gait.stable
+    (0.1473, 'converged', True)
+    """
+    if not isinstance(model, SpringMass):
+        raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
+    y = float(check_positive("apex_height", apex_height, "m"))
+    v = float(check_positive("speed", speed, "m/s"))
+    if y < model.touchdown_height:
+        raise ValueError(f"apex_height must be >= the touchdown height L_td·sin(angle_of_attack) = "
+                         f"{model.touchdown_height:.6g} m; got {y:.6g} m")
+    for name, value, low in (("period", period, 1), ("max_iterations", max_iterations, 1)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
+    first = steps_to_fall(model, y, v, max_steps=1)
+    if first.steps < 1:
+        raise ValueError(f"the runner's first step from apex_height = {y:.6g} m, speed = "
+                         f"{v:.6g} m/s falls ({first.status.name}): no gait can start there")
+    conservative = model.conservative
+    energy = float(model.energy(y, v))
+    iterations, status = 0, "not_converged"
+    for iterations in range(1, max_iterations + 1):
+        py, pv = _period_map(model, [y], [v], period)
+        if not np.isfinite(py[0]):
+            status = "fell"
+            break
+        r = np.array([py[0] - y, pv[0] - v])
+        if np.max(np.abs(r)) <= RESIDUAL_TOL:
+            status = "converged"
+            break
+        J, _ = _jacobian(model, y, v, period)
+        if not np.all(np.isfinite(J)):
+            status = "fell"
+            break
+        if conservative:  # along the energy level: v follows y, dv/dy = -g / v
+            dv = -model.gravity / v
+            slope = J[0, 0] + J[0, 1] * dv - 1.0
+            dy = -r[0] / slope
+            step = np.array([dy, dv * dy])
+        else:
+            step = np.linalg.solve(J - np.eye(2), -r)
+        moved = _damped_step(model, y, v, step, r, period, energy if conservative else None)
+        if moved is None:
+            status = "fell"
+            break
+        y, v = moved
+    py, pv = _period_map(model, [y], [v], period)
+    residual = float(np.max(np.abs([py[0] - y, pv[0] - v]))) if np.isfinite(py[0]) else np.inf
+    if status == "not_converged" and residual <= RESIDUAL_TOL:
+        status = "converged"
+    J, err = _jacobian(model, y, v, period) if np.isfinite(residual) else (np.full((2, 2), np.nan), np.inf)
+    multipliers = np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(2, np.nan + 0j)
+    trivial = np.zeros(2, bool)
+    if conservative and np.all(np.isfinite(multipliers)):
+        trivial[np.argmin(np.abs(multipliers - 1.0))] = True
+    return Gait(model, y, v, int(period), multipliers.astype(complex), trivial, err, residual,
+                iterations, status)
