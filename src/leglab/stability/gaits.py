@@ -21,7 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import check_positive
-from ..runner import SpringMass
+from ..engine._layout import OUT_APEX, OUT_SPEED, OUT_WIDTH
+from ..engine.batch import run_batch
+from ..runner import SpringMass, pack_models
 from ..stepping import steps_to_fall
 from .fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
 
@@ -88,19 +90,28 @@ class Gait:
 
 
 def _period_map(model, y, v, period):
-    """P^period at many apex states: (next heights, next speeds), NaN where the runner falls."""
-    y = np.asarray(y, dtype=float)
-    v = np.asarray(v, dtype=float)
+    """P^period at many apex states: (next heights, next speeds), NaN where the runner falls.
+
+    Calls the batch engine directly: the runner was validated once by :func:`find_gait`,
+    and the public functions' checks would cost more than the steps of a small batch.
+    """
+    y = np.ascontiguousarray(y, dtype=float)
+    v = np.ascontiguousarray(v, dtype=float)
     out_y = np.full(y.shape, np.nan)
     out_v = np.full(y.shape, np.nan)
     ok = (y >= model.touchdown_height) & (v > 0)
     if ok.any():
-        r = steps_to_fall(model, y[ok], v[ok], max_steps=period, rtol=FIXED_POINT_RTOL,
-                          atol=FIXED_POINT_ATOL)
-        done = np.asarray(r.steps) == period
+        rows, aux = pack_models([model])
+        n = int(ok.sum())
+        out = np.empty((n, OUT_WIDTH))
+        count = np.empty(n, np.int32)
+        status = np.empty(n, np.int8)
+        run_batch(np.ascontiguousarray(np.repeat(rows, n, axis=0)), aux, y[ok], v[ok], int(period),
+                  FIXED_POINT_RTOL, FIXED_POINT_ATOL, out, count, status, True)
+        done = count == period
         idx = np.flatnonzero(ok)[done]
-        out_y[idx] = np.asarray(r.apex_height)[done]
-        out_v[idx] = np.asarray(r.speed)[done]
+        out_y[idx] = out[done, OUT_APEX]
+        out_v[idx] = out[done, OUT_SPEED]
     return out_y, out_v
 
 

@@ -1,0 +1,61 @@
+"""Time per periodic gait with its multipliers: leglab.find_gait against SciPy, same process.
+
+The SciPy side is written from the model directly: ``solve_ivp`` (DOP853, rtol 1e-12, unilateral
+contact, the reference of ``tests/test_contact.py``) for the apex map, ``scipy.optimize.fsolve``
+for P(z) = z and a central-difference Jacobian for the multipliers.  Both start from the same
+guess, 3 % off the gait of a damped SLIP kept running by a pre-compressed landing.
+
+Run: ``.venv/bin/python benchmarks/gaits.py``
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from _common import ROOT  # noqa: F401  (puts the tests' references on the path)
+from scipy.optimize import fsolve
+
+import leglab
+from test_contact import unilateral_step
+
+SLIP = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(70))
+DAMPED = SLIP.replace(leg=leglab.Damped(SLIP.leg, 20.0), touchdown_length=0.97, liftoff_length=1.0)
+GUESS = (1.03 * 0.9565304, 0.97 * 5.0185290)
+
+
+def scipy_map(z):
+    r = unilateral_step(lambda L, dL: 20e3 * (1.0 - L) - 20.0 * dL, mass=80.0, angle=math.radians(70),
+                        l_td=0.97, l_lo=1.0, apex_height=z[0], speed=z[1])
+    return np.array([r["apex_height"], r["speed"]])
+
+
+def scipy_gait():
+    z = fsolve(lambda z: scipy_map(z) - z, GUESS, xtol=1e-12)
+    h = 1e-5
+    J = np.column_stack([(scipy_map(z + [h, 0]) - scipy_map(z - [h, 0])) / (2 * h),
+                         (scipy_map(z + [0, h]) - scipy_map(z - [0, h])) / (2 * h)])
+    return z, np.linalg.eigvals(J)
+
+
+def main():
+    leglab.find_gait(DAMPED, *GUESS)  # compile / load
+    n = 20
+    t = time.perf_counter()
+    for _ in range(n):
+        ours = leglab.find_gait(DAMPED, *GUESS)
+    t_ours = (time.perf_counter() - t) / n
+    t = time.perf_counter()
+    z, mult = scipy_gait()
+    t_ref = time.perf_counter() - t
+    print("damped SLIP (20 kN/m, 20 N·s/m, 70°, lands at 0.97 m), gait with multipliers")
+    print(f"  scipy (solve_ivp + fsolve + differences): {t_ref * 1e3:9.1f} ms")
+    print(f"  leglab.find_gait                        : {t_ours * 1e3:9.2f} ms "
+          f"({ours.iterations} Newton iterations)")
+    print(f"  ratio: {t_ref / t_ours:,.0f}×;  |Δ apex| {abs(ours.apex_height - z[0]):.1e} m, "
+          f"|Δ multipliers| {np.max(np.abs(np.sort_complex(ours.multipliers) - np.sort_complex(mult))):.1e}")
+
+
+if __name__ == "__main__":
+    main()
