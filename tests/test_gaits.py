@@ -104,3 +104,24 @@ def test_no_gait_is_a_status_not_an_exception():
 def test_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         leglab.find_gait(SLIP, **kwargs)
+
+
+def test_gaits_in_a_region_are_found_once_each():
+    found = leglab.gaits(DAMPED, (0.92, 1.3), (3.0, 7.0), points=6)
+    single = leglab.find_gait(DAMPED, 0.94, 5.49)
+    assert len(found) >= 1 and all(g.converged for g in found)
+    assert any(abs(g.apex_height - single.apex_height) < 1e-9 for g in found)
+    pairs = [(a, b) for i, a in enumerate(found) for b in found[i + 1:]]
+    assert all(abs(a.apex_height - b.apex_height) + abs(a.speed - b.speed) > 1e-7 for a, b in pairs)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: leglab.gaits(SLIP, (0.95, 1.05), (4.0, 6.0)), r"gaits needs a runner that does not "
+                                                            r"conserve energy"),
+    (lambda: leglab.gaits(DAMPED, (1.0, 0.95), (4.0, 6.0)), r"apex_height must be a range \(low, "
+                                                             r"high\) with low < high"),
+    (lambda: leglab.gaits(DAMPED, (0.95, 1.0), (4.0, 6.0), points=0), r"points must be an integer"),
+])
+def test_gaits_bad_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()

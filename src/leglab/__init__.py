@@ -27,6 +27,7 @@ from .stability import Gait as Gait
 from .stability import apex_map as apex_map
 from .stability import find_gait as find_gait
 from .stability import fixed_points as fixed_points
+from .stability import gaits as gaits
 from .stepping import FallResult as FallResult
 from .stepping import StepResult as StepResult
 from .stepping import step as step
@@ -39,6 +40,6 @@ from .trajectory import simulate as simulate
 __all__ = [
     "AbstractLeg", "ApexMap", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
     "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
-    "Trajectory", "TwoSegment", "__version__", "apex_map", "find_gait", "fixed_points", "load", "save", "simulate",
+    "Trajectory", "TwoSegment", "__version__", "apex_map", "find_gait", "fixed_points", "gaits", "load", "save", "simulate",
     "stability_map", "step", "steps_to_fall",
 ]

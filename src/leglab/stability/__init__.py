@@ -7,5 +7,6 @@ from .fixed_points import apex_map as apex_map
 from .fixed_points import fixed_points as fixed_points
 from .gaits import Gait as Gait
 from .gaits import find_gait as find_gait
+from .gaits import gaits as gaits
 
-__all__ = ["ApexMap", "FixedPoint", "FixedPoints", "Gait", "apex_map", "find_gait", "fixed_points"]
+__all__ = ["ApexMap", "FixedPoint", "FixedPoints", "Gait", "apex_map", "find_gait", "fixed_points", "gaits"]

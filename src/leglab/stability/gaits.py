@@ -27,7 +27,7 @@ from ..runner import SpringMass, pack_models
 from ..stepping import steps_to_fall
 from .fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
 
-__all__ = ["Gait", "find_gait"]
+__all__ = ["Gait", "find_gait", "gaits"]
 
 #: relative step of the central differences (times the rest length, or the speed)
 DIFFERENCE_STEP = 1e-5
@@ -123,6 +123,8 @@ def _jacobian(model, y, v, period):
     room = y - model.touchdown_height  # stay above the touchdown height
     if room < 2 * hy:
         hy = 0.5 * room
+    if not hy > 0.0:  # at the touchdown height itself: no room for a difference
+        return np.full((2, 2), np.nan), np.inf
     ys, vs = [], []
     for h in (1.0, 0.5):
         ys += [y + h * hy, y - h * hy, y, y]
@@ -243,3 +245,55 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
         trivial[np.argmin(np.abs(multipliers - 1.0))] = True
     return Gait(model, y, v, int(period), multipliers.astype(complex), trivial, err, residual,
                 iterations, status)
+
+
+def gaits(model: SpringMass, apex_height, speed, *, period: int = 1, points: int = 5,
+          max_iterations: int = 20) -> tuple[Gait, ...]:
+    """All periodic gaits that Newton reaches from a grid of guesses over a region of apex
+    states, each once (sorted by apex height).
+
+    For runners that do not conserve energy, where no energy level slices the map; a
+    conservative runner has a gait at each energy (use :func:`leglab.fixed_points` at an
+    energy, or :func:`find_gait`).
+
+    Parameters
+    ----------
+    apex_height, speed : (float, float)
+        The region's ranges (m, m/s).
+    points : int
+        Guesses per axis (``points × points`` in all); guesses whose first step falls are
+        skipped.
+
+    Examples
+    --------
+    >>> import numpy as np, leglab
+    >>> slip = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, np.radians(70))
+    >>> damped = slip.replace(leg=leglab.Damped(slip.leg, 20.0), touchdown_length=0.97,
+    ...                       liftoff_length=1.0)
+    >>> [round(g.apex_height, 4) for g in leglab.gaits(damped, (0.93, 1.0), (4.5, 5.5))]
+    [0.9565]
+    """
+    if not isinstance(model, SpringMass):
+        raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
+    if model.conservative:
+        raise ValueError("gaits needs a runner that does not conserve energy: a conservative one "
+                         "has a gait at every energy; use leglab.fixed_points at an energy, or "
+                         "leglab.find_gait from a guess")
+    ranges = {}
+    for name, value, unit in (("apex_height", apex_height, "m"), ("speed", speed, "m/s")):
+        lo, hi = (float(x) for x in check_positive(name, np.asarray(value, dtype=float), unit))
+        if not lo < hi:
+            raise ValueError(f"{name} must be a range (low, high) with low < high; got {value!r}")
+        ranges[name] = (lo, hi)
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 1:
+        raise ValueError(f"points must be an integer >= 1; got {points!r}")
+    found: list[Gait] = []
+    for y in np.linspace(*ranges["apex_height"], points):
+        for v in np.linspace(*ranges["speed"], points):
+            if y < model.touchdown_height or steps_to_fall(model, y, v, max_steps=1).steps < 1:
+                continue
+            gait = find_gait(model, float(y), float(v), period=period, max_iterations=max_iterations)
+            if gait.converged and not any(abs(g.apex_height - gait.apex_height) < 1e-7
+                                          and abs(g.speed - gait.speed) < 1e-7 for g in found):
+                found.append(gait)
+    return tuple(sorted(found, key=lambda g: g.apex_height))
