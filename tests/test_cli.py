@@ -21,7 +21,7 @@ def test_version():
 
 
 def test_help_on_every_command():
-    for cmd in ([], ["map"], ["poincare"], ["fixed-points"], ["reproduce"], ["demo"]):
+    for cmd in ([], ["map"], ["poincare"], ["fixed-points"], ["gait"], ["reproduce"], ["demo"]):
         code, out = run(*cmd, "--help")
         assert code == 0 and "Usage" in out
 
@@ -115,3 +115,18 @@ def test_hopper_commands(tmp_path):
     assert "OK:" in out and (tmp_path / "step_study.png").exists()
     code, out = run("hopper", "sensing", "--out", str(tmp_path))
     assert code == 0 and "β = 122°" in out
+
+
+def test_gait_of_a_damped_runner(tmp_path):
+    import leglab
+
+    code, out = run("gait", "--leg", "telescopic", "--rest-length", "1", "--stiffness", "20000",
+                    "--mass", "80", "--alpha-deg", "70", "--damping", "20", "--touchdown-length",
+                    "0.97", "--liftoff-length", "1.0", "--apex-height", "0.94", "--speed", "5.49",
+                    "--out", str(tmp_path))
+    assert code == 0, out
+    assert "period-1 gait: y* = 0.956530 m" in out and "unstable" in out
+    ds = leglab.load(tmp_path / "gait.nc")
+    assert ds.attrs["status"] == "converged" and ds.sizes["multiplier"] == 2
+    code, out = run("gait", "--apex-height", "0.1", "--out", str(tmp_path))
+    assert code == 2 and "apex_height must be >= the touchdown height" in out

@@ -255,6 +255,63 @@ def _fixed_points(plot, energy, speed, apex_height, samples, out, **model_flags)
     typer.echo(f"wrote {out / (name + '.nc')}")
 
 
+@app.command("gait")
+def gait_command(
+    apex_height: Annotated[float, typer.Option(help="Guess: apex height [m].")] = 0.147,
+    speed: Annotated[float, typer.Option(help="Guess: apex speed [m/s].")] = 1.58,
+    period: Annotated[int, typer.Option(help="Steps per period.")] = 1,
+    damping: Annotated[Optional[float], typer.Option(help="Leg damping d [N·s/m] (default none).")] = None,
+    leg: Leg = "pantograph", rest_length: RestLength = 0.16, stiffness: Stiffness = None,
+    k10: K10 = 500.0, spring_stiffness: Spring = None, nu2: Nu2 = 0.5, d14: D14 = 0.1,
+    preload: Preload = None, mass: Mass = 0.5, alpha_deg: AlphaDeg = 65.0,
+    touchdown_length: Ltd = None, liftoff_length: Llo = None, out: Out = Path("out"),
+):
+    """A periodic gait of any runner (damped legs, pre-compressed landing) near a guess,
+    with all its Floquet multipliers (Newton on the full apex state)."""
+    import numpy as np
+    import xarray as xr
+
+    from ._version import __version__
+    from .io import save
+    from .legs import Damped
+    from .stability import find_gait
+
+    model_flags = dict(leg=leg, rest_length=rest_length, stiffness=stiffness, k10=k10,
+                       spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
+                       mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
+                       liftoff_length=liftoff_length)
+    try:
+        if leg == "telescopic":
+            model_flags["nu2"] = model_flags["d14"] = None
+        if stiffness is not None or spring_stiffness is not None:
+            model_flags["k10"] = None
+        model = _runner(**model_flags)
+        if damping is not None:
+            model = model.replace(leg=Damped(model.leg, damping))
+        gait = find_gait(model, apex_height, speed, period=period)
+    except ValueError as err:
+        _fail(err)
+    if not gait.converged:
+        typer.echo(f"no gait from this guess ({gait.status} after {gait.iterations} iterations, "
+                   f"residual {gait.residual:.2g})")
+    else:
+        mult = ", ".join(f"{m.real:+.6f}{m.imag:+.6f}j" + (" (trivial)" if t else "")
+                         for m, t in zip(gait.multipliers, gait.trivial))
+        typer.echo(f"period-{gait.period} gait: y* = {gait.apex_height:.6f} m  vx* = "
+                   f"{gait.speed:.5f} m/s  multipliers {mult}  "
+                   f"{'stable' if gait.stable else 'unstable'}")
+    out.mkdir(parents=True, exist_ok=True)
+    ds = xr.Dataset(
+        {"multiplier_real": ("multiplier", gait.multipliers.real),
+         "multiplier_imag": ("multiplier", gait.multipliers.imag),
+         "trivial": ("multiplier", gait.trivial.astype(np.int8))},
+        attrs={"apex_height": gait.apex_height, "speed": gait.speed, "period": gait.period,
+               "status": gait.status, "stable": int(gait.stable), "residual": gait.residual,
+               "iterations": gait.iterations, "model": repr(model), "leglab_version": __version__})
+    save(ds, out / "gait.nc")
+    typer.echo(f"wrote {out / 'gait.nc'}")
+
+
 @app.command("reproduce")
 def reproduce_command(
     name: Annotated[Optional[str], typer.Argument(help="Built-in experiment (see --list).")] = None,
