@@ -167,6 +167,16 @@ def _runner(leg, rest_length, stiffness, k10, spring_stiffness, nu2, d14, preloa
                        "model flags", FLAG_NAMES)
 
 
+def _runner_with_defaults(model_flags):
+    """The runner of the commands whose defaults are the Cheetah pantograph's."""
+    flags = dict(model_flags)
+    if flags["leg"] == "telescopic":  # the pantograph defaults do not apply
+        flags["nu2"] = flags["d14"] = None
+    if flags["stiffness"] is not None or flags["spring_stiffness"] is not None:
+        flags["k10"] = None  # an explicit spring replaces the default k10%
+    return _runner(**flags)
+
+
 def _energy(model, energy, speed, apex_height):
     if energy is not None:
         return energy
@@ -214,11 +224,7 @@ def _fixed_points(plot, energy, speed, apex_height, samples, out, **model_flags)
     from .stability import fixed_points
 
     try:
-        if model_flags["leg"] == "telescopic":  # the pantograph defaults do not apply
-            model_flags["nu2"] = model_flags["d14"] = None
-        if model_flags["stiffness"] is not None or model_flags["spring_stiffness"] is not None:
-            model_flags["k10"] = None  # an explicit spring replaces the default k10%
-        model = _runner(**model_flags)
+        model = _runner_with_defaults(model_flags)
         E = _energy(model, energy, speed, apex_height)
         fp = fixed_points(model, E, samples=samples)
     except ValueError as err:
@@ -281,11 +287,7 @@ def gait_command(
                        mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
                        liftoff_length=liftoff_length)
     try:
-        if leg == "telescopic":
-            model_flags["nu2"] = model_flags["d14"] = None
-        if stiffness is not None or spring_stiffness is not None:
-            model_flags["k10"] = None
-        model = _runner(**model_flags)
+        model = _runner_with_defaults(model_flags)
         if damping is not None:
             model = model.replace(leg=Damped(model.leg, damping))
         gait = find_gait(model, apex_height, speed, period=period)
