@@ -21,6 +21,9 @@ from .legs import TwoSegment as TwoSegment
 from .runner import STANDARD_GRAVITY as STANDARD_GRAVITY
 from .runner import SpringMass as SpringMass
 from .stability import ApexMap as ApexMap
+from .stability import Bifurcation as Bifurcation
+from .stability import Branch as Branch
+from .stability import continue_gait as continue_gait
 from .stability import FixedPoint as FixedPoint
 from .stability import FixedPoints as FixedPoints
 from .stability import Gait as Gait
@@ -38,8 +41,8 @@ from .trajectory import Trajectory as Trajectory
 from .trajectory import simulate as simulate
 
 __all__ = [
-    "AbstractLeg", "ApexMap", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
+    "AbstractLeg", "ApexMap", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
     "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
-    "Trajectory", "TwoSegment", "__version__", "apex_map", "find_gait", "fixed_points", "gaits", "load", "save", "simulate",
+    "Trajectory", "TwoSegment", "__version__", "apex_map", "continue_gait", "find_gait", "fixed_points", "gaits", "load", "save", "simulate",
     "stability_map", "step", "steps_to_fall",
 ]

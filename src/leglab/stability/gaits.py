@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import check_positive
-from ..engine._layout import OUT_APEX, OUT_SPEED, OUT_WIDTH
+from ..engine._layout import ANGLE, L_TD, OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import run_batch
 from ..runner import SpringMass, pack_models
 from ..stepping import steps_to_fall
@@ -96,17 +96,24 @@ def _period_map(model, y, v, period):
     and the public functions' checks would cost more than the steps of a small batch.
     """
     y = np.ascontiguousarray(y, dtype=float)
+    rows, aux = pack_models([model])
+    return period_map_rows(np.repeat(rows, y.size, axis=0), aux, y, v, period)
+
+
+def period_map_rows(rows, aux, y, v, period):
+    """P^period for one packed runner row per apex state (rows may differ)."""
+    y = np.ascontiguousarray(y, dtype=float)
     v = np.ascontiguousarray(v, dtype=float)
     out_y = np.full(y.shape, np.nan)
     out_v = np.full(y.shape, np.nan)
-    ok = (y >= model.touchdown_height) & (v > 0)
+    with np.errstate(invalid="ignore"):
+        ok = (y >= rows[:, L_TD] * np.sin(rows[:, ANGLE])) & (v > 0)
     if ok.any():
-        rows, aux = pack_models([model])
         n = int(ok.sum())
         out = np.empty((n, OUT_WIDTH))
         count = np.empty(n, np.int32)
         status = np.empty(n, np.int8)
-        run_batch(np.ascontiguousarray(np.repeat(rows, n, axis=0)), aux, y[ok], v[ok], int(period),
+        run_batch(np.ascontiguousarray(rows[ok]), aux, y[ok], v[ok], int(period),
                   FIXED_POINT_RTOL, FIXED_POINT_ATOL, out, count, status, True)
         done = count == period
         idx = np.flatnonzero(ok)[done]
@@ -115,22 +122,26 @@ def _period_map(model, y, v, period):
     return out_y, out_v
 
 
-def _jacobian(model, y, v, period):
-    """Jacobian of P^period at (y, v) by Richardson-extrapolated central differences;
-    (J, error estimate), NaN where a perturbed step falls."""
+def difference_points(model, y, v):
+    """The eight apex states of the Richardson central differences at (y, v) and the two
+    steps (hy, hv); None at the touchdown height itself (no room for a difference)."""
     hy = DIFFERENCE_STEP * model.leg.rest_length
     hv = DIFFERENCE_STEP * v
     room = y - model.touchdown_height  # stay above the touchdown height
     if room < 2 * hy:
         hy = 0.5 * room
-    if not hy > 0.0:  # at the touchdown height itself: no room for a difference
-        return np.full((2, 2), np.nan), np.inf
+    if not hy > 0.0:
+        return None
     ys, vs = [], []
     for h in (1.0, 0.5):
         ys += [y + h * hy, y - h * hy, y, y]
         vs += [v, v, v + h * hv, v - h * hv]
-    py, pv = _period_map(model, ys, vs, period)
-    P = np.stack([py, pv])  # (2, 8)
+    return ys, vs, hy, hv
+
+
+def richardson(py, pv, hy, hv):
+    """Jacobian and error estimate from the period map at :func:`difference_points`."""
+    P = np.stack([np.asarray(py), np.asarray(pv)])  # (2, 8)
 
     def central(k):
         c = P[:, 4 * k:4 * k + 4]
@@ -139,8 +150,18 @@ def _jacobian(model, y, v, period):
                                 (c[:, 2] - c[:, 3]) / (2 * scale * hv)])
 
     d0, d1 = central(0), central(1)
-    J = (4.0 * d1 - d0) / 3.0
-    return J, float(np.max(np.abs(d1 - d0)) / 3.0)
+    return (4.0 * d1 - d0) / 3.0, float(np.max(np.abs(d1 - d0)) / 3.0)
+
+
+def _jacobian(model, y, v, period):
+    """Jacobian of P^period at (y, v) by Richardson-extrapolated central differences;
+    (J, error estimate), NaN where a perturbed step falls."""
+    points = difference_points(model, y, v)
+    if points is None:
+        return np.full((2, 2), np.nan), np.inf
+    ys, vs, hy, hv = points
+    py, pv = _period_map(model, ys, vs, period)
+    return richardson(py, pv, hy, hv)
 
 
 def _damped_step(model, y, v, step, r, period, energy):
