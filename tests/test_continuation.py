@@ -165,3 +165,48 @@ def test_energy_parameters_need_a_conservative_runner_and_a_converged_gait():
     assert not failed.converged
     with pytest.raises(ValueError, match="gait must be converged"):
         leglab.continue_gait(failed, SLIP, "stiffness", 1e4)
+
+
+def _segments_distance(points, curve):
+    """Distance from each point to a polyline (both (N, 2) arrays, grid-cell units)."""
+    a, b = curve[:-1], curve[1:]
+    ab = b - a
+    out = np.full(len(points), np.inf)
+    for p_i, p in enumerate(points):
+        t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab),
+                                                                   1e-300), 0, 1)
+        out[p_i] = np.min(np.linalg.norm(a + t[:, None] * ab - p, axis=1))
+    return out
+
+
+def test_boundary_curves_bound_the_grid_maps_stable_region():
+    """Seyfarth et al. 2002, Fig. 2A plane (α0 × k, 5 m/s at y0 = L0): the fold and
+    period-doubling curves lie within one grid cell of every edge of the fixed-energy
+    map's stable region, and every curve point within two cells of such an edge."""
+    alpha = np.radians(np.linspace(50, 80, 31))
+    k = np.linspace(5e3, 50e3, 31)
+    boundary = leglab.stability_boundary(SLIP, {"angle_of_attack": (alpha[0], alpha[-1]),
+                                                "stiffness": (k[0], k[-1])}, speed=5.0)
+    assert sorted(boundary.kind.values) == ["fold", "period_doubling"]
+    grid = leglab.stability_map(SLIP, {"angle_of_attack": alpha, "stiffness": k},
+                                method="apex_map", speed=5.0, apex_height=1.0, samples=1000,
+                                progress=False)
+    stable = grid.stable.transpose("angle_of_attack", "stiffness").values == 1
+    cell = np.array([alpha[1] - alpha[0], k[1] - k[0]])
+    edges = []  # midpoints between neighbouring cells of different stability, in cells
+    for i, j in zip(*np.nonzero(stable[:-1] != stable[1:])):
+        edges.append((i + 0.5, j))
+    for i, j in zip(*np.nonzero(stable[:, :-1] != stable[:, 1:])):
+        edges.append((i, j + 0.5))
+    edges = np.array(edges)
+    assert len(edges) > 40
+    curves = []
+    for c in range(boundary.sizes["curve"]):
+        xy = np.column_stack([(boundary.angle_of_attack[c] - alpha[0]) / cell[0],
+                              (boundary.stiffness[c] - k[0]) / cell[1]])
+        curves.append(xy[np.all(np.isfinite(xy), axis=1)])
+    nearest = np.min([_segments_distance(edges, c) for c in curves], axis=0)
+    assert np.max(nearest) <= 1.0
+    for c in curves:
+        inside = c[(c[:, 0] >= 1) & (c[:, 0] <= 29) & (c[:, 1] >= 1) & (c[:, 1] <= 29)]
+        assert np.max([np.min(np.linalg.norm(edges - p, axis=1)) for p in inside]) <= 2.0

@@ -31,6 +31,7 @@ from .stability import apex_map as apex_map
 from .stability import find_gait as find_gait
 from .stability import fixed_points as fixed_points
 from .stability import gaits as gaits
+from .stability import stability_boundary as stability_boundary
 from .stepping import FallResult as FallResult
 from .stepping import StepResult as StepResult
 from .stepping import step as step
@@ -44,5 +45,5 @@ __all__ = [
     "AbstractLeg", "ApexMap", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
     "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
     "Trajectory", "TwoSegment", "__version__", "apex_map", "continue_gait", "find_gait", "fixed_points", "gaits", "load", "save", "simulate",
-    "stability_map", "step", "steps_to_fall",
+    "stability_boundary", "stability_map", "step", "steps_to_fall",
 ]

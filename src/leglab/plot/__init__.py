@@ -4,6 +4,9 @@ from .trajectories import com_path as com_path
 from .trajectories import stance_forces as stance_forces
 from .designs import design_comparison as design_comparison
 from .designs import design_objective as design_objective
+from .gaits import bifurcation_diagram as bifurcation_diagram
+from .gaits import boundary_overlay as boundary_overlay
+from .gaits import multipliers as multipliers
 from .hopper import hopper_overview as hopper_overview
 from .hopper import hopper_stance_forces as hopper_stance_forces
 from .hopper import swing_commands as swing_commands
@@ -12,5 +15,5 @@ from .maps import poincare as poincare
 from .maps import stable_region as stable_region
 from .maps import steps_map as steps_map
 
-__all__ = ["com_path", "design_comparison", "design_objective", "force_length", "hopper_overview",
-           "hopper_stance_forces", "swing_commands", "poincare", "stable_region", "stance_forces", "steps_map"]
+__all__ = ["bifurcation_diagram", "boundary_overlay", "com_path", "design_comparison", "design_objective", "force_length", "hopper_overview",
+           "hopper_stance_forces", "multipliers", "swing_commands", "poincare", "stable_region", "stance_forces", "steps_map"]

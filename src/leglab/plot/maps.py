@@ -21,6 +21,8 @@ _DISPLAY = {
     "touchdown_length": ("L_td [m]", 1.0),
     "liftoff_length": ("L_lo [m]", 1.0),
     "rest_length": ("L0 [m]", 1.0),
+    "damping": ("d [N·s/m]", 1.0),
+    "retraction_speed": ("ω_R [deg/s]", 180 / np.pi),
 }
 
 

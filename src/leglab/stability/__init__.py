@@ -3,6 +3,7 @@
 from .continuation import Bifurcation as Bifurcation
 from .continuation import Branch as Branch
 from .continuation import continue_gait as continue_gait
+from .continuation import stability_boundary as stability_boundary
 from .fixed_points import ApexMap as ApexMap
 from .fixed_points import FixedPoint as FixedPoint
 from .fixed_points import FixedPoints as FixedPoints
@@ -12,4 +13,4 @@ from .gaits import Gait as Gait
 from .gaits import find_gait as find_gait
 from .gaits import gaits as gaits
 
-__all__ = ["ApexMap", "Bifurcation", "Branch", "continue_gait", "FixedPoint", "FixedPoints", "Gait", "apex_map", "find_gait", "fixed_points", "gaits"]
+__all__ = ["ApexMap", "Bifurcation", "Branch", "continue_gait", "FixedPoint", "FixedPoints", "Gait", "apex_map", "find_gait", "fixed_points", "gaits", "stability_boundary"]

@@ -36,7 +36,7 @@ from ..sweep.maps import InterruptedSweepWarning
 from ..sweep.parameters import PARAMETERS, build_leg, check_names, current_value
 from .gaits import RESIDUAL_TOL, Gait, difference_points, find_gait, period_map_rows, richardson
 
-__all__ = ["Bifurcation", "Branch", "continue_gait", "with_parameter"]
+__all__ = ["Bifurcation", "Branch", "continue_gait", "stability_boundary", "with_parameter"]
 
 #: relative step of the central differences in the parameter
 PARAMETER_STEP = 1e-6
@@ -331,7 +331,7 @@ class _Tracer:
         """Continue from the corrected point u (tangent t) until it leaves the interval,
         reaches ``max_points`` or the corrector fails."""
         arc = self.arc
-        ds, ds_min, ds_max = self.step, self.step * 1e-4, self.step * 8
+        ds, ds_min, ds_max = self.step, self.step * 1e-4, self.step * 4
         self.record(u, ev, t, "start")
         tests, cpair = _tests(ev[2], self.points[-1]["trivial"], t[-1])
         lo, hi = self.bounds
@@ -593,6 +593,14 @@ def _branch(model, parameter, energy, tracers) -> Branch:
     triv = np.array([r[2]["trivial"] for r in rows]).reshape(n, 2)
     nontriv = np.where(triv, 0.0, np.abs(mu))
     p = PARAMETERS[parameter]
+    width = max(tr.family.period for tr in tracers)
+    orbits = np.full((n, width), np.nan)
+    for i, (seg, period, point, _) in enumerate(rows):
+        if period == 1:
+            orbits[i, 0] = point["y"]
+        else:
+            orbits[i, :period] = orbit(tracers[seg].family.model_at(point["p"]), point["y"],
+                                       point["v"], period)[0]
     ds = xr.Dataset(
         {parameter: ("point", [r[2]["p"] for r in rows], {"units": p.units, "long_name": p.long_name}),
          "apex_height": ("point", [r[2]["y"] for r in rows], {"units": "m", "long_name": "apex height y*"}),
@@ -602,6 +610,8 @@ def _branch(model, parameter, energy, tracers) -> Branch:
          "period": ("point", np.array([r[1] for r in rows], np.int16), {"long_name": "steps per period"}),
          "segment": ("point", np.array([r[0] for r in rows], np.int16),
                      {"long_name": "branch segment (0: the start gait's; 1: the period-2 branch)"}),
+         "orbit_apex_height": (("point", "step"), orbits,
+                               {"units": "m", "long_name": "apex heights of the period's steps"}),
          "multiplier_real": (("point", "multiplier"), mu.real),
          "multiplier_imag": (("point", "multiplier"), mu.imag),
          "trivial": (("point", "multiplier"), triv.astype(np.int8),
@@ -625,3 +635,280 @@ def _branch(model, parameter, energy, tracers) -> Branch:
 def _energy(fam, point):
     m = fam.model_at(point["p"])
     return m.energy(point["y"], point["v"]) if m is not None else np.nan
+
+
+# --- two-parameter continuation: stability boundaries ----------------------------------
+
+#: relative step of the differences of the bifurcation test function
+TEST_STEP = 1e-4
+#: the test function is converged below this (its Richardson noise is ~1e-9)
+TEST_TOL = 1e-8
+
+
+class _Codim1:
+    """A bifurcation curve in two parameters (a, b): unknowns u = (x..., a, b), equations
+    H = (G(x; a, b), φ(x; a, b)) with φ the bifurcation's test function: the fold's
+    det(G_x), the period doubling's det(J + I) (1 + λ for a conservative runner), the
+    Neimark-Sacker point's det J - 1."""
+
+    def __init__(self, model, names, kind, period, energy, scales, speed_scale):
+        self.base, self.names, self.kind, self.period = model, names, kind, period
+        self.energy, self.scales, self.speed_scale = energy, scales, speed_scale
+        self.conservative = model.conservative
+        self.n = 1 if self.conservative else 2
+        _, self.aux = pack_models([model])
+        self._models = {}
+
+    def model_at(self, a, b):
+        key = (float(a), float(b))
+        m = self._models.get(key)
+        if m is None:
+            try:
+                m = with_parameter(with_parameter(self.base, self.names[0], key[0]),
+                                   self.names[1], key[1])
+            except ValueError:
+                return None
+            if len(self._models) > 256:
+                self._models.clear()
+            self._models[key] = m
+        return m
+
+    def _state(self, model, x):
+        if self.conservative:
+            return float(x[0]), float(model.speed_at(float(x[0]), self.energy))
+        return float(x[0]), float(x[1])
+
+    def _phi(self, J, model, v):
+        if self.conservative:
+            lam = J[0, 0] - J[0, 1] * model.gravity / v
+            return lam - 1.0 if self.kind == "fold" else lam + 1.0
+        if self.kind == "fold":
+            return float(np.linalg.det(J - np.eye(2)))
+        if self.kind == "period_doubling":
+            return float(np.linalg.det(J + np.eye(2)))
+        return float(np.linalg.det(J)) - 1.0
+
+    def evaluate(self, u):
+        n = self.n
+        steps = np.empty(n + 2)
+        steps[:n] = TEST_STEP * np.array([self.base.leg.rest_length, self.speed_scale][:n])
+        steps[n:] = TEST_STEP * np.asarray(self.scales)
+        points = [u] + [u + s * h * e for i, h in enumerate(steps)
+                        for s, e in ((1.0, np.eye(n + 2)[i]), (-1.0, np.eye(n + 2)[i]))]
+        rows, ys, vs, meta = [], [], [], []
+        for w in points:
+            m = self.model_at(w[n], w[n + 1])
+            if m is None:
+                return None
+            y, v = self._state(m, w[:n])
+            if not (math.isfinite(v) and v > 0 and y >= m.touchdown_height):
+                return None
+            diff = difference_points(m, y, v)
+            if diff is None:
+                return None
+            dy, dv, hy, hv = diff
+            rows += [m._engine_row()] * 9
+            ys += [y] + dy
+            vs += [v] + dv
+            meta.append((m, y, v, hy, hv))
+        py, pv = period_map_rows(np.stack(rows), self.aux, ys, vs, self.period)
+        if not np.all(np.isfinite(py)):
+            return None
+        G = np.empty((len(points), n))
+        phi = np.empty(len(points))
+        for k, (m, y, v, hy, hv) in enumerate(meta):
+            sl = slice(9 * k, 9 * k + 9)
+            J, err = richardson(py[sl][1:], pv[sl][1:], hy, hv)
+            G[k] = [py[sl][0] - y] if self.conservative else [py[sl][0] - y, pv[sl][0] - v]
+            phi[k] = self._phi(J, m, v)
+            if k == 0:
+                J0, err0, y0, v0 = J, err, y, v
+        DH = np.empty((n + 1, n + 2))
+        for i, h in enumerate(steps):
+            DH[:n, i] = (G[1 + 2 * i] - G[2 + 2 * i]) / (2 * h)
+            DH[n, i] = (phi[1 + 2 * i] - phi[2 + 2 * i]) / (2 * h)
+        return np.append(G[0], phi[0]), DH, J0, err0, y0, v0
+
+
+def _trace_curve(problem, u0, bounds, step, max_points):
+    """Pseudo-arclength continuation of a bifurcation curve both ways from u0, inside the
+    parameter box; the points in order along the curve."""
+    n = problem.n
+    L0 = problem.base.leg.rest_length
+    arc = _Arc(problem, [L0, problem.speed_scale][:n] + list(problem.scales),
+               [L0, problem.speed_scale][:n] + [1.0], np.array([RESIDUAL_TOL] * n + [TEST_TOL]))
+    res = arc.correct(u0, _seed_direction(problem, u0, arc))
+    if res is None:
+        return None
+    u0, ev0, _ = res
+    t0 = arc.tangent(ev0[1])
+    halves = []
+    for sign in (1.0, -1.0):
+        u, t, ds = u0, sign * t0, step
+        pts = []
+        while len(pts) < max_points // 2:
+            res = arc.correct(u + ds * t * arc.s, t)
+            if res is None:
+                ds *= 0.5
+                if ds < step * 1e-3:
+                    break
+                continue
+            u_new, ev_new, its = res
+            out = [(u_new[n + j] - lo) / (hi - lo) for j, (lo, hi) in enumerate(bounds)]
+            if min(out) < 0 or max(out) > 1:  # left the box: clip the last segment to it
+                f = 1.0
+                for j, (lo, hi) in enumerate(bounds):
+                    for edge in (lo, hi):
+                        d = u_new[n + j] - u[n + j]
+                        if d != 0 and 0 <= (edge - u[n + j]) / d < f:
+                            f = (edge - u[n + j]) / d
+                pts.append((u + f * (u_new - u), ev_new))
+                break
+            t = arc.tangent(ev_new[1], t)
+            pts.append((u_new, ev_new))
+            u = u_new
+            ds = min(ds * 1.5, 4 * step) if its <= 3 else ds * 0.5 if its >= 6 else ds
+        halves.append(pts)
+    return halves[1][::-1] + [(u0, ev0)] + halves[0]
+
+
+def _seed_direction(problem, u0, arc):
+    """A corrector direction for the seed: along the second parameter."""
+    t = np.zeros(problem.n + 2)
+    t[-1] = 1.0
+    return t
+
+
+def stability_boundary(model: SpringMass, sweep: dict, *, apex_height: float | None = None,
+                       speed: float | None = None, energy: float | None = None,
+                       step: float = 0.02, max_points: int = 400) -> xr.Dataset:
+    """The fold, period-doubling (and Neimark-Sacker) curves of a runner's gaits in a
+    two-parameter plane, by two-parameter continuation of the bifurcation points.
+
+    The runner's own gait (found from ``apex_height``/``speed``, or for a conservative
+    runner at ``energy``) is continued along both parameters across the box; every
+    bifurcation on those branches seeds a curve, which is then followed by pseudo-
+    arclength continuation of (G, φ) = 0 until it leaves the box.  For a conservative
+    runner the curves are at fixed energy, like ``stability_map(method="apex_map")``.
+
+    Parameters
+    ----------
+    model : SpringMass
+        The runner; its values of the two parameters must lie inside the box.
+    sweep : dict
+        ``{x_name: (low, high), y_name: (low, high)}``: two model parameters (SI, radians).
+    apex_height, speed, energy : float, optional
+        The start gait's guess: for a conservative runner its energy (``energy``, or from
+        ``apex_height`` (default: the rest length) and ``speed``), where the stable gait of
+        :func:`leglab.fixed_points` is taken; otherwise a guess for :func:`leglab.find_gait`.
+    step : float
+        Arclength step as a fraction of the box.
+    max_points : int
+        Points per curve.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dims ``curve`` and ``point`` (curves padded with NaN): the two parameters,
+        ``apex_height``, ``speed`` and each curve's ``kind``; attrs ``x``, ``y``.
+        Overlay on a map with :func:`leglab.plot.boundary_overlay`.
+    """
+    import time
+
+    from .fixed_points import fixed_points
+
+    t_start = time.perf_counter()
+    if not isinstance(model, SpringMass):
+        raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
+    if not isinstance(sweep, dict) or len(sweep) != 2:
+        raise ValueError(f"sweep must be a dict of two parameter ranges; got {sweep!r}")
+    names = list(sweep)
+    check_names(names, model, "boundary parameter")
+    bounds = []
+    for name in names:
+        if PARAMETERS[name].kind == "start":
+            raise ValueError(f"boundary parameters must be model parameters; {name!r} is a start "
+                             "value (a conservative runner's curves are at fixed energy)")
+        if name in ("damping", "liftoff_length") and model.conservative:
+            raise ValueError(f"{name} moves a conservative runner off its family of gaits; start "
+                             "from a non-conservative runner")
+        lo, hi = (float(v) for v in check_finite(name, np.asarray(sweep[name], dtype=float)))
+        if not lo < hi:
+            raise ValueError(f"{name} must be a range (low, high) with low < high; got {sweep[name]!r}")
+        for edge in (lo, hi):
+            try:
+                with_parameter(model, name, edge)
+            except ValueError as err:
+                raise ValueError(f"{name} = {edge:.6g} is outside its valid range: {err}") from None
+        here = float(current_value(model, name))
+        if not lo <= here <= hi:
+            raise ValueError(f"the runner's {name} = {here:.6g} must lie inside the range "
+                             f"[{lo:.6g}, {hi:.6g}]: its gait starts the curves")
+        bounds.append((lo, hi))
+    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 4:
+        raise ValueError(f"max_points must be an integer >= 4; got {max_points!r}")
+    # the start gaits
+    if model.conservative:
+        if energy is None:
+            if speed is None:
+                raise ValueError("give energy (J), or speed (m/s) with apex_height (default: L0)")
+            energy = float(model.energy(model.leg.rest_length if apex_height is None
+                                        else apex_height, speed))
+        starts = [find_gait(model, p.apex_height, p.speed) for p in fixed_points(model, energy)]
+    else:
+        if apex_height is None or speed is None:
+            raise ValueError("a non-conservative runner needs apex_height and speed: a guess "
+                             "for its gait")
+        starts = [find_gait(model, apex_height, speed)]
+        energy = float(model.energy(apex_height, speed))
+    starts = [g for g in starts if g.converged]
+    if not starts:
+        raise ValueError("no gait of the runner was found to start the curves from")
+    seeds = []
+    for gait in starts:
+        for name, (lo, hi) in zip(names, bounds):
+            here = float(current_value(model, name))
+            for stop in (lo, hi):
+                if stop == here:
+                    continue
+                branch = continue_gait(gait, model, name, stop, step=step, max_points=max_points,
+                                       switch_period_doubling=False)
+                seeds += [(b, name) for b in branch.bifurcations]
+    scales = [hi - lo for lo, hi in bounds]
+    curves = []
+    for bif, name in seeds:
+        values = [float(current_value(model, n)) for n in names]
+        values[names.index(name)] = bif.value
+        u0 = np.array(([bif.gait.apex_height] if model.conservative
+                       else [bif.gait.apex_height, bif.gait.speed]) + values)
+        if any(c[0] == bif.kind and _near(c[1], u0, scales) for c in curves):
+            continue  # already traced from another seed
+        problem = _Codim1(model, names, bif.kind, 1, energy, scales, bif.gait.speed)
+        pts = _trace_curve(problem, u0, bounds, step, max_points)
+        if pts:
+            curves.append((bif.kind, np.array([p[0] for p in pts]),
+                           np.array([[p[1][4], p[1][5]] for p in pts])))
+    width = max((len(c[1]) for c in curves), default=0)
+    n = 1 if model.conservative else 2
+    data = {name: np.full((len(curves), width), np.nan) for name in names}
+    data["apex_height"] = np.full((len(curves), width), np.nan)
+    data["speed"] = np.full((len(curves), width), np.nan)
+    for c, (kind, u, yv) in enumerate(curves):
+        for j, name in enumerate(names):
+            data[name][c, :len(u)] = u[:, n + j]
+        data["apex_height"][c, :len(u)] = yv[:, 0]
+        data["speed"][c, :len(u)] = yv[:, 1]
+    ds = xr.Dataset(
+        {k: (("curve", "point"), v, {"units": PARAMETERS[k].units, "long_name": PARAMETERS[k].long_name})
+         for k, v in data.items()},
+        coords={"curve": np.arange(len(curves)), "point": np.arange(width)},
+        attrs={"x": names[0], "y": names[1], "kind_of_result": "stability boundary",
+               "held_energy": energy if model.conservative else np.nan,
+               "seconds": time.perf_counter() - t_start, "model": repr(model)})
+    ds["kind"] = ("curve", np.array([c[0] for c in curves], dtype=str))
+    return ds
+
+
+def _near(points, u, scales):
+    d = (points[:, -2:] - u[-2:]) / np.asarray(scales)
+    return bool(np.min(np.max(np.abs(d), axis=1)) < 0.02)
