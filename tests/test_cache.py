@@ -34,7 +34,15 @@ def test_plain_python_edits_do_not_recompile(tmp_path, monkeypatch):
     monkeypatch.setattr(_cache, "PACKAGE", copy)
     before = _cache.engine_stamp()
     (copy / "cli.py").write_text("# the CLI is not engine code\n")
+    for name in _cache.PURE_PYTHON:  # nor is the gait analysis
+        (copy / name).write_text((copy / name).read_text() + "\n# edited\n")
     assert _cache.engine_stamp() == before
+
+
+def test_files_kept_out_of_the_stamp_hold_no_compiled_code():
+    for name in _cache.PURE_PYTHON:
+        text = (_cache.PACKAGE / name).read_text()
+        assert "numba" not in text and "KERNEL" not in text and "batch_kernel" not in text
 
 
 def test_a_slow_first_call_is_announced_once_on_stderr(capsys, monkeypatch):

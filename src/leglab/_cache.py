@@ -21,6 +21,9 @@ from numba.core import caching
 PACKAGE = Path(__file__).resolve().parent
 #: the folders and files whose code the kernels compile (directly or inlined)
 ENGINE_SOURCES = ("engine", "legs", "control", "stability", "_jit.py", "_cache.py")
+#: files among them that hold no compiled code (no kernel can inline from them): an edit
+#: there keeps the cache
+PURE_PYTHON = ("stability/gaits.py", "stability/continuation.py")
 
 
 def engine_stamp() -> str:
@@ -30,6 +33,8 @@ def engine_stamp() -> str:
         path = PACKAGE / entry
         files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
         for f in files:
+            if f.relative_to(PACKAGE).as_posix() in PURE_PYTHON:
+                continue
             digest.update(str(f.relative_to(PACKAGE)).encode())
             digest.update(f.read_bytes())
     return digest.hexdigest()

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..legs import Pantograph, PowerLaw, Telescopic, TwoSegment
+from ..legs import Damped, Pantograph, PowerLaw, Telescopic, TwoSegment
 from ..runner import SpringMass
 from ..sweep.parameters import PARAMETERS
 
@@ -84,12 +84,13 @@ def build_model(config: dict, where: str = "model", names: dict | None = None) -
     kind = config.pop("leg", None)
     if kind not in LEGS:
         raise ValueError(f"{where}: leg must be one of {sorted(LEGS)}; got {kind!r}")
+    damping = config.pop("damping", None)  # any leg, with a damper in parallel
     leg_args = {k: config.pop(k) for k in list(config) if k in _LEG_FIELDS[kind]}
     runner_args = {k: config.pop(k) for k in list(config) if k in _RUNNER_FIELDS}
     if config:
         import difflib
 
-        valid = sorted(set(_LEG_FIELDS[kind]) | set(_RUNNER_FIELDS) | {"leg"})
+        valid = sorted(set(_LEG_FIELDS[kind]) | set(_RUNNER_FIELDS) | {"leg", "damping"})
         name = next(iter(config))
         close = difflib.get_close_matches(name, valid, n=1)
         raise ValueError(f"{where}: unknown parameter {name!r}"
@@ -120,6 +121,8 @@ def build_model(config: dict, where: str = "model", names: dict | None = None) -
         leg = LEGS[kind](**leg_args)
     if "angle_of_attack" not in runner_args:
         raise ValueError(f"{where}: angle_of_attack_deg is required")
+    if damping is not None:
+        leg = Damped(leg, float(damping))
     return SpringMass(leg, **runner_args)
 
 
@@ -132,6 +135,7 @@ class MapSpec:
     sweep: dict
     fixed: dict = field(default_factory=dict)
     reference_leg: str | None = None
+    options: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -144,6 +148,8 @@ class Experiment:
     maps: list
     published: dict
     path: Path | None = None
+    branches: list = field(default_factory=list)
+    boundaries: list = field(default_factory=list)
 
     def expand(self, demo: bool = False, scale: float = 1.0) -> list[MapSpec]:
         """All maps, with ``vary`` combinations expanded and axes at ``scale`` resolution."""
@@ -175,9 +181,13 @@ class Experiment:
                     num = max(5, int(round(num * scale)))
                     sweep[axis] = np.linspace(float(start), float(stop), num)
                 name = "_".join([entry.get("name", "map")] + suffix)
+                options = dict(entry.get("options", {}))
+                if set(options) - {"samples", "max_steps"}:
+                    raise ValueError(f"{self.name}.{name}: options may set samples and max_steps; "
+                                     f"got {sorted(options)}")
                 specs.append(MapSpec(name, method, to_si(sweep, f"{self.name}.{name}.sweep"),
                                      to_si(fixed, f"{self.name}.{name}.fixed"),
-                                     entry.get("reference_leg")))
+                                     entry.get("reference_leg"), options))
         return specs
 
 
@@ -205,14 +215,21 @@ def load_experiment(name_or_path) -> Experiment:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"experiment {name!r}: invalid TOML: {err}") from None
-    unknown = set(data) - {"title", "figure", "description", "model", "maps", "published_min_speed"}
+    unknown = set(data) - {"title", "figure", "description", "model", "maps", "branches",
+                           "boundaries", "published_min_speed"}
     if unknown:
         raise ValueError(f"experiment {name!r}: unknown top-level keys {sorted(unknown)}")
-    if "model" not in data or "maps" not in data:
-        raise ValueError(f"experiment {name!r}: needs a [model] table and [[maps]] entries")
+    if "model" not in data or not any(k in data for k in ("maps", "branches", "boundaries")):
+        raise ValueError(f"experiment {name!r}: needs a [model] table and [[maps]], [[branches]] "
+                         "or [[boundaries]] entries")
     exp = Experiment(name, data.get("title", name), data.get("figure", ""), data.get("description", ""),
-                     data["model"], data["maps"], {"min_speed": data.get("published_min_speed", {})}, path)
+                     data["model"], data.get("maps", []),
+                     {"min_speed": data.get("published_min_speed", {})}, path,
+                     data.get("branches", []), data.get("boundaries", []))
     build_model(exp.model, f"{name}.model")  # validate early
+    from .gaits import check_entries
+
+    check_entries(exp)
     for spec in exp.expand(scale=0.05):
         _split_fixed(exp, spec)
     return exp
@@ -280,11 +297,12 @@ def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool
     out = Path(out) / exp.name
     out.mkdir(parents=True, exist_ok=True)
     summaries = []
+    maps = {}
     for spec in exp.expand(demo=demo, scale=scale):
         model, start = _split_fixed(exp, spec)
         t0 = time.perf_counter()
         ds = stability_map(model, spec.sweep, method=spec.method, progress=progress, client=client,
-                           **start)
+                           **start, **spec.options)
         ds.attrs["experiment"] = exp.name
         ds.attrs["figure"] = exp.figure
         reference = None
@@ -304,12 +322,19 @@ def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool
             fig.savefig(out / f"{spec.name}.png", dpi=110)
             plt.close(fig)
         summary = {"map": spec.name, "seconds": time.perf_counter() - t0, **summarize(ds)}
+        maps[spec.name] = (ds, summary["seconds"])
         summaries.append(summary)
         echo(_format_summary(summary))
+    from .gaits import run_boundaries, run_branches
+
+    summaries += run_branches(exp, out, echo)
+    summaries += run_boundaries(exp, out, maps, echo)
     return summaries
 
 
 def _format_summary(s: dict) -> str:
+    if "text" in s:
+        return s["text"]
     bits = [f"{s['map']}: {s['stable_points']}/{s['points']} stable ({100 * s['stable_fraction']:.1f} %)"]
     for key, value in s.items():
         if key.endswith("_range"):

@@ -71,9 +71,10 @@ def bifurcation_diagram(branch, ax=None, title=None):
     return ax
 
 
-def multipliers(branch, ax=None, title=None):
+def multipliers(branch, ax=None, title=None, vmin=None, vmax=None, colorbar=True):
     """The non-trivial Floquet multipliers of every branch point in the complex plane,
-    coloured by the parameter, with the unit circle.  Returns the axes."""
+    coloured by the parameter (from ``vmin`` to ``vmax``, in the axis' display units),
+    with the unit circle.  Returns the axes."""
     ds = _points(branch)
     if ax is None:
         _, ax = plt.subplots(figsize=(4.5, 4))
@@ -84,8 +85,10 @@ def multipliers(branch, ax=None, title=None):
     p = np.repeat(ds[name].values[:, None] * scale, mu.shape[1], axis=1)
     theta = np.linspace(0, 2 * np.pi, 361)
     ax.plot(np.cos(theta), np.sin(theta), color="0.5", lw=1)
-    sc = ax.scatter(mu.real[keep], mu.imag[keep], c=p[keep], s=10, cmap="viridis")
-    ax.figure.colorbar(sc, ax=ax, label=label)
+    sc = ax.scatter(mu.real[keep], mu.imag[keep], c=p[keep], s=10, cmap="viridis", vmin=vmin,
+                    vmax=vmax)
+    if colorbar:
+        ax.figure.colorbar(sc, ax=ax, label=label)
     ax.set_aspect("equal")
     lim = max(1.5, min(4.0, float(np.nanmax(np.abs(mu[keep]))) * 1.05 if keep.any() else 1.5))
     ax.set_xlim(-lim, lim)

@@ -228,13 +228,15 @@ class _Arc:
     def correct(self, u_pred, t):
         """Newton on [H(u); t·(ũ - ũ_pred)] = 0; (u, evaluation, iterations) or None."""
         u = u_pred.copy()
+        last = np.inf
         for it in range(1, CORRECTOR_ITERATIONS + 1):
             ev = self.problem.evaluate(u)
             if ev is None:
                 return None
             H, DH = ev[0], ev[1]
             c = t @ ((u - u_pred) / self.s)
-            if np.all(np.abs(H) <= self.tol) and abs(c) <= 1e-12 and it > 1:
+            if it > 1 and abs(c) <= 1e-12 and (np.all(np.abs(H) <= self.tol) or (
+                    last <= 1e-11 and np.all(np.abs(H) <= 100 * self.tol))):  # noise floor
                 return u, ev, it
             A = np.vstack([DH * self.s / self.hs[:, None], t])
             rhs = -np.concatenate([H / self.hs, [c]])
@@ -245,7 +247,8 @@ class _Arc:
             if not np.all(np.isfinite(du)) or np.max(np.abs(du)) > 0.5:
                 return None
             u = u + du * self.s
-            if np.max(np.abs(du)) <= 1e-13 and np.all(np.abs(H) <= self.tol):
+            last = float(np.max(np.abs(du)))
+            if last <= 1e-13 and np.all(np.abs(H) <= self.tol):
                 ev = self.problem.evaluate(u)
                 return (u, ev, it) if ev is not None else None
         return None
@@ -260,6 +263,14 @@ def _tests(J, trivial, tangent_p):
     complex_pair = mu.size == 2 and abs(mu[0].imag) > 1e-12
     ns = float(np.prod(np.abs(mu)) - 1.0) if mu.size == 2 else 1.0
     return np.array([tangent_p, pd, ns]), complex_pair
+
+
+def _is_bifurcation(kind, J, trivial):
+    """Whether the located point has the multiplier its kind needs (to 1e-4)."""
+    mu = np.linalg.eigvals(J).astype(complex)[~trivial]
+    target = {"fold": np.abs(mu - 1.0), "period_doubling": np.abs(mu + 1.0),
+              "neimark_sacker": np.abs(np.abs(mu) - 1.0) + (np.abs(mu.imag) < 1e-12)}[kind]
+    return bool(np.min(target) < 1e-4 * max(1.0, float(np.max(np.abs(mu)))))
 
 
 def _multipliers(J, conservative):
@@ -403,6 +414,8 @@ class _Tracer:
                 if found is None:
                     continue
                 ub, evb, tb = found
+                if not _is_bifurcation(kind, evb[2], trivial):
+                    continue  # e.g. a multiplier through infinity near a grazing gait
                 self.record(ub, evb, tb, kind)
                 self.bifurcations.append(Bifurcation(kind, self.family.parameter,
                                                      float(ub[-1]), self.gait_at(ub, evb)))

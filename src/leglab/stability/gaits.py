@@ -33,6 +33,9 @@ __all__ = ["Gait", "find_gait", "gaits"]
 DIFFERENCE_STEP = 1e-5
 #: a residual below this (m and m/s) is a converged gait
 RESIDUAL_TOL = 1e-12
+#: a residual that no Newton step reduces, below this, is the engine's noise floor (rtol
+#: 1e-12 of the step's state): also converged, with its residual reported
+NOISE_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -251,8 +254,8 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
         else:
             step = np.linalg.solve(J - np.eye(2), -r)
         moved = _damped_step(model, y, v, step, r, period, energy if conservative else None)
-        if moved is None:
-            status = "fell"
+        if moved is None:  # no smaller residual near: the engine's noise floor, or no gait
+            status = "converged" if np.max(np.abs(r)) <= NOISE_TOL else "fell"
             break
         y, v = moved
     py, pv = _period_map(model, [y], [v], period)
