@@ -21,7 +21,8 @@ def test_version():
 
 
 def test_help_on_every_command():
-    for cmd in ([], ["map"], ["poincare"], ["fixed-points"], ["gait"], ["reproduce"], ["demo"]):
+    for cmd in ([], ["map"], ["poincare"], ["fixed-points"], ["gait"], ["continue"], ["boundary"],
+                ["reproduce"], ["demo"]):
         code, out = run(*cmd, "--help")
         assert code == 0 and "Usage" in out
 
@@ -130,3 +131,39 @@ def test_gait_of_a_damped_runner(tmp_path):
     assert ds.attrs["status"] == "converged" and ds.sizes["multiplier"] == 2
     code, out = run("gait", "--apex-height", "0.1", "--out", str(tmp_path))
     assert code == 2 and "apex_height must be >= the touchdown height" in out
+
+
+def test_continue_and_boundary(tmp_path):
+    """The default SLIP (Seyfarth et al. 2002) continued in degrees at the edge; its
+    period doubling at 68.85° (test_continuation checks it against an independent search)."""
+    import leglab
+
+    code, out = run("continue", "--stop", "72", "--out", str(tmp_path))
+    assert code == 0, out
+    assert "period doubling at angle_of_attack = 68.85" in out
+    ds = leglab.load(tmp_path / "branch.nc")
+    assert ds.attrs["parameter"] == "angle_of_attack" and (tmp_path / "branch.png").exists()
+    code, out = run("continue", "--parameter", "angle_of_attack", "--stop", "1.2")
+    assert code == 2 and "write angle_of_attack_deg" in out
+    code, out = run("continue", "--parameter", "stiffnes", "--stop", "1e4")
+    assert code == 2 and "did you mean 'stiffness'" in out
+    code, out = run("boundary", "--sweep", "angle_of_attack_deg=60:75", "--sweep",
+                    "stiffness=15000:30000", "--out", str(tmp_path))
+    assert code == 0, out
+    assert "2 curves (fold, period_doubling)" in out
+    assert leglab.load(tmp_path / "boundary.nc").sizes["curve"] == 2
+
+
+def test_continue_from_a_toml_file(tmp_path):
+    toml = tmp_path / "gaits.toml"
+    toml.write_text('title = "t"\nfigure = "f"\n[model]\nleg = "telescopic"\nrest_length = 1.0\n'
+                    'stiffness = 20000.0\nmass = 80.0\nangle_of_attack_deg = 68.0\n'
+                    '[[branches]]\nname = "a"\nparameter = "angle_of_attack_deg"\n'
+                    'range = [66.0, 70.0]\nfixed = { speed = 5.0, apex_height = 1.0 }\n')
+    code, out = run("continue", str(toml), "--out", str(tmp_path))
+    assert code == 0, out
+    assert "fold at 66.305°, period doubling at 68.854°" in out
+    assert (tmp_path / "gaits" / "a_low.nc").exists() and (tmp_path / "gaits" / "a.png").exists()
+    toml.write_text(toml.read_text().replace("range = [66.0, 70.0]", "range = [66.0]"))
+    code, out = run("continue", str(toml))
+    assert code == 2 and "range must be [low, high]" in out

@@ -14,7 +14,7 @@ from leglab.experiments import build_model, list_experiments, load_experiment, r
 @pytest.mark.parametrize("name", list_experiments())
 def test_builtin_experiments_load_and_name_their_figure(name):
     exp = load_experiment(name)
-    assert exp.figure and exp.expand() and exp.expand(demo=True)
+    assert exp.figure and (exp.expand() and exp.expand(demo=True) or exp.branches or exp.boundaries)
 
 
 def test_appendix_a_covers_the_seed_grid():
@@ -71,3 +71,22 @@ def test_every_figure_renders():
     assert lp.force_length(legs, labels=["0.1", "0.3", "0.5"]).get_ylabel() == "F_leg [N]"
     assert lp.steps_map(ds.isel(stiffness=0)).get_ylabel() == "steps"
     plt.close("all")
+
+
+def test_gait_experiments_report_their_bifurcations(tmp_path):
+    """The Cheetah leg's branches: each preload's gait folds at the low-angle end of its
+    stable band, and preload moves the band to steeper angles (seed §2.4: preload
+    stabilises steeper landings)."""
+    summaries = run_experiment(load_experiment("cheetah_gaits"), tmp_path, echo=lambda s: None)
+    folds = [min(v for k, v in s["bifurcations"] if k == "fold") for s in summaries]
+    assert len(folds) == 4 and np.all(np.diff(folds) > 0)
+    assert (tmp_path / "cheetah_gaits" / "alpha_preload0.1_angle_of_attack80.png").exists()
+    ds = leglab.load(tmp_path / "cheetah_gaits" / "alpha_preload0_angle_of_attack65_high.nc")
+    pd = float(ds.angle_of_attack.values[ds.label.values == "period_doubling"][0])
+    model = build_model(load_experiment("cheetah_gaits").model)
+    energy = float(model.energy(0.16, 1.5))
+    lam = []  # fixed_points' own multiplier passes -1 there
+    for a in (pd - 1e-4, pd + 1e-4):
+        fp = leglab.fixed_points(model.replace(angle_of_attack=a), energy)
+        lam.append(min((p.multiplier for p in fp), key=lambda m: abs(m + 1)))
+    assert lam[0] > -1.0 > lam[1]

@@ -314,6 +314,195 @@ def gait_command(
     typer.echo(f"wrote {out / 'gait.nc'}")
 
 
+def _gait_runner(leg, damping, model_flags):
+    """The runner of ``continue`` and ``boundary``: the Seyfarth et al. (2002) SLIP unless
+    flags say otherwise, with an optional damper."""
+    from .legs import Damped
+
+    flags = dict(model_flags, leg=leg)
+    if leg == "telescopic":
+        flags["rest_length"] = flags["rest_length"] or 1.0
+        if flags["stiffness"] is None and flags["k10"] is None:
+            flags["stiffness"] = 20e3
+    model = _runner(**flags)
+    return model.replace(leg=Damped(model.leg, damping)) if damping is not None else model
+
+
+def _parameter_flag(text: str, flag: str):
+    """``angle_of_attack_deg`` → ("angle_of_attack", degrees?)."""
+    name = text.strip()
+    if name.endswith("_deg"):
+        return name[:-4], True
+    from .experiments import _ANGLES
+
+    if name in _ANGLES:
+        raise ValueError(f"{flag} {name}: angles at the command line are in degrees; write {name}_deg")
+    return name, False
+
+
+def _start_gait(model, apex_height, speed, energy):
+    """The gait to continue: a conservative runner's stable gait at the energy (else any),
+    or Newton from (apex_height, speed)."""
+    from .stability import find_gait, fixed_points
+
+    if model.conservative:
+        E = _energy(model, energy, speed, apex_height)
+        fp = fixed_points(model, E)
+        pick = (fp.stable or tuple(fp))[:1]
+        if not pick:
+            raise ValueError(f"no gait at E = {E:.6g} J for this runner (fixed_points found none)")
+        return find_gait(model, pick[0].apex_height, pick[0].speed)
+    if speed is None:
+        raise ValueError("a non-conservative runner needs --speed and --apex-height: a guess")
+    return find_gait(model, apex_height if apex_height is not None else model.leg.rest_length, speed)
+
+
+@app.command("continue")
+def continue_command(
+    experiment: Annotated[Optional[Path], typer.Argument(help="Experiment TOML file with [[branches]] (instead of flags).")] = None,
+    parameter: Annotated[str, typer.Option(help="Parameter to continue in (angles as *_deg).")] = "angle_of_attack_deg",
+    stop: Annotated[float, typer.Option(help="Value to continue to (degrees for *_deg).")] = 75.0,
+    speed: Annotated[Optional[float], typer.Option(help="Start apex speed [m/s]: the energy, or the gait guess.")] = 5.0,
+    apex_height: Annotated[Optional[float], typer.Option(help="Start apex height [m] (default L0).")] = None,
+    energy: Annotated[Optional[float], typer.Option(help="System energy [J] (conservative runners; instead of --speed).")] = None,
+    max_points: Annotated[int, typer.Option(help="Points per branch.")] = 200,
+    damping: Annotated[Optional[float], typer.Option(help="Leg damping d [N·s/m] (default none).")] = None,
+    leg: Leg = "telescopic", rest_length: RestLength = None, stiffness: Stiffness = None,
+    k10: K10 = None, spring_stiffness: Spring = None, nu2: Nu2 = None, d14: D14 = None,
+    preload: Preload = None, mass: Mass = 80.0, alpha_deg: AlphaDeg = 68.0,
+    touchdown_length: Ltd = None, liftoff_length: Llo = None, out: Out = Path("out"),
+):
+    """Follow a gait along one parameter (pseudo-arclength continuation), locate its folds
+    and period doublings, and draw its bifurcation diagram.
+
+    Without flags: the Seyfarth et al. (2002) SLIP (20 kN/m, 80 kg, α0 = 68°) at the energy
+    of 5 m/s at y0 = L0, continued in α0 to 75°.
+    """
+    import matplotlib
+
+    from .io import save
+
+    if experiment is not None:
+        return _run_file(experiment, out)
+    model_flags = dict(rest_length=rest_length, stiffness=stiffness, k10=k10,
+                       spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
+                       mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
+                       liftoff_length=liftoff_length)
+    try:
+        model = _gait_runner(leg, damping, model_flags)
+        name, degrees = _parameter_flag(parameter, "--parameter")
+        if degrees:
+            from .experiments import to_si
+
+            stop = to_si({parameter: stop}, "--stop", {parameter: "--stop"})[name]
+        gait = _start_gait(model, apex_height, speed if energy is None else None, energy)
+        if not gait.converged:
+            raise ValueError(f"no gait from the start state ({gait.status})")
+        from .stability import continue_gait
+
+        t0 = time.perf_counter()
+        branch = continue_gait(gait, model, name, stop, max_points=max_points)
+    except ValueError as err:
+        _fail(err)
+    seconds = time.perf_counter() - t0
+    for b in branch.bifurcations:
+        value = f"{math.degrees(b.value):.6f}°" if name == "angle_of_attack" else f"{b.value:.6g}"
+        typer.echo(f"{b.kind.replace('_', ' ')} at {name} = {value}: y* = {b.gait.apex_height:.6f} m, "
+                   f"vx* = {b.gait.speed:.5f} m/s")
+    if not branch.bifurcations:
+        typer.echo("no bifurcation on the branch")
+    typer.echo(f"{len(branch)} points in {seconds:.2f} s ({branch.points.attrs['ends']})")
+    out.mkdir(parents=True, exist_ok=True)
+    save(branch.points, out / "branch.nc")
+    matplotlib.use("Agg")
+    ax = branch.plot()
+    ax.figure.tight_layout()
+    ax.figure.savefig(out / "branch.png", dpi=110)
+    typer.echo(f"wrote {out / 'branch.nc'} and {out / 'branch.png'}")
+
+
+@app.command("boundary")
+def boundary_command(
+    experiment: Annotated[Optional[Path], typer.Argument(help="Experiment TOML file with [[boundaries]] (instead of flags).")] = None,
+    sweep: Annotated[Optional[list[str]], typer.Option(help="Range 'name=low:high' (degrees as *_deg); twice.")] = None,
+    speed: Annotated[Optional[float], typer.Option(help="Start apex speed [m/s]: the energy, or the gait guess.")] = 5.0,
+    apex_height: Annotated[Optional[float], typer.Option(help="Start apex height [m] (default L0).")] = None,
+    energy: Annotated[Optional[float], typer.Option(help="System energy [J] (conservative runners).")] = None,
+    damping: Annotated[Optional[float], typer.Option(help="Leg damping d [N·s/m] (default none).")] = None,
+    leg: Leg = "telescopic", rest_length: RestLength = None, stiffness: Stiffness = None,
+    k10: K10 = None, spring_stiffness: Spring = None, nu2: Nu2 = None, d14: D14 = None,
+    preload: Preload = None, mass: Mass = 80.0, alpha_deg: AlphaDeg = 68.0,
+    touchdown_length: Ltd = None, liftoff_length: Llo = None, out: Out = Path("out"),
+):
+    """Trace the fold and period-doubling curves of a two-parameter plane (two-parameter
+    continuation) and draw them.
+
+    Without flags: the Seyfarth et al. (2002) α0 × k plane (50-80°, 5-50 kN/m) at the
+    energy of 5 m/s at y0 = L0.
+    """
+    import matplotlib
+
+    from .io import save
+
+    if experiment is not None:
+        return _run_file(experiment, out)
+    model_flags = dict(rest_length=rest_length, stiffness=stiffness, k10=k10,
+                       spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
+                       mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
+                       liftoff_length=liftoff_length)
+    import numpy as np
+
+    try:
+        from .experiments import to_si
+        from .stability import stability_boundary
+
+        axes = {}
+        for text in sweep or ["angle_of_attack_deg=50:80", "stiffness=5000:50000"]:
+            try:
+                key, rng = text.split("=", 1)
+                lo, hi = (float(v) for v in rng.split(":"))
+            except ValueError:
+                raise ValueError(f"--sweep must look like 'angle_of_attack_deg=50:80'; got {text!r}") from None
+            axes[key.strip()] = [lo, hi]
+        axes = {k: tuple(np.atleast_1d(v)) for k, v in to_si(
+            {k: np.asarray(v) for k, v in axes.items()}, "--sweep").items()}
+        model = _gait_runner(leg, damping, model_flags)
+        t0 = time.perf_counter()
+        ds = stability_boundary(model, axes, apex_height=apex_height,
+                                speed=speed if energy is None else None, energy=energy)
+    except ValueError as err:
+        _fail(err)
+    typer.echo(f"{ds.sizes['curve']} curves ({', '.join(map(str, ds.kind.values))}) in "
+               f"{time.perf_counter() - t0:.2f} s")
+    out.mkdir(parents=True, exist_ok=True)
+    save(ds, out / "boundary.nc")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plot import boundary_overlay
+
+    fig, ax = plt.subplots(figsize=(5, 4))
+    boundary_overlay(ds, ax)
+    from .plot.maps import _DISPLAY
+
+    ax.set_xlabel(_DISPLAY.get(ds.attrs["x"], (ds.attrs["x"],))[0])
+    ax.set_ylabel(_DISPLAY.get(ds.attrs["y"], (ds.attrs["y"],))[0])
+    fig.tight_layout()
+    fig.savefig(out / "boundary.png", dpi=110)
+    typer.echo(f"wrote {out / 'boundary.nc'} and {out / 'boundary.png'}")
+
+
+def _run_file(experiment, out):
+    from .experiments import load_experiment, run_experiment
+
+    try:
+        exp = load_experiment(experiment)
+        typer.echo(f"{exp.title} — {exp.figure}")
+        run_experiment(exp, out, echo=typer.echo)
+    except ValueError as err:
+        _fail(err)
+
+
 @app.command("reproduce")
 def reproduce_command(
     name: Annotated[Optional[str], typer.Argument(help="Built-in experiment (see --list).")] = None,
