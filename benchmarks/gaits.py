@@ -1,4 +1,6 @@
-"""Time per periodic gait with its multipliers: leglab.find_gait against SciPy, same process.
+"""Gait analysis timings, in one run: time per periodic gait with its multipliers (leglab.find_gait
+against SciPy), time per continuation point (leglab.continue_gait, 200-point branch), and the
+boundary curves' cost (leglab.stability_boundary) against the grid map of the same plane.
 
 The SciPy side is written from the model directly: ``solve_ivp`` (DOP853, rtol 1e-12, unilateral
 contact, the reference of ``tests/test_contact.py``) for the apex map, ``scipy.optimize.fsolve``
@@ -55,6 +57,36 @@ def main():
           f"({ours.iterations} Newton iterations)")
     print(f"  ratio: {t_ref / t_ours:,.0f}×;  |Δ apex| {abs(ours.apex_height - z[0]):.1e} m, "
           f"|Δ multipliers| {np.max(np.abs(np.sort_complex(ours.multipliers) - np.sort_complex(mult))):.1e}")
+
+    # continuation: the Seyfarth et al. (2002) SLIP in α0 at the energy of 5 m/s at y0 = L0
+    slip = SLIP.replace(angle_of_attack=math.radians(68))
+    energy = float(slip.energy(1.0, 5.0))
+    gait = leglab.find_gait(slip, 0.94, float(slip.speed_at(0.94, energy)))
+    leglab.continue_gait(gait, slip, "angle_of_attack", math.radians(69), max_points=5)
+    t = time.perf_counter()
+    branch = leglab.continue_gait(gait, slip, "angle_of_attack", math.radians(60), step=0.002,
+                                  max_points=200, switch_period_doubling=False)
+    t_branch = time.perf_counter() - t
+    print("\ncontinuation of the SLIP gait in α0 (20 kN/m, 5 m/s at y0 = L0), step 0.2 % of the span")
+    print(f"  {len(branch)} points in {t_branch:.3f} s: {t_branch / len(branch) * 1e3:.2f} ms per point, "
+          f"bifurcations: {', '.join(b.kind for b in branch.bifurcations) or 'none'}")
+
+    # boundary curves against the grid map (Seyfarth 2002 α0 × k plane, fixed energy)
+    box = {"angle_of_attack": (math.radians(50), math.radians(80)), "stiffness": (5e3, 50e3)}
+    t = time.perf_counter()
+    curves = leglab.stability_boundary(slip, box, speed=5.0)
+    t_curves = time.perf_counter() - t
+    grid = {"angle_of_attack": np.linspace(*box["angle_of_attack"], 200),
+            "stiffness": np.linspace(*box["stiffness"], 200)}
+    t = time.perf_counter()
+    leglab.stability_map(slip, grid, method="apex_map", speed=5.0, apex_height=1.0, samples=400,
+                         progress=False)
+    t_grid = time.perf_counter() - t
+    print("\nstability boundary of the α0 × k plane (50-80°, 5-50 kN/m)")
+    print(f"  fold and period-doubling curves ({curves.sizes['curve']}, "
+          f"{int(np.isfinite(curves.stiffness).sum())} points): {t_curves:.2f} s")
+    print(f"  200 × 200 fixed-energy grid map (400 samples per point): {t_grid:.2f} s")
+    print(f"  ratio: the curves cost {t_curves / t_grid:.1%} of the grid map")
 
 
 if __name__ == "__main__":
