@@ -8,6 +8,7 @@ import threading
 import time
 
 import numpy as np
+import xarray as xr
 import pytest
 from typer.testing import CliRunner
 
@@ -93,5 +94,4 @@ def test_cli_reproduce_and_design_search_on_a_scheduler(cluster, tmp_path, comma
         if "local" in path.parts:
             continue
         twin = tmp_path / "local" / path.relative_to(tmp_path)
-        np.testing.assert_array_equal(leglab.load(path).to_array().values,
-                                      leglab.load(twin).to_array().values)
+        xr.testing.assert_equal(leglab.load(path), leglab.load(twin))  # values, not run times

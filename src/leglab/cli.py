@@ -415,9 +415,12 @@ def continue_command(
     out.mkdir(parents=True, exist_ok=True)
     save(branch.points, out / "branch.nc")
     matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     ax = branch.plot()
     ax.figure.tight_layout()
     ax.figure.savefig(out / "branch.png", dpi=110)
+    plt.close(ax.figure)
     typer.echo(f"wrote {out / 'branch.nc'} and {out / 'branch.png'}")
 
 
@@ -489,6 +492,7 @@ def boundary_command(
     ax.set_ylabel(_DISPLAY.get(ds.attrs["y"], (ds.attrs["y"],))[0])
     fig.tight_layout()
     fig.savefig(out / "boundary.png", dpi=110)
+    plt.close(fig)
     typer.echo(f"wrote {out / 'boundary.nc'} and {out / 'boundary.png'}")
 
 
