@@ -18,6 +18,11 @@ from .legs import PowerLaw as PowerLaw
 from .legs import Tabulated as Tabulated
 from .legs import Telescopic as Telescopic
 from .legs import TwoSegment as TwoSegment
+from .robustness import BasinExtent as BasinExtent
+from .robustness import basin as basin
+from .robustness import basin_extent as basin_extent
+from .robustness import gait_sensitivity as gait_sensitivity
+from .robustness import rough_ground as rough_ground
 from .runner import STANDARD_GRAVITY as STANDARD_GRAVITY
 from .runner import SpringMass as SpringMass
 from .stability import ApexMap as ApexMap
@@ -42,8 +47,8 @@ from .trajectory import Trajectory as Trajectory
 from .trajectory import simulate as simulate
 
 __all__ = [
-    "AbstractLeg", "ApexMap", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
+    "AbstractLeg", "ApexMap", "BasinExtent", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
     "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
-    "Trajectory", "TwoSegment", "__version__", "apex_map", "continue_gait", "find_gait", "fixed_points", "gaits", "load", "save", "simulate",
+    "Trajectory", "TwoSegment", "__version__", "apex_map", "basin", "basin_extent", "continue_gait", "find_gait", "gait_sensitivity", "fixed_points", "gaits", "load", "rough_ground", "save", "simulate",
     "stability_boundary", "stability_map", "step", "steps_to_fall",
 ]

@@ -11,9 +11,11 @@ from .hopper import hopper_overview as hopper_overview
 from .hopper import hopper_stance_forces as hopper_stance_forces
 from .hopper import swing_commands as swing_commands
 from .legs import force_length as force_length
+from .robustness import basin_map as basin_map
+from .robustness import first_passage as first_passage
 from .maps import poincare as poincare
 from .maps import stable_region as stable_region
 from .maps import steps_map as steps_map
 
-__all__ = ["bifurcation_diagram", "boundary_overlay", "com_path", "design_comparison", "design_objective", "force_length", "hopper_overview",
+__all__ = ["basin_map", "bifurcation_diagram", "boundary_overlay", "com_path", "design_comparison", "design_objective", "first_passage", "force_length", "hopper_overview",
            "hopper_stance_forces", "multipliers", "swing_commands", "poincare", "stable_region", "stance_forces", "steps_map"]

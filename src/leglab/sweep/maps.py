@@ -22,6 +22,7 @@ from ..runner import SpringMass, require_conservative
 from ..stability import _kernels as _fp
 from ..stability.fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
 from ..stepping import DEFAULT_ATOL, DEFAULT_RTOL
+from . import robust_blocks as _rb
 from .backends import FIRST_BLOCK, backend_for
 from .storage import Checkpoint
 from .parameters import (PARAMETERS, build_leg, check_names, current_value, ensure_array,
@@ -29,11 +30,12 @@ from .parameters import (PARAMETERS, build_leg, check_names, current_value, ensu
 
 __all__ = ["stability_map", "METHODS", "InterruptedSweepWarning"]
 
-METHODS = ("steps_to_fall", "apex_map")
+METHODS = ("steps_to_fall", "apex_map", "basin", "rough_ground")
 _RUNNER_COLUMNS = {"angle_of_attack": ANGLE, "mass": MASS, "touchdown_length": L_TD,
                    "liftoff_length": L_LO, "gravity": GRAVITY, "retraction_speed": RETRACTION_SPEED}
 # bytes held per grid point by the result arrays
-_BYTES_PER_POINT = {"steps_to_fall": 2 + 1 + 8 + 8 + 1, "apex_map": 1 + 1 + 2 + 4 * 8 + 1}
+_BYTES_PER_POINT = {"steps_to_fall": 2 + 1 + 8 + 8 + 1, "apex_map": 1 + 1 + 2 + 4 * 8 + 1,
+                    "basin": 1 + 2 + 1 + 2 + 8 + 8 + 1, "rough_ground": 5 * 8 + 1}
 
 
 class InterruptedSweepWarning(UserWarning):
@@ -76,8 +78,8 @@ class _Grid:
         self.size = int(np.prod(self.shape))
 
         # start state: y0 defaults to the rest length (seed); speed needed unless energy given
-        if method == "steps_to_fall" and ("energy" in self.axes or energy is not None):
-            raise ValueError("energy applies to method='apex_map'; steps_to_fall starts from "
+        if method != "apex_map" and ("energy" in self.axes or energy is not None):
+            raise ValueError(f"energy applies to method='apex_map'; {method} starts from "
                              "apex_height and speed")
         self.fixed = {"apex_height": model.leg.rest_length if apex_height is None and
                       "apex_height" not in self.axes else apex_height,
@@ -164,6 +166,16 @@ class _Grid:
 
 def _empty_result(grid, method):
     shape = grid.shape
+    if method == "basin":
+        return {"outcome": np.full(shape, _rb.NOT_COMPUTED, np.int8),
+                "steps": np.full(shape, -1, np.int16),
+                "status": np.full(shape, StepStatus.NOT_RUN, np.int8),
+                "settle_steps": np.full(shape, -1, np.int16),
+                "final_apex_height": np.full(shape, np.nan),
+                "final_speed": np.full(shape, np.nan)}
+    if method == "rough_ground":
+        return {name: np.full(shape, np.nan) for name in
+                ("mfpt", "mfpt_low", "mfpt_high", "fall_fraction", "mean_steps")}
     if method == "steps_to_fall":
         return {"steps": np.full(shape, -1, np.int16),
                 "status": np.full(shape, StepStatus.NOT_RUN, np.int8),
@@ -195,6 +207,18 @@ _VAR_ATTRS = {
     "multiplier": {"long_name": "Floquet multiplier λ = P'(y*) of the most stable fixed point",
                    "units": "1"},
     "multiplier_error": {"long_name": "estimated error of the multiplier", "units": "1"},
+    "outcome": {"long_name": "where the start leads: " + ", ".join(
+        f"{k} = {v}" for k, v in _rb.OUTCOMES.items()) + ", -1 = not computed",
+        "flag_values": [-1, *_rb.OUTCOMES], "flag_meanings": "not_computed fell period_1 "
+        "period_2 unsettled"},
+    "settle_steps": {"long_name": "steps until every later apex stays within the settling "
+                                  "tolerance of the final gait (-1: not settled)", "units": "1"},
+    "mfpt": {"long_name": "mean first-passage time: expected steps before a fall on rough "
+                          "ground (inf: no run fell)", "units": "1"},
+    "mfpt_low": {"long_name": "lower end of the MFPT's 95 % confidence interval", "units": "1"},
+    "mfpt_high": {"long_name": "upper end of the MFPT's 95 % confidence interval", "units": "1"},
+    "fall_fraction": {"long_name": "fraction of the runs that fell within max_steps", "units": "1"},
+    "mean_steps": {"long_name": "mean steps of the runs (capped at max_steps)", "units": "1"},
 }
 
 
@@ -203,6 +227,10 @@ _VAR_ATTRS = {
 def _run_block(method, rows, y0, v0, energy, aux, options):
     """Compute one block of points (also the unit of work sent to Dask workers)."""
     n = rows.shape[0]
+    if method == "basin":
+        return _rb.basin_block(rows, aux, y0, v0, options)
+    if method == "rough_ground":
+        return _rb.rough_block(rows, aux, y0, v0, options)
     if method == "steps_to_fall":
         out = np.empty((n, OUT_WIDTH))
         count = np.empty(n, np.int32)
@@ -243,7 +271,8 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                   xtol: float = 1e-12, rtol: float | None = None, atol: float | None = None,
                   progress: bool | None = None, checkpoint: str | os.PathLike | None = None,
                   checkpoint_every: float = 30.0, block_size: int | None = None, client=None,
-                  memory_limit: int | None = None) -> xr.Dataset:
+                  memory_limit: int | None = None, settle_tol: float = 1e-3,
+                  sigma: float | None = None, trials: int = 200, seed: int = 0) -> xr.Dataset:
     """Stability over a grid of one to three model parameters, the rest fixed.
 
     Parameters
@@ -255,9 +284,14 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         :data:`leglab.sweep.PARAMETERS` (``angle_of_attack``, ``k10``, ``stiffness``,
         ``spring_stiffness``, ``nu2``, ``d14``, ``preload``, ``mass``,
         ``touchdown_length``, ``speed``, ``energy``, ``apex_height``, ...).
-    method : {"steps_to_fall", "apex_map"}
-        Count steps until a fall (seed §2.3.1), or look for a stable fixed point
-        of the apex return map at the start energy (seed §2.3.2).
+    method : {"steps_to_fall", "apex_map", "basin", "rough_ground"}
+        Count steps until a fall (seed §2.3.1); look for a stable fixed point
+        of the apex return map at the start energy (seed §2.3.2); classify where the
+        start leads (``basin``: falls, or settles on a period-1 or period-2 gait, and
+        after how many steps; see :func:`leglab.basin`); or estimate the mean
+        first-passage time over random ground (``rough_ground``: ``trials`` runs of at most
+        ``max_steps`` steps, ground heights under each touchdown drawn from N(0, σ²); see
+        :func:`leglab.rough_ground`).
     apex_height, speed : float, optional
         Start apex (m, m/s) where not swept; the apex height defaults to the leg's
         rest length (seed: y0 = L0).
@@ -284,6 +318,12 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         only its unfinished blocks.  The command line's ``--scheduler ADDRESS``.
     memory_limit : int, optional
         Refuse grids whose results would need more bytes (default: half the RAM).
+    settle_tol : float
+        ``basin``: settling tolerance, relative (× the touchdown length in height, × the
+        speed in speed; 1e-3: 1 mm at human scale).
+    sigma, trials, seed : float, int, int
+        ``rough_ground``: the ground heights' standard deviation (m), runs per point and
+        the terrain's seed (each point draws its own terrain from it).
 
     Returns
     -------
@@ -303,6 +343,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     """
     grid = _Grid(model, sweep, method, apex_height, speed, energy)
     options = _options(method, max_steps, samples, xtol, rtol, atol)
+    options |= _robust_options(method, settle_tol, sigma, trials, seed, max_steps)
     _check_memory(grid, memory_limit)
     backend = backend_for(client, block_size)
     spec = _spec(grid, options)
@@ -311,7 +352,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     done = np.zeros(grid.size, bool)
     store = Checkpoint(checkpoint, spec, checkpoint_every) if checkpoint is not None else None
     if store is not None:
-        resumed = store.resume(result, "status" if method == "steps_to_fall" else "stable")
+        resumed = store.resume(result, _DONE_VARIABLE[method])
         if resumed is not None:
             done = resumed
     todo = np.flatnonzero(~done)
@@ -364,6 +405,33 @@ def _options(method, max_steps, samples, xtol, rtol, atol):
     check_interval("rtol", options["rtol"], 1e-14, 1e-3, closed="both")
     check_interval("atol", options["atol"], 1e-16, 1e-3, closed="both")
     return options
+
+
+#: the variable whose -1 (or NaN) marks a point not yet computed, per method
+_DONE_VARIABLE = {"steps_to_fall": "status", "apex_map": "stable", "basin": "outcome",
+                  "rough_ground": "mean_steps"}
+
+
+def _robust_options(method, settle_tol, sigma, trials, seed, max_steps):
+    """The basin and rough-ground options, validated (empty for the other methods)."""
+    if method == "basin":
+        check_interval("settle_tol", settle_tol, 0.0, 0.1, closed="right")
+        if max_steps < 4:
+            raise ValueError(f"max_steps must be >= 4 for method='basin' (period-2 gaits are "
+                             f"recognised over the last steps); got {max_steps}")
+        return {"settle_tol": float(settle_tol)}
+    if method == "rough_ground":
+        if sigma is None:
+            raise ValueError("method='rough_ground' needs sigma, the ground heights' standard "
+                             "deviation (m)")
+        check_interval("sigma", sigma, 0.0, 1.0, closed="right", unit="m")
+        if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or not \
+                1 <= trials <= 1_000_000:
+            raise ValueError(f"trials must be an integer in [1, 1000000]; got {trials!r}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be an integer >= 0; got {seed!r}")
+        return {"sigma": float(sigma), "trials": int(trials), "seed": int(seed)}
+    return {}
 
 
 def _check_memory(grid, memory_limit):

@@ -34,7 +34,8 @@ class Checkpoint:
                              "remove it or choose another path")
         for name in result:
             result[name][...] = previous[name].values
-        return previous[done_variable].values.ravel() != -1
+        values = previous[done_variable].values.ravel()
+        return ~np.isnan(values) if values.dtype.kind == "f" else values != -1
 
     def due(self) -> bool:
         return time.perf_counter() - self._last > self.every

@@ -1,0 +1,152 @@
+"""The robustness methods' blocks of grid points (basins, rough ground), on the batch engine.
+
+Both run one batch call per step over every start still running, so that a whole block
+advances together in the compiled lanes; what they keep per point is small.
+
+* ``basin``: from each start apex, up to ``max_steps`` steps; a start that falls has its
+  steps and the reason; one that runs is *settled on a period-k gait* when its last apex
+  is within ``settle_tol`` (× the touchdown length in height, × its speed in speed) of the
+  apex k steps before (k = 1, then 2), and its ``settle_steps`` is the first step from
+  which every later apex stays that close to the final orbit's apex of the same phase.
+* ``rough_ground``: from each start apex, ``trials`` runs over ground whose height under
+  each touchdown is drawn independently from N(0, σ²) (σ in metres): a step over ground at
+  h is the level-ground step from the apex height above h.  The mean first-passage time
+  (expected steps before the fall, Byl & Tedrake 2009) is estimated under a constant fall
+  probability per step p: p̂ = falls / steps attempted, MFPT = 1/p̂ - 1, with Garwood's exact
+  Poisson interval on the number of falls.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+
+from ..engine._layout import L_TD, OUT_APEX, OUT_SPEED, OUT_WIDTH
+from ..engine.batch import run_batch
+from ..engine.status import StepStatus
+
+# basin outcomes
+NOT_COMPUTED, FELL, PERIOD_1, PERIOD_2, UNSETTLED = -1, 0, 1, 2, 3
+OUTCOMES = {FELL: "fell", PERIOD_1: "settled on a period-1 gait",
+            PERIOD_2: "settled on a period-2 gait", UNSETTLED: "running, not settled"}
+
+
+def one_step(rows, aux, y, v, options):
+    """One step of every row: (apex heights, speeds, ok, status)."""
+    n = rows.shape[0]
+    out = np.empty((n, OUT_WIDTH))
+    count = np.empty(n, np.int32)
+    status = np.empty(n, np.int8)
+    run_batch(np.ascontiguousarray(rows), aux, np.ascontiguousarray(y), np.ascontiguousarray(v),
+              1, options["rtol"], options["atol"], out, count, status, True)
+    return out[:, OUT_APEX], out[:, OUT_SPEED], count == 1, status
+
+
+def basin_block(rows, aux, y0, v0, options):
+    n, cap = rows.shape[0], options["max_steps"]
+    ys = np.full((n, cap + 1), np.nan)
+    vs = np.full((n, cap + 1), np.nan)
+    ys[:, 0], vs[:, 0] = y0, v0
+    steps = np.full(n, cap, np.int16)
+    status = np.zeros(n, np.int8)
+    alive = np.ones(n, bool)
+    for k in range(cap):
+        idx = np.flatnonzero(alive)
+        if not idx.size:
+            break
+        y, v, ok, st = one_step(rows[idx], aux, ys[idx, k], vs[idx, k], options)
+        ys[idx[ok], k + 1], vs[idx[ok], k + 1] = y[ok], v[ok]
+        fell = idx[~ok]
+        steps[fell], status[fell], alive[fell] = k, st[~ok], False
+    outcome = np.where(alive, UNSETTLED, FELL).astype(np.int8)
+    settle = np.full(n, -1, np.int16)
+    tol_y = options["settle_tol"] * rows[:, L_TD]
+    last_y, last_v = ys[:, cap], vs[:, cap]
+    for period in (1, 2):
+        if cap < 2 * period:
+            continue
+
+        def off(j):  # distance of apex j to the final orbit's apex of the same phase, in tol
+            ref = cap - ((cap - j) % period)
+            return np.maximum(np.abs(ys[:, j] - ys[:, ref]) / tol_y,
+                              np.abs(vs[:, j] - vs[:, ref]) / (options["settle_tol"] * np.abs(vs[:, ref])))
+
+        near = (outcome == UNSETTLED) & (np.maximum(
+            np.abs(last_y - ys[:, cap - period]) / tol_y,
+            np.abs(last_v - vs[:, cap - period]) / (options["settle_tol"] * np.abs(last_v))) <= 1.0)
+        if not near.any():
+            continue
+        outcome[near] = PERIOD_1 if period == 1 else PERIOD_2
+        first = np.full(n, 0, np.int16)
+        for j in range(cap, -1, -1):  # from the end back: the last apex still off the orbit
+            bad = near & (first == 0) & (off(j) > 1.0)
+            first[bad] = j + 1
+        settle[near] = first[near]
+    return {"outcome": outcome, "steps": steps, "status": status, "settle_steps": settle,
+            "final_apex_height": np.where(alive, last_y, np.nan),
+            "final_speed": np.where(alive, last_v, np.nan)}
+
+
+def _seed(row, y0, v0, seed):
+    """A generator seed of one grid point: the same point draws the same terrain, whatever
+    block or worker computes it."""
+    digest = hashlib.sha256(np.asarray(row, float).tobytes() + np.float64(y0).tobytes()
+                            + np.float64(v0).tobytes() + np.int64(seed).tobytes()).digest()
+    return int.from_bytes(digest[:8], "little")
+
+
+def rough_runs(rows, aux, y0, v0, sigma, trials, cap, seed, options):
+    """``trials`` runs of each row over random ground: (steps before the fall (cap if
+    none), the StepStatus of the fall (0 if none)), each (n, trials)."""
+    n = rows.shape[0]
+    rngs = [np.random.default_rng(_seed(rows[i], y0[i], v0[i], seed)) for i in range(n)]
+    heights = np.stack([r.normal(0.0, sigma, (trials, cap)) for r in rngs])  # (n, trials, cap)
+    rows_t = np.repeat(rows, trials, axis=0)
+    Y = np.repeat(np.asarray(y0, float), trials)  # apex height above level 0
+    V = np.repeat(np.asarray(v0, float), trials)
+    h = heights.reshape(n * trials, cap)
+    steps = np.full(n * trials, cap, np.int32)
+    status = np.zeros(n * trials, np.int8)
+    alive = np.ones(n * trials, bool)
+    for k in range(cap):
+        idx = np.flatnonzero(alive)
+        if not idx.size:
+            break
+        y_rel, v, ok, st = one_step(rows_t[idx], aux, Y[idx] - h[idx, k], V[idx], options)
+        Y[idx[ok]] = y_rel[ok] + h[idx[ok], k]
+        V[idx[ok]] = v[ok]
+        fell = idx[~ok]
+        steps[fell], status[fell], alive[fell] = k, st[~ok], False
+    return steps.reshape(n, trials), status.reshape(n, trials)
+
+
+def first_passage(steps, fell, level=0.95):
+    """Mean first-passage time (steps before the fall) and its confidence interval, from
+    runs capped at some number of steps: (mfpt, low, high), inf where no run fell."""
+    from scipy.stats import chi2
+
+    steps = np.asarray(steps)
+    fell = np.asarray(fell, bool)
+    falls = fell.sum(axis=-1).astype(float)
+    attempts = steps.sum(axis=-1) + falls  # each step taken, and each fall, is one trial
+    alpha = 1.0 - level
+    with np.errstate(divide="ignore", invalid="ignore"):
+        low_f = np.where(falls > 0, chi2.ppf(alpha / 2, 2 * falls) / 2, 0.0)
+        high_f = chi2.ppf(1 - alpha / 2, 2 * falls + 2) / 2
+        mfpt = np.where(falls > 0, attempts / falls - 1.0, np.inf)
+        low = attempts / high_f - 1.0
+        high = np.where(low_f > 0, attempts / low_f - 1.0, np.inf)
+    return mfpt, low, high
+
+
+def rough_block(rows, aux, y0, v0, options):
+    steps, status = rough_runs(rows, aux, y0, v0, options["sigma"], options["trials"],
+                               options["max_steps"], options["seed"], options)
+    fell = steps < options["max_steps"]
+    mfpt, low, high = first_passage(steps, fell)
+    return {"mfpt": mfpt, "mfpt_low": low, "mfpt_high": high,
+            "fall_fraction": fell.mean(axis=1), "mean_steps": steps.mean(axis=1)}
+
+
+__all__ = ["OUTCOMES", "basin_block", "first_passage", "rough_block", "rough_runs", "StepStatus"]
