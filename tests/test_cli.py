@@ -22,6 +22,7 @@ def test_version():
 
 def test_help_on_every_command():
     for cmd in ([], ["map"], ["poincare"], ["fixed-points"], ["gait"], ["continue"], ["boundary"],
+                ["basin"], ["rough-ground"],
                 ["reproduce"], ["demo"]):
         code, out = run(*cmd, "--help")
         assert code == 0 and "Usage" in out
@@ -167,3 +168,22 @@ def test_continue_from_a_toml_file(tmp_path):
     toml.write_text(toml.read_text().replace("range = [66.0, 70.0]", "range = [66.0]"))
     code, out = run("continue", str(toml))
     assert code == 2 and "range must be [low, high]" in out
+
+
+def test_basin_and_rough_ground(tmp_path):
+    import leglab
+
+    code, out = run("basin", "--apex-heights", "0.93:1.3:8", "--speeds", "4.5:5.5:5",
+                    "--out", str(tmp_path))
+    assert code == 0, out
+    ds = leglab.load(tmp_path / "basin.nc")
+    assert ds.outcome.shape == (8, 5) and f"{int((ds.outcome == 0).sum())} fell" in out
+    code, out = run("rough-ground", "--sigma", "0.005", "--trials", "50", "--max-steps", "20",
+                    "--out", str(tmp_path))
+    assert code == 0, out
+    runs = leglab.load(tmp_path / "rough_ground.nc")
+    assert runs.sizes["trial"] == 50 and f"{runs.attrs['mfpt']:.4g} steps" in out
+    code, out = run("rough-ground", "--trials", "0")
+    assert code == 2 and "trials must be an integer in [1" in out
+    code, out = run("basin", "--speeds", "4:5")
+    assert code == 2 and "--speeds must look like 'low:high:num'" in out

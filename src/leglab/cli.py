@@ -507,6 +507,127 @@ def _run_file(experiment, out):
         _fail(err)
 
 
+def _range(text: str, flag: str):
+    """``low:high:num`` → values."""
+    import numpy as np
+
+    try:
+        lo, hi, num = text.split(":")
+        return np.linspace(float(lo), float(hi), int(num))
+    except ValueError:
+        raise ValueError(f"{flag} must look like 'low:high:num'; got {text!r}") from None
+
+
+@app.command("basin")
+def basin_command(
+    apex_heights: Annotated[str, typer.Option(help="Start apex heights 'low:high:num' [m].")] = "0.92:1.5:100",
+    speeds: Annotated[str, typer.Option(help="Start apex speeds 'low:high:num' [m/s].")] = "3.5:7:100",
+    max_steps: Annotated[int, typer.Option(help="Steps from each start.")] = 50,
+    retraction_deg: Annotated[Optional[float], typer.Option("--retraction-deg", help="Swing-leg retraction speed [deg/s].")] = None,
+    damping: Annotated[Optional[float], typer.Option(help="Leg damping d [N·s/m] (default none).")] = None,
+    leg: Leg = "telescopic", rest_length: RestLength = None, stiffness: Stiffness = None,
+    k10: K10 = None, spring_stiffness: Spring = None, nu2: Nu2 = None, d14: D14 = None,
+    preload: Preload = None, mass: Mass = 80.0, alpha_deg: AlphaDeg = 68.0,
+    touchdown_length: Ltd = None, liftoff_length: Llo = None, out: Out = Path("out"),
+    scheduler: Scheduler = None,
+):
+    """Basin of attraction: where each start apex of a grid leads (a fall, or a gait, and
+    after how many steps).  Without flags: the Seyfarth et al. (2002) SLIP at α0 = 68°."""
+    import matplotlib
+
+    from .io import save
+    from .robustness import basin
+    from .sweep.backends import connected
+
+    model_flags = dict(rest_length=rest_length, stiffness=stiffness, k10=k10,
+                       spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
+                       mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
+                       liftoff_length=liftoff_length)
+    try:
+        model = _gait_runner(leg, damping, model_flags)
+        if retraction_deg is not None:
+            model = model.replace(retraction_speed=math.radians(retraction_deg))
+        ys, vs = _range(apex_heights, "--apex-heights"), _range(speeds, "--speeds")
+        t0 = time.perf_counter()
+        with connected(scheduler) as client:
+            ds = basin(model, ys, vs, max_steps=max_steps, client=client)
+    except ValueError as err:
+        _fail(err)
+    counts = {name: int((ds.outcome == code).sum()) for code, name in
+              ((0, "fell"), (1, "period-1 gait"), (2, "period-2 gait"), (3, "not settled"))}
+    typer.echo(f"{ds.outcome.size} starts: " + ", ".join(f"{v} {k}" for k, v in counts.items())
+               + f" ({time.perf_counter() - t0:.2f} s)")
+    out.mkdir(parents=True, exist_ok=True)
+    save(ds, out / "basin.nc")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plot import basin_map
+
+    ax = basin_map(ds)
+    ax.figure.tight_layout()
+    ax.figure.savefig(out / "basin.png", dpi=110)
+    plt.close(ax.figure)
+    typer.echo(f"wrote {out / 'basin.nc'} and {out / 'basin.png'}")
+
+
+@app.command("rough-ground")
+def rough_ground_command(
+    sigma: Annotated[float, typer.Option(help="Ground heights' standard deviation [m].")] = 0.01,
+    trials: Annotated[int, typer.Option(help="Runs.")] = 1000,
+    max_steps: Annotated[int, typer.Option(help="Step cap of each run.")] = 100,
+    seed: Annotated[int, typer.Option(help="The terrain's seed.")] = 0,
+    speed: Annotated[Optional[float], typer.Option(help="Start apex speed [m/s] (with --apex-height).")] = 5.0,
+    apex_height: Annotated[Optional[float], typer.Option(help="Start apex height [m] (default: the runner's gait at this energy).")] = None,
+    damping: Annotated[Optional[float], typer.Option(help="Leg damping d [N·s/m] (default none).")] = None,
+    leg: Leg = "telescopic", rest_length: RestLength = None, stiffness: Stiffness = None,
+    k10: K10 = None, spring_stiffness: Spring = None, nu2: Nu2 = None, d14: D14 = None,
+    preload: Preload = None, mass: Mass = 80.0, alpha_deg: AlphaDeg = 68.0,
+    touchdown_length: Ltd = None, liftoff_length: Llo = None, out: Out = Path("out"),
+):
+    """Runs over random ground (a new height under each touchdown): the steps before a
+    fall and the mean first-passage time.  Without --apex-height the runs start on the
+    runner's gait at the energy of --speed at y0 = L0."""
+    import matplotlib
+
+    from .io import save
+    from .robustness import rough_ground
+
+    model_flags = dict(rest_length=rest_length, stiffness=stiffness, k10=k10,
+                       spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
+                       mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
+                       liftoff_length=liftoff_length)
+    try:
+        model = _gait_runner(leg, damping, model_flags)
+        if apex_height is None:
+            gait = _start_gait(model, None, speed, None)
+            if not gait.converged:
+                raise ValueError("no gait to start from; give --apex-height and --speed")
+            start = gait
+        else:
+            start = (apex_height, speed)
+        t0 = time.perf_counter()
+        runs = rough_ground(model, start, sigma=sigma, trials=trials, max_steps=max_steps, seed=seed)
+    except ValueError as err:
+        _fail(err)
+    a = runs.attrs
+    typer.echo(f"{trials} runs, σ = {sigma:g} m: {100 * a['fall_fraction']:.1f} % fell within "
+               f"{max_steps} steps; mean first-passage time {a['mfpt']:.4g} steps "
+               f"(95 %: {a['mfpt_low']:.4g}–{a['mfpt_high']:.4g}); {time.perf_counter() - t0:.2f} s")
+    out.mkdir(parents=True, exist_ok=True)
+    save(runs, out / "rough_ground.nc")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plot import first_passage
+
+    ax = first_passage(runs)
+    ax.figure.tight_layout()
+    ax.figure.savefig(out / "rough_ground.png", dpi=110)
+    plt.close(ax.figure)
+    typer.echo(f"wrote {out / 'rough_ground.nc'} and {out / 'rough_ground.png'}")
+
+
 @app.command("reproduce")
 def reproduce_command(
     name: Annotated[Optional[str], typer.Argument(help="Built-in experiment (see --list).")] = None,

@@ -39,7 +39,8 @@ _RUNNER_FIELDS = ("mass", "angle_of_attack", "touchdown_length", "liftoff_length
 
 
 #: angle parameters given in degrees at the human edges, with their valid range (deg)
-_ANGLES = {"angle_of_attack": (0.0, 90.0), "rest_angle": (0.0, 180.0)}
+_ANGLES = {"angle_of_attack": (0.0, 90.0), "rest_angle": (0.0, 180.0),
+           "retraction_speed": (-3600.0, 3600.0)}  # deg/s
 
 
 def to_si(values: dict, where: str, names: dict | None = None) -> dict:
@@ -182,8 +183,11 @@ class Experiment:
                     sweep[axis] = np.linspace(float(start), float(stop), num)
                 name = "_".join([entry.get("name", "map")] + suffix)
                 options = dict(entry.get("options", {}))
-                if set(options) - {"samples", "max_steps"}:
-                    raise ValueError(f"{self.name}.{name}: options may set samples and max_steps; "
+                allowed = {"samples", "max_steps", "settle_tol", "sigma", "trials", "seed"}
+                for key in [k for k in fixed if k in allowed]:  # varied options
+                    options[key] = fixed.pop(key)
+                if set(options) - allowed:
+                    raise ValueError(f"{self.name}.{name}: options may set {sorted(allowed)}; "
                                      f"got {sorted(options)}")
                 specs.append(MapSpec(name, method, to_si(sweep, f"{self.name}.{name}.sweep"),
                                      to_si(fixed, f"{self.name}.{name}.fixed"),
@@ -262,8 +266,14 @@ def reference_model(model: SpringMass) -> SpringMass:
 
 
 def summarize(ds) -> dict:
-    """Headline numbers of a map: stable fraction, stable ranges, minimal stable speed."""
-    mask = (ds["stable"] == 1) if "stable" in ds else (ds["steps"] >= ds.attrs["option_max_steps"])
+    """Headline numbers of a map: stable fraction, stable ranges, minimal stable speed
+    (a basin: the starts that settle on a gait; rough ground: MFPT over max_steps)."""
+    if "mfpt" in ds:
+        mask = ds["mfpt"] >= ds.attrs["option_max_steps"]
+    elif "outcome" in ds:
+        mask = (ds["outcome"] == 1) | (ds["outcome"] == 2)
+    else:
+        mask = (ds["stable"] == 1) if "stable" in ds else (ds["steps"] >= ds.attrs["option_max_steps"])
     out = {"points": int(mask.size), "stable_points": int(mask.sum()),
            "stable_fraction": float(mask.mean())}
     for dim in ds.dims:
@@ -273,8 +283,12 @@ def summarize(ds) -> dict:
         unit = "deg" if dim == "angle_of_attack" else ds[dim].attrs.get("units", "")
         if values.size:
             out[f"{dim}_range"] = (float(values.min() * scale), float(values.max() * scale), unit)
-    if "speed" in ds.dims and out["stable_points"]:
+    if "speed" in ds.dims and out["stable_points"] and "outcome" not in ds:
         out["min_stable_speed"] = out["speed_range"][0]
+    if "mfpt" in ds:
+        out["median_mfpt"] = float(np.median(ds["mfpt"].values))
+    if "settle_steps" in ds and out["stable_points"]:
+        out["mean_settle_steps"] = float(ds["settle_steps"].values[mask.values].mean())
     return out
 
 
@@ -291,7 +305,7 @@ def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool
     import matplotlib.pyplot as plt
 
     from ..io import save
-    from ..plot import stable_region, steps_map
+    from ..plot import basin_map, mfpt_map, stable_region, steps_map
     from ..sweep import stability_map
 
     out = Path(out) / exp.name
@@ -316,6 +330,10 @@ def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool
             fig, ax = plt.subplots(figsize=(5, 4))
             if spec.method == "steps_to_fall":
                 steps_map(ds, ax=ax, title=f"{exp.figure}\n{spec.name}")
+            elif spec.method == "basin":
+                basin_map(ds, ax=ax, title=f"{exp.figure}\n{spec.name}")
+            elif spec.method == "rough_ground":
+                mfpt_map(ds, ax=ax, title=f"{exp.figure}\n{spec.name}")
             else:
                 stable_region(ds, reference=reference, ax=ax, title=f"{exp.figure}\n{spec.name}")
             fig.tight_layout()
@@ -341,5 +359,9 @@ def _format_summary(s: dict) -> str:
             bits.append(f"{key[:-6]} {value[0]:.4g}–{value[1]:.4g} {value[2]}")
     if "min_stable_speed" in s:
         bits.append(f"min stable speed {s['min_stable_speed']:.3g} m/s")
+    if "median_mfpt" in s:
+        bits.append(f"median MFPT {s['median_mfpt']:.3g} steps")
+    if "mean_settle_steps" in s:
+        bits.append(f"settled after {s['mean_settle_steps']:.2g} steps on average")
     bits.append(f"{s['seconds']:.1f} s")
     return ", ".join(bits)

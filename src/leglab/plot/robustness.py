@@ -16,6 +16,8 @@ def basin_map(ds, ax=None, title=None):
     settled apexes, which trace its gait family).  Speed on x, apex height on y."""
     if ax is None:
         _, ax = plt.subplots(figsize=(5, 4))
+    if len(ds["outcome"].dims) == 1:
+        return _basin_line(ds, ax, title)
     out = ds["outcome"].transpose("apex_height", "speed").values.astype(float)
     steps = ds["steps"].transpose("apex_height", "speed").values.astype(float)
     cap = int(ds.attrs["option_max_steps"])
@@ -46,6 +48,25 @@ def basin_map(ds, ax=None, title=None):
     return ax
 
 
+def _basin_line(ds, ax, title):
+    """A basin along one axis: steps to settle (black) or steps before the fall (grey)."""
+    from .maps import _grid, _title
+
+    (name,) = ds["outcome"].dims
+    x, xl = _grid(ds, name)
+    out = ds["outcome"].values
+    settled = (out == 1) | (out == 2)
+    ax.bar(x, np.where(out == 0, ds["steps"].values, 0), width=np.gradient(x), color="0.75",
+           label="fell after (steps)")
+    ax.bar(x, np.where(settled, ds["settle_steps"].values, 0), width=np.gradient(x),
+           color="black", label="settled on a gait after (steps)")
+    ax.set_xlabel(xl)
+    ax.set_ylabel("steps")
+    ax.legend(fontsize="x-small")
+    _title(ds, ax, title)
+    return ax
+
+
 def first_passage(runs, ax=None, title=None):
     """Histogram of the steps before the fall of :func:`leglab.rough_ground`'s runs, with
     the mean first-passage time and its interval.  Returns the axes."""
@@ -59,4 +80,40 @@ def first_passage(runs, ax=None, title=None):
     ax.set_ylabel("runs")
     ax.set_title(title or f"σ = {1e3 * a['sigma']:.3g} mm: MFPT {a['mfpt']:.3g} "
                  f"[{a['mfpt_low']:.3g}, {a['mfpt_high']:.3g}] steps", fontsize="small")
+    return ax
+
+
+def mfpt_map(ds, ax=None, title=None):
+    """Mean first-passage time over a sweep (``stability_map(method="rough_ground")``), in
+    grayscale on a log scale up to ``max_steps`` (black: no fall in ``max_steps`` or more);
+    a 1-D sweep gives the MFPT with its confidence band.  Returns the axes."""
+    from matplotlib.colors import LogNorm
+
+    from .maps import _axes_of, _grid, _title
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 4))
+    cap = float(ds.attrs["option_max_steps"])
+    if len(ds.dims) == 1:
+        (name,) = ds.dims
+        x, xl = _grid(ds, name)
+        m = np.minimum(ds["mfpt"].values, 10 * cap)
+        ax.fill_between(x, np.minimum(ds["mfpt_low"].values, 10 * cap),
+                        np.minimum(ds["mfpt_high"].values, 10 * cap), color="0.8", label="95 % interval")
+        ax.plot(x, m, "k-", label="MFPT")
+        ax.set_yscale("log")
+        ax.set_xlabel(xl)
+        ax.set_ylabel("MFPT [steps]")
+        ax.legend(fontsize="x-small")
+        _title(ds, ax, title)
+        return ax
+    xname, yname = _axes_of(ds)
+    x, xl = _grid(ds, xname)
+    y, yl = _grid(ds, yname)
+    m = np.clip(ds["mfpt"].transpose(yname, xname).values, 0.1, cap)
+    mesh = ax.pcolormesh(x, y, m, cmap="gray_r", norm=LogNorm(0.1, cap), shading="nearest")
+    ax.figure.colorbar(mesh, ax=ax, label="MFPT [steps]")
+    ax.set_xlabel(xl)
+    ax.set_ylabel(yl)
+    _title(ds, ax, title)
     return ax

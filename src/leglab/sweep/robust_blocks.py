@@ -51,14 +51,19 @@ def basin_block(rows, aux, y0, v0, options):
     steps = np.full(n, cap, np.int16)
     status = np.zeros(n, np.int8)
     alive = np.ones(n, bool)
+    live = np.arange(n)  # the starts still running, and their rows: compacted as they fall
+    live_rows = np.ascontiguousarray(rows)
+    y, v = ys[:, 0].copy(), vs[:, 0].copy()
     for k in range(cap):
-        idx = np.flatnonzero(alive)
-        if not idx.size:
+        if not live.size:
             break
-        y, v, ok, st = one_step(rows[idx], aux, ys[idx, k], vs[idx, k], options)
-        ys[idx[ok], k + 1], vs[idx[ok], k + 1] = y[ok], v[ok]
-        fell = idx[~ok]
-        steps[fell], status[fell], alive[fell] = k, st[~ok], False
+        y, v, ok, st = one_step(live_rows, aux, y, v, options)
+        ys[live, k + 1], vs[live, k + 1] = y, v
+        if not ok.all():
+            fell = live[~ok]
+            steps[fell], status[fell], alive[fell] = k, st[~ok], False
+            ys[fell, k + 1] = vs[fell, k + 1] = np.nan
+            live, live_rows, y, v = live[ok], np.ascontiguousarray(live_rows[ok]), y[ok], v[ok]
     outcome = np.where(alive, UNSETTLED, FELL).astype(np.int8)
     settle = np.full(n, -1, np.int16)
     tol_y = options["settle_tol"] * rows[:, L_TD]
@@ -108,16 +113,17 @@ def rough_runs(rows, aux, y0, v0, sigma, trials, cap, seed, options):
     h = heights.reshape(n * trials, cap)
     steps = np.full(n * trials, cap, np.int32)
     status = np.zeros(n * trials, np.int8)
-    alive = np.ones(n * trials, bool)
+    live = np.arange(n * trials)  # the runs still going, compacted as they fall
+    live_rows, Y, V, h = rows_t, Y, V, np.ascontiguousarray(h)
     for k in range(cap):
-        idx = np.flatnonzero(alive)
-        if not idx.size:
+        if not live.size:
             break
-        y_rel, v, ok, st = one_step(rows_t[idx], aux, Y[idx] - h[idx, k], V[idx], options)
-        Y[idx[ok]] = y_rel[ok] + h[idx[ok], k]
-        V[idx[ok]] = v[ok]
-        fell = idx[~ok]
-        steps[fell], status[fell], alive[fell] = k, st[~ok], False
+        y_rel, v, ok, st = one_step(live_rows, aux, Y - h[:, k], V, options)
+        Y, V = y_rel + h[:, k], v
+        if not ok.all():
+            steps[live[~ok]], status[live[~ok]] = k, st[~ok]
+            live, Y, V, h = live[ok], Y[ok], V[ok], h[ok]
+            live_rows = np.ascontiguousarray(live_rows[ok])
     return steps.reshape(n, trials), status.reshape(n, trials)
 
 
