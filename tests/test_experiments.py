@@ -90,3 +90,16 @@ def test_gait_experiments_report_their_bifurcations(tmp_path):
         fp = leglab.fixed_points(model.replace(angle_of_attack=a), energy)
         lam.append(min((p.multiplier for p in fp), key=lambda m: abs(m + 1)))
     assert lam[0] > -1.0 > lam[1]
+
+
+def test_retraction_widens_the_basin_and_speeds_recovery(tmp_path):
+    """Seyfarth, Geyer & Herr (2003): with the leg set to 60° and retracted, more apex
+    heights at 5 m/s recover than without retraction, and recovery takes fewer steps at
+    50 °/s than at 25 °/s."""
+    summaries = {s["map"]: s for s in run_experiment(load_experiment("seyfarth2003"), tmp_path,
+                                                     scale=0.3, demo=True, echo=lambda s: None)}
+    rec = {w: summaries[f"recovery_5ms_retraction_speed_deg{w}"] for w in ("0.0", "25.0", "50.0")}
+    assert rec["0.0"]["stable_points"] < rec["25.0"]["stable_points"]
+    assert rec["0.0"]["stable_points"] < rec["50.0"]["stable_points"]
+    assert rec["50.0"]["mean_settle_steps"] < rec["25.0"]["mean_settle_steps"]
+    assert (tmp_path / "seyfarth2003" / "basin_retraction_speed_deg50.0.png").exists()
