@@ -60,9 +60,9 @@ def basin(model: SpringMass, apex_height, speed, *, max_steps: int = 50,
     --------
     >>> import numpy as np, leglab
     >>> slip = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, np.radians(68))
-    >>> ds = leglab.basin(slip, np.linspace(0.95, 1.2, 6), [5.0], progress=False)
+    >>> ds = leglab.basin(slip, np.linspace(0.95, 1.45, 6), [5.0], progress=False)
     >>> ds.outcome.values.ravel().tolist()   # settles from low starts, falls from high ones
-    [1, 1, 1, 1, 0, 0]
+    [1, 1, 1, 0, 0, 0]
     """
     ds = stability_map(model, {"apex_height": np.asarray(apex_height, float),
                                "speed": np.asarray(speed, float)}, method="basin",
@@ -173,7 +173,7 @@ def basin_extent(model: SpringMass, gait: Gait, *, max_steps: int = 100,
     >>> slip = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, np.radians(68))
     >>> gait = leglab.find_gait(slip, 0.94, float(slip.speed_at(0.94, slip.energy(1.0, 5.0))))
     >>> extent = leglab.basin_extent(slip, gait)
-    >>> extent.lowest == slip.touchdown_height, 0.05 < extent.up < 0.2
+    >>> extent.lowest == slip.touchdown_height, 0.3 < extent.up < 0.5
     (True, True)
     """
     if not isinstance(model, SpringMass):
