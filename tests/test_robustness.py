@@ -160,3 +160,52 @@ def test_basin_and_rough_ground_maps_resume_from_a_checkpoint(tmp_path):
 def test_bad_input(gait, call, match):
     with pytest.raises(ValueError, match=match):
         call(gait)
+
+
+def test_tolerance_samples_match_designs_built_by_hand():
+    """The fraction of designs within k10% ± 10 % and α0 ± 2° that run 25 steps, against the
+    same samples built as Pantograph legs (spring stiffness scaled: the force is linear in
+    it) and run one by one with steps_to_fall."""
+    leg = leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
+    cheetah = leglab.SpringMass(leg, 0.5, math.radians(65))
+    tol = {"k10": 0.1, "angle_of_attack": math.radians(2)}
+    ds = leglab.stability_map(cheetah, {"angle_of_attack": np.radians([64.0, 66.0])},
+                              method="tolerance", tolerances=tol, trials=40, speed=1.5,
+                              progress=False, seed=5)
+    for i, a in enumerate(np.radians([64.0, 66.0])):
+        row = cheetah.replace(angle_of_attack=a).pack()
+        u = np.random.default_rng(robust_blocks._seed(row, 0.16, 1.5, 5)).uniform(-1, 1, (40, 2))
+        ran = 0
+        for du_alpha, du_k in u:  # sorted names: angle_of_attack, k10
+            sample = cheetah.replace(
+                angle_of_attack=a + tol["angle_of_attack"] * du_alpha,
+                leg=leglab.Pantograph(0.16, 0.5, 0.1, leg.spring_stiffness * (1 + 0.1 * du_k)))
+            ran += leglab.steps_to_fall(sample, 0.16, 1.5).steps == 25
+        assert float(ds.robust_fraction[i]) == ran / 40
+    assert 0 < float(ds.robust_fraction.max()) < 1
+    with pytest.raises(ValueError, match="tolerance 'nu2' is not supported"):
+        leglab.stability_map(cheetah, {"speed": [1.5]}, method="tolerance", tolerances={"nu2": 0.1})
+    with pytest.raises(ValueError, match=r"tolerances\['k10'\] must be in \[0, 0.9\)"):
+        leglab.stability_map(cheetah, {"speed": [1.5]}, method="tolerance", tolerances={"k10": 2.0})
+
+
+def test_design_search_and_comparison_with_robustness():
+    """The surviving area is part of the stable area; a design's own gait gets its basin
+    extent and MFPT where it has a stable gait."""
+    from leglab.design import compare_designs, search_pantograph
+
+    kw = dict(alpha_deg=np.linspace(55, 80, 8), k10=np.linspace(300, 1500, 8))
+    plain = search_pantograph([0.5], [0.1], [0.0, 0.02], speed=1.5, **kw)
+    robust = search_pantograph([0.5], [0.1], [0.0, 0.02], speed=1.5, **kw,
+                               tolerances={"k10": 0.1, "angle_of_attack": math.radians(2)})
+    assert np.all(robust.stable_fraction <= plain.stable_fraction)
+    assert robust.attrs["objective"].startswith("stable area surviving")
+    leg = leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
+    ds = compare_designs({"cheetah": leglab.SpringMass(leg, 0.5, math.radians(65))}, [1.5],
+                         robustness=True, trials=100, **kw)
+    cheetah = leglab.SpringMass(leg, 0.5, math.radians(65))
+    energy = float(cheetah.energy(0.16, 1.5))  # the start apex y0 = L0 at 1.5 m/s
+    gait = leglab.find_gait(cheetah, 0.1473, float(cheetah.speed_at(0.1473, energy)))
+    extent = leglab.basin_extent(cheetah, gait)
+    assert float(ds.basin_extent[0, 0]) == pytest.approx(extent.up + extent.down, abs=1e-6)
+    assert float(ds.mfpt[0, 0]) > 1

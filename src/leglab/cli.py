@@ -685,7 +685,7 @@ def demo_command(out: Out = Path("out")):
 
     typer.echo("\nLeg designs at the Cheetah's scale (docs/designs.md)")
     ds = compare_designs(_cheetah_designs(), [0.5, 1.0, 1.5, 2.0], alpha_deg=np.linspace(40, 89.5, 25),
-                         k10=np.linspace(50, 2000, 25))
+                         k10=np.linspace(50, 2000, 25), robustness=True)
     Path(out).mkdir(parents=True, exist_ok=True)
     save(ds, Path(out) / "design_comparison.nc")
     design_comparison(ds).savefig(Path(out) / "design_comparison.png", dpi=110)
@@ -694,6 +694,12 @@ def demo_command(out: Out = Path("out")):
         d = ds.sel(design=name)
         line = (f"- {name}: stable area {100 * float(d.stable_fraction[-1]):.1f} % at 2 m/s, "
                 f"min stable speed {float(d.min_stable_speed):.3g} m/s")
+        own = [(float(v), float(e), float(m)) for v, e, m in
+               zip(ds.speed.values, d.basin_extent.values, d.mfpt.values) if np.isfinite(e)]
+        if own:  # the design's own gait (α0 65°, k10% 500 N/m): how robust is it
+            line += "; its own gait: " + ", ".join(
+                f"at {v:g} m/s basin {1e3 * e:.1f} mm, MFPT {m:.3g} steps (σ 1 % L0)"
+                for v, e, m in own)
         typer.echo(line[2:])
         lines.append(line)
     (Path(out) / "summary.md").write_text("# leglab demo\n\n" + "\n".join(lines) + "\n")

@@ -15,9 +15,11 @@ from collections.abc import Iterator
 import numpy as np
 
 #: points in the first block of a sweep (all blocks with a Dask client), by method
-FIRST_BLOCK = {"steps_to_fall": 4096, "apex_map": 128, "basin": 1024, "rough_ground": 4}
+FIRST_BLOCK = {"steps_to_fall": 4096, "apex_map": 128, "basin": 1024, "rough_ground": 4,
+               "tolerance": 16}
 #: the largest block, by method
-MAX_BLOCK = {"steps_to_fall": 65536, "apex_map": 4096, "basin": 16384, "rough_ground": 256}
+MAX_BLOCK = {"steps_to_fall": 65536, "apex_map": 4096, "basin": 16384, "rough_ground": 256,
+             "tolerance": 1024}
 #: the time (s) a block aims at, after the first
 BLOCK_SECONDS = 0.25
 

@@ -30,12 +30,13 @@ from .parameters import (PARAMETERS, build_leg, check_names, current_value, ensu
 
 __all__ = ["stability_map", "METHODS", "InterruptedSweepWarning"]
 
-METHODS = ("steps_to_fall", "apex_map", "basin", "rough_ground")
+METHODS = ("steps_to_fall", "apex_map", "basin", "rough_ground", "tolerance")
 _RUNNER_COLUMNS = {"angle_of_attack": ANGLE, "mass": MASS, "touchdown_length": L_TD,
                    "liftoff_length": L_LO, "gravity": GRAVITY, "retraction_speed": RETRACTION_SPEED}
 # bytes held per grid point by the result arrays
 _BYTES_PER_POINT = {"steps_to_fall": 2 + 1 + 8 + 8 + 1, "apex_map": 1 + 1 + 2 + 4 * 8 + 1,
-                    "basin": 1 + 2 + 1 + 2 + 8 + 8 + 1, "rough_ground": 5 * 8 + 1}
+                    "basin": 1 + 2 + 1 + 2 + 8 + 8 + 1, "rough_ground": 5 * 8 + 1,
+                    "tolerance": 8 + 1}
 
 
 class InterruptedSweepWarning(UserWarning):
@@ -176,6 +177,8 @@ def _empty_result(grid, method):
     if method == "rough_ground":
         return {name: np.full(shape, np.nan) for name in
                 ("mfpt", "mfpt_low", "mfpt_high", "fall_fraction", "mean_steps")}
+    if method == "tolerance":
+        return {"robust_fraction": np.full(shape, np.nan)}
     if method == "steps_to_fall":
         return {"steps": np.full(shape, -1, np.int16),
                 "status": np.full(shape, StepStatus.NOT_RUN, np.int8),
@@ -219,6 +222,8 @@ _VAR_ATTRS = {
     "mfpt_high": {"long_name": "upper end of the MFPT's 95 % confidence interval", "units": "1"},
     "fall_fraction": {"long_name": "fraction of the runs that fell within max_steps", "units": "1"},
     "mean_steps": {"long_name": "mean steps of the runs (capped at max_steps)", "units": "1"},
+    "robust_fraction": {"long_name": "fraction of the designs sampled within the tolerances "
+                                     "that run max_steps steps without a fall", "units": "1"},
 }
 
 
@@ -231,6 +236,8 @@ def _run_block(method, rows, y0, v0, energy, aux, options):
         return _rb.basin_block(rows, aux, y0, v0, options)
     if method == "rough_ground":
         return _rb.rough_block(rows, aux, y0, v0, options)
+    if method == "tolerance":
+        return _rb.tolerance_block(rows, aux, y0, v0, options)
     if method == "steps_to_fall":
         out = np.empty((n, OUT_WIDTH))
         count = np.empty(n, np.int32)
@@ -272,7 +279,8 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                   progress: bool | None = None, checkpoint: str | os.PathLike | None = None,
                   checkpoint_every: float = 30.0, block_size: int | None = None, client=None,
                   memory_limit: int | None = None, settle_tol: float = 1e-3,
-                  sigma: float | None = None, trials: int = 200, seed: int = 0) -> xr.Dataset:
+                  sigma: float | None = None, trials: int = 200, seed: int = 0,
+                  tolerances: dict | None = None) -> xr.Dataset:
     """Stability over a grid of one to three model parameters, the rest fixed.
 
     Parameters
@@ -291,7 +299,9 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         after how many steps; see :func:`leglab.basin`); or estimate the mean
         first-passage time over random ground (``rough_ground``: ``trials`` runs of at most
         ``max_steps`` steps, ground heights under each touchdown drawn from N(0, σ²); see
-        :func:`leglab.rough_ground`).
+        :func:`leglab.rough_ground`); or sample each point's design ``trials`` times
+        within ``tolerances`` and count the fraction that runs ``max_steps`` steps
+        (``tolerance``).
     apex_height, speed : float, optional
         Start apex (m, m/s) where not swept; the apex height defaults to the leg's
         rest length (seed: y0 = L0).
@@ -323,7 +333,12 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         speed in speed; 1e-3: 1 mm at human scale).
     sigma, trials, seed : float, int, int
         ``rough_ground``: the ground heights' standard deviation (m), runs per point and
-        the terrain's seed (each point draws its own terrain from it).
+        the terrain's seed (each point draws its own terrain from it); ``tolerance``:
+        sampled designs per point, and their seed.
+    tolerances : dict
+        ``tolerance``: half-widths of the uniform spread around each design, relative for
+        ``k10`` and ``mass`` (0.1: ± 10 %), absolute for ``angle_of_attack`` (rad),
+        ``apex_height`` (m) and ``speed`` (m/s).
 
     Returns
     -------
@@ -343,7 +358,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     """
     grid = _Grid(model, sweep, method, apex_height, speed, energy)
     options = _options(method, max_steps, samples, xtol, rtol, atol)
-    options |= _robust_options(method, settle_tol, sigma, trials, seed, max_steps)
+    options |= _robust_options(method, settle_tol, sigma, trials, seed, max_steps, tolerances)
     _check_memory(grid, memory_limit)
     backend = backend_for(client, block_size)
     spec = _spec(grid, options)
@@ -409,11 +424,30 @@ def _options(method, max_steps, samples, xtol, rtol, atol):
 
 #: the variable whose -1 (or NaN) marks a point not yet computed, per method
 _DONE_VARIABLE = {"steps_to_fall": "status", "apex_map": "stable", "basin": "outcome",
-                  "rough_ground": "mean_steps"}
+                  "rough_ground": "mean_steps", "tolerance": "robust_fraction"}
 
 
-def _robust_options(method, settle_tol, sigma, trials, seed, max_steps):
-    """The basin and rough-ground options, validated (empty for the other methods)."""
+def _robust_options(method, settle_tol, sigma, trials, seed, max_steps, tolerances=None):
+    """The basin, rough-ground and tolerance options, validated (empty for the others)."""
+    if method == "tolerance":
+        if not isinstance(tolerances, dict) or not tolerances:
+            raise ValueError("method='tolerance' needs tolerances, e.g. {'k10': 0.1, "
+                             "'angle_of_attack': numpy.radians(2)}; names: "
+                             + ", ".join(_rb.TOLERANCES))
+        checked = {}
+        for name, width in tolerances.items():
+            if name not in _rb.TOLERANCES:
+                raise ValueError(f"tolerance {name!r} is not supported; valid names: "
+                                 f"{', '.join(_rb.TOLERANCES)}")
+            high = 0.9 if _rb.TOLERANCES[name] == "relative" else math.inf
+            checked[name] = float(check_interval(f"tolerances[{name!r}]", width, 0.0, high,
+                                                 closed="left"))
+        if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or not \
+                1 <= trials <= 100_000:
+            raise ValueError(f"trials must be an integer in [1, 100000]; got {trials!r}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be an integer >= 0; got {seed!r}")
+        return {"tolerances": checked, "trials": int(trials), "seed": int(seed)}
     if method == "basin":
         check_interval("settle_tol", settle_tol, 0.0, 0.1, closed="right")
         if max_steps < 4:
@@ -450,7 +484,8 @@ def _attrs(grid, options, spec):
     model = grid.model
     attrs = {"method": grid.method, "leglab_version": __version__, "leg": type(model.leg).__name__,
              "swept": " ".join(grid.axes), "spec": spec,
-             **{f"option_{k}": v for k, v in options.items()}}
+             **{f"option_{k}": json.dumps(v) if isinstance(v, dict) else v
+                for k, v in options.items()}}
     derived = {"k10": ("stiffness", "spring_stiffness"), "stiffness": ("k10",),
                "spring_stiffness": ("k10",)}
     hidden = {d for n in grid.axes for d in derived.get(n, ())}

@@ -156,3 +156,55 @@ def rough_block(rows, aux, y0, v0, options):
 
 
 __all__ = ["OUTCOMES", "basin_block", "first_passage", "rough_block", "rough_runs", "StepStatus"]
+
+
+#: parameters a tolerance study can perturb, and how: "relative" (× (1 + u·w)) or
+#: "absolute" (+ u·w), u uniform in [-1, 1]
+TOLERANCES = {"k10": "relative", "mass": "relative", "angle_of_attack": "absolute",
+              "apex_height": "absolute", "speed": "absolute"}
+
+
+def _stiffness_slot(code):
+    from ..legs import _laws
+
+    slots = {_laws.TELESCOPIC: _laws.TEL_STIFFNESS, _laws.PANTOGRAPH: _laws.PAN_SPRING,
+             _laws.TWO_SEGMENT: _laws.TWO_KNEE, _laws.POWER_LAW: _laws.POW_STIFFNESS}
+    if code not in slots:
+        raise ValueError("a k10 tolerance needs a leg whose force scales with one stiffness "
+                         "(telescopic, pantograph, two-segment, power law); a tabulated leg has none")
+    return slots[code]
+
+
+def tolerance_block(rows, aux, y0, v0, options):
+    """Each point's design sampled ``trials`` times within its tolerances; the fraction of
+    samples that run ``max_steps`` steps without a fall."""
+    from ..engine._layout import ANGLE, LEG, MASS
+
+    n, m = rows.shape[0], options["trials"]
+    tol = options["tolerances"]
+    samples = np.repeat(rows, m, axis=0)
+    ys, vs = np.repeat(np.asarray(y0, float), m), np.repeat(np.asarray(v0, float), m)
+    draws = np.concatenate([np.random.default_rng(_seed(rows[i], y0[i], v0[i], options["seed"]))
+                            .uniform(-1.0, 1.0, (m, len(tol))) for i in range(n)])
+    for j, (name, width) in enumerate(sorted(tol.items())):
+        u = width * draws[:, j]
+        if name == "k10":
+            codes = samples[:, LEG].astype(int)
+            for code in np.unique(codes):
+                col = LEG + _stiffness_slot(int(code))
+                samples[codes == code, col] *= 1.0 + u[codes == code]
+        elif name == "mass":
+            samples[:, MASS] *= 1.0 + u
+        elif name == "angle_of_attack":
+            samples[:, ANGLE] += u
+        elif name == "apex_height":
+            ys = ys + u
+        else:
+            vs = vs + u
+    out = np.empty((n * m, OUT_WIDTH))
+    count = np.empty(n * m, np.int32)
+    status = np.empty(n * m, np.int8)
+    run_batch(np.ascontiguousarray(samples), aux, ys, vs, options["max_steps"], options["rtol"],
+              options["atol"], out, count, status, True)
+    ran = (count == options["max_steps"]).reshape(n, m)
+    return {"robust_fraction": ran.mean(axis=1)}
