@@ -209,3 +209,23 @@ def test_design_search_and_comparison_with_robustness():
     extent = leglab.basin_extent(cheetah, gait)
     assert float(ds.basin_extent[0, 0]) == pytest.approx(extent.up + extent.down, abs=1e-6)
     assert float(ds.mfpt[0, 0]) > 1
+
+
+def test_controlled_hopper_on_rough_ground():
+    """Each run walks its own patch terrain: the first run, rebuilt with the same generator
+    and run directly, falls after the same steps; near-level ground never falls."""
+    from leglab.control import studies
+    from leglab.control.hopper import run
+
+    hopper = studies.seed_hopper()
+    runs = leglab.rough_ground(hopper, studies.START, sigma=0.01, trials=3, max_steps=15, seed=2)
+    rng = np.random.default_rng(2)
+    x = np.arange(0.5 * 0.16, 15 * 4.0 * 0.16 + 2.0, 0.16)
+    z = np.clip(rng.normal(0.0, 0.01, x.size), -0.5 * hopper.touchdown_length,
+                0.5 * hopper.touchdown_length)
+    direct = run(hopper.replace(terrain=leglab.Terrain.steps(x, np.diff(np.r_[0.0, z]))),
+                 *studies.START, steps=15)
+    expected = 15 if direct.survived else int((direct.steps["status"].values == 0).sum())
+    assert int(runs.steps[0]) == min(expected, 15 if direct.survived else 14)
+    calm = leglab.rough_ground(hopper, studies.START, sigma=1e-7, trials=2, max_steps=10)
+    assert calm.attrs["fall_fraction"] == 0

@@ -230,10 +230,17 @@ def basin_extent(model: SpringMass, gait: Gait, *, max_steps: int = 100,
     return BasinExtent(gait, up, down, y_star + up, lowest, res)
 
 
-def rough_ground(model: SpringMass, start, *, sigma: float, trials: int = 1000,
-                 max_steps: int = 100, seed: int = 0, level: float = 0.95) -> xr.Dataset:
+def rough_ground(model, start, *, sigma: float, trials: int = 1000,
+                 max_steps: int = 100, seed: int = 0, level: float = 0.95,
+                 patch: float | None = None) -> xr.Dataset:
     """Runs over random ground: the distribution of steps before a fall and the mean
     first-passage time (expected steps before the fall; Byl & Tedrake 2009).
+
+    ``model`` is a passive runner (:class:`SpringMass`: one compiled batch call per step
+    over all runs) or the controlled hopper (:class:`leglab.ControlledHopper`: each run
+    over its own random :class:`leglab.Terrain`, flat patches of length ``patch``, default
+    the leg's rest length, at heights drawn from N(0, σ²); its runs are driven from Python,
+    about a millisecond per step).
 
     The ground height under each touchdown is drawn independently from N(0, σ²) about
     level 0; a step over ground at h is the level-ground step from the apex height above
@@ -263,8 +270,11 @@ def rough_ground(model: SpringMass, start, *, sigma: float, trials: int = 1000,
     >>> 2 < runs.attrs["mfpt"] < 50
     True
     """
-    if not isinstance(model, SpringMass):
-        raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
+    from .control import ControlledHopper
+
+    if not isinstance(model, (SpringMass, ControlledHopper)):
+        raise ValueError(f"model must be a leglab.SpringMass or a leglab.ControlledHopper; "
+                         f"got {model!r}")
     if isinstance(start, Gait):
         if start.model != model:
             raise ValueError("start gait belongs to another model")
@@ -282,13 +292,21 @@ def rough_ground(model: SpringMass, start, *, sigma: float, trials: int = 1000,
                                    ("seed", seed, 0, 2**63 - 1)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
             raise ValueError(f"{name} must be an integer in [{low}, {high}]; got {value!r}")
-    if trials * max_steps > 2e9:
-        raise ValueError(f"trials × max_steps = {trials * max_steps:.3g} terrain heights would not "
-                         "fit in memory; at most 2e9")
-    rows, aux = pack_models([model])
-    steps, status = _rb.rough_runs(rows, aux, np.array([y0]), np.array([v0]), float(sigma),
-                                   int(trials), int(max_steps), int(seed), _OPTIONS)
-    steps, status = steps[0], status[0]
+    from .sweep.maps import _memory_budget
+
+    needed = trials * (max_steps + 40) * 8 * 3  # heights, rows and states, with copies
+    if needed > _memory_budget():
+        raise ValueError(f"trials × max_steps = {trials:,} × {max_steps:,} would need "
+                         f"{needed / 2**30:.1f} GiB, over half the memory "
+                         f"({_memory_budget() / 2**30:.1f} GiB); use fewer runs or steps")
+    if isinstance(model, ControlledHopper):
+        steps, status = _hopper_runs(model, y0, v0, float(sigma), int(trials), int(max_steps),
+                                     int(seed), patch)
+    else:
+        rows, aux = pack_models([model])
+        steps, status = _rb.rough_runs(rows, aux, np.array([y0]), np.array([v0]), float(sigma),
+                                       int(trials), int(max_steps), int(seed), _OPTIONS)
+        steps, status = steps[0], status[0]
     fell = steps < max_steps
     mfpt, low, high = (float(x) for x in _rb.first_passage(steps, fell, level))
     return xr.Dataset(
@@ -298,6 +316,29 @@ def rough_ground(model: SpringMass, start, *, sigma: float, trials: int = 1000,
         attrs={"mfpt": mfpt, "mfpt_low": low, "mfpt_high": high, "level": level,
                "fall_fraction": float(fell.mean()), "sigma": float(sigma), "max_steps": max_steps,
                "seed": seed, "start_apex_height": y0, "start_speed": v0, "model": repr(model)})
+
+
+def _hopper_runs(hopper, y0, v0, sigma, trials, max_steps, seed, patch):
+    """The controlled hopper over random patch terrain, one run per trial."""
+    from .control import Terrain
+    from .control.hopper import run
+
+    L0 = hopper.leg.rest_length
+    patch = L0 if patch is None else float(check_positive("patch", patch, "m"))
+    rng = np.random.default_rng(seed)
+    steps = np.empty(trials, np.int32)
+    status = np.zeros(trials, np.int8)
+    reach = max_steps * 4.0 * L0 + 2.0  # longer than any run's path
+    x = np.arange(0.5 * L0, reach, patch)
+    for t in range(trials):
+        z = np.clip(rng.normal(0.0, sigma, x.size), -0.5 * hopper.touchdown_length,
+                    0.5 * hopper.touchdown_length)
+        terrain = Terrain.steps(x, np.diff(np.r_[0.0, z]))
+        result = run(hopper.replace(terrain=terrain), y0, v0, steps=max_steps)
+        done = int((result.steps["status"].values == 0).sum())  # steps completed
+        steps[t] = max_steps if result.survived and done >= max_steps else min(done, max_steps - 1)
+        status[t] = 0 if result.survived else result.status.value
+    return steps, status
 
 
 def gait_sensitivity(gait: Gait, *, steps: int = 200) -> dict:
