@@ -138,7 +138,7 @@ def test_dask_backend_equals_local():
     (dict(sweep={"angle_of_attack": [1.2, np.nan]}), r"must be finite"),
     (dict(sweep={"angle_of_attack": [1.2, 1.1]}), r"must be strictly increasing"),
     (dict(sweep={"speed": [4.0, 5.0]}, speed=5.0), r"speed is given both as a fixed value \(5\.0\) and as a sweep axis"),
-    (dict(sweep={"angle_of_attack": [1.2]}, method="poincare"), r"method must be one of \('steps_to_fall', 'apex_map', 'basin', 'rough_ground'\); got 'poincare'"),
+    (dict(sweep={"angle_of_attack": [1.2]}, method="poincare"), r"method must be one of \('steps_to_fall', 'apex_map', 'basin', 'rough_ground', 'tolerance'\); got 'poincare'"),
     (dict(sweep={"angle_of_attack": [1.2]}, speed=None), r"speed \(m/s\) must be given"),
     (dict(sweep={"stiffness": [-1.0, 1.0]}), r"stiffness must be > 0 N/m"),
     (dict(sweep={"touchdown_length": [0.9, 1.2]}), r"touchdown_length must be in \(0, 1\] m; got 1\.2"),
