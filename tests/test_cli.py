@@ -22,7 +22,7 @@ def test_version():
 
 def test_help_on_every_command():
     for cmd in ([], ["map"], ["poincare"], ["fixed-points"], ["gait"], ["continue"], ["boundary"],
-                ["basin"], ["rough-ground"],
+                ["basin"], ["rough-ground"], ["animate"],
                 ["reproduce"], ["demo"]):
         code, out = run(*cmd, "--help")
         assert code == 0 and "Usage" in out
@@ -187,3 +187,11 @@ def test_basin_and_rough_ground(tmp_path):
     assert code == 2 and "trials must be an integer in [1" in out
     code, out = run("basin", "--speeds", "4:5")
     assert code == 2 and "--speeds must look like 'low:high:num'" in out
+
+
+def test_animate(tmp_path):
+    code, out = run("animate", str(tmp_path / "run.gif"), "--steps", "1")
+    assert code == 0, out
+    assert (tmp_path / "run.gif").exists() and "frames" in out
+    code, out = run("animate", str(tmp_path / "run.avi"))
+    assert code == 2 and "path must end in .gif or .mp4" in out

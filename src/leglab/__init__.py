@@ -4,6 +4,7 @@ The public API is what this module lists; everything else is private.
 """
 
 from ._version import __version__ as __version__
+from .animation import animate as animate
 from .control import PID as PID
 from .control import ControlledHopper as ControlledHopper
 from .control import Terrain as Terrain
@@ -49,6 +50,6 @@ from .trajectory import simulate as simulate
 __all__ = [
     "AbstractLeg", "ApexMap", "BasinExtent", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
     "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
-    "Trajectory", "TwoSegment", "__version__", "apex_map", "basin", "basin_extent", "continue_gait", "find_gait", "gait_sensitivity", "fixed_points", "gaits", "load", "rough_ground", "save", "simulate",
+    "Trajectory", "TwoSegment", "__version__", "animate", "apex_map", "basin", "basin_extent", "continue_gait", "find_gait", "gait_sensitivity", "fixed_points", "gaits", "load", "rough_ground", "save", "simulate",
     "stability_boundary", "stability_map", "step", "steps_to_fall",
 ]

@@ -628,6 +628,47 @@ def rough_ground_command(
     typer.echo(f"wrote {out / 'rough_ground.nc'} and {out / 'rough_ground.png'}")
 
 
+@app.command("animate")
+def animate_command(
+    path: Annotated[Path, typer.Argument(help="Output file: .gif or .mp4.")] = Path("out/run.gif"),
+    steps: Annotated[int, typer.Option(help="Steps to simulate.")] = 3,
+    speed: Annotated[float, typer.Option(help="Start apex speed [m/s].")] = 5.0,
+    apex_height: Annotated[Optional[float], typer.Option(help="Start apex height [m] (default L0).")] = None,
+    playback: Annotated[float, typer.Option(help="Playback speed (1: real time, 0.25: four times slower).")] = 1.0,
+    fps: Annotated[float, typer.Option(help="Frames per second.")] = 30.0,
+    hopper: Annotated[bool, typer.Option("--hopper", help="The seed's controlled hopper instead of a passive runner.")] = False,
+    damping: Annotated[Optional[float], typer.Option(help="Leg damping d [N·s/m] (default none).")] = None,
+    leg: Leg = "telescopic", rest_length: RestLength = None, stiffness: Stiffness = None,
+    k10: K10 = None, spring_stiffness: Spring = None, nu2: Nu2 = None, d14: D14 = None,
+    preload: Preload = None, mass: Mass = 80.0, alpha_deg: AlphaDeg = 68.0,
+    touchdown_length: Ltd = None, liftoff_length: Llo = None,
+):
+    """Animate a runner (GIF or MP4, by suffix): the body, the leg with its geometry, the
+    ground and the ground-reaction force.  Without flags: the Seyfarth et al. (2002) SLIP."""
+    from .animation import animate
+
+    try:
+        if hopper:
+            from .control import studies
+            from .control.hopper import run
+
+            source = run(studies.seed_hopper(), *studies.START, steps=steps)
+        else:
+            from .trajectory import simulate
+
+            model = _gait_runner(leg, damping, dict(
+                rest_length=rest_length, stiffness=stiffness, k10=k10,
+                spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload, mass=mass,
+                alpha_deg=alpha_deg, touchdown_length=touchdown_length, liftoff_length=liftoff_length))
+            y0 = model.leg.rest_length if apex_height is None else apex_height
+            source = simulate(model, y0, speed, steps=steps)
+        anim = animate(source, path, fps=fps, speed=playback)
+    except ValueError as err:
+        _fail(err)
+    typer.echo(f"{len(anim.leglab_frames['time'])} frames, {anim.leglab_frames['duration']:.2f} s: "
+               f"wrote {path}")
+
+
 @app.command("reproduce")
 def reproduce_command(
     name: Annotated[Optional[str], typer.Argument(help="Built-in experiment (see --list).")] = None,

@@ -41,6 +41,7 @@ class Trajectory:
     step: np.ndarray
     statuses: tuple[StepStatus, ...]
     attrs: dict
+    model: object = None  # the runner simulated (for its leg's geometry in animations)
 
     def to_xarray(self):
         """The trajectory as an :class:`xarray.Dataset` indexed by time."""
@@ -69,13 +70,20 @@ class Trajectory:
         t0 = self.time[mask][0]
         fields = {name: getattr(self, name)[mask] for name in
                   ("x", "y", "vx", "vy", "leg_length", "force_x", "force_y", "phase", "step")}
-        return Trajectory(time=self.time[mask] - t0, statuses=self.statuses, attrs=self.attrs, **fields)
+        return Trajectory(time=self.time[mask] - t0, statuses=self.statuses, attrs=self.attrs,
+                          model=self.model, **fields)
 
     def plot(self, **kwargs):
         """Seed Fig. 2.14: vertical force, horizontal force and leg length over the first stance."""
         from .plot import stance_forces
 
         return stance_forces([self.stance(0)], **kwargs)
+
+    def animate(self, path, **kwargs):
+        """Write an animation (GIF or MP4, by suffix) of the run: :func:`leglab.animate`."""
+        from .animation import animate
+
+        return animate(self, path, **kwargs)
 
     def plot_path(self, ax=None):
         """COM path in the sagittal plane, stance highlighted."""
@@ -174,4 +182,4 @@ def simulate(model, apex_height, speed, steps: int = 1, *, dt: float | None = No
     fields = {k: np.concatenate([c[k] for c in chunks]) if chunks else np.empty(0)
               for k in ("time", "x", "y", "vx", "vy", "leg_length", "force_x", "force_y", "phase", "step")}
     attrs = {"leglab_model": repr(model), "apex_height": float(y0[0]), "speed": float(v0[0])}
-    return Trajectory(statuses=tuple(statuses), attrs=attrs, **fields)
+    return Trajectory(statuses=tuple(statuses), attrs=attrs, model=model, **fields)

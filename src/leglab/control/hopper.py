@@ -151,10 +151,17 @@ class HopperRun:
     steps: object  # xarray.Dataset, dim "step"
     trajectory: object  # xarray.Dataset, dim "time"
     status: StepStatus
+    hopper: object = None  # the ControlledHopper that ran (its leg and terrain)
 
     @property
     def survived(self) -> bool:
         return self.status is StepStatus.OK
+
+    def animate(self, path, **kwargs):
+        """Write an animation (GIF or MP4, by suffix) of the run: :func:`leglab.animate`."""
+        from ..animation import animate
+
+        return animate(self, path, **kwargs)
 
 
 _OUTCOME_STATUS = {k.GROUND: None, k.REVERSAL: StepStatus.REVERSED, k.LEG_LIMIT: StepStatus.LEG_LIMIT,
@@ -392,7 +399,7 @@ class _Simulation:
         traj = xr.Dataset({key: ("time", v, {"units": units.get(key, "")})
                            for key, v in fields.items() if key != "time"},
                           coords={"time": ("time", fields.get("time", np.zeros(0)), {"units": "s"})})
-        return HopperRun(steps_ds, traj, self.status)
+        return HopperRun(steps_ds, traj, self.status, self.hopper)
 
 
 def _row(index, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, work, status):

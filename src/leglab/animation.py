@@ -1,0 +1,233 @@
+"""Animations of a runner: the body, the leg with its real geometry, the ground, the
+ground-reaction force, time and step counter.  Written with matplotlib's animation writers:
+Pillow for GIF, the ffmpeg binary of the ``imageio-ffmpeg`` wheel for MP4 (nothing is
+downloaded at run time).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["animate", "frames_of"]
+
+
+def _frames_trajectory(traj, model):
+    """Per-sample body, foot, force and leg geometry inputs of a passive trajectory."""
+    t, x, y = traj.time, traj.x, traj.y
+    length = traj.leg_length
+    stance = traj.phase == 1
+    foot_x = np.full(t.size, np.nan)
+    angle = np.empty(t.size)
+    alpha0 = model.angle_of_attack if model is not None else math.radians(68)
+    omega = model.retraction_speed if model is not None else 0.0
+    # stance: the foot stays where it landed, x + sqrt(L² - y²) at the first stance sample
+    starts = np.flatnonzero(stance & ~np.r_[False, stance[:-1]])
+    for s in starts:
+        e = s
+        while e < t.size and stance[e] and traj.step[e] == traj.step[s]:
+            e += 1
+        foot_x[s:e] = x[s] + math.sqrt(max(length[s] ** 2 - y[s] ** 2, 0.0))
+    angle[stance] = np.arctan2(y[stance], foot_x[stance] - x[stance])
+    # flight: the leg at its angle of attack, retracting from the apex on
+    flight = ~stance
+    apex_time = np.zeros(t.size)
+    for k in np.unique(traj.step):
+        on = traj.step == k
+        top = np.flatnonzero(on & flight)
+        if top.size:
+            apex_time[on] = t[top[np.argmin(np.abs(traj.vy[top]))]]
+    angle[flight] = alpha0 + omega * np.maximum(t[flight] - apex_time[flight], 0.0)
+    fx, fy = traj.force_x, traj.force_y
+    return dict(t=t, x=x, y=y, length=length, angle=angle, fx=fx, fy=fy, step=traj.step,
+                phase=traj.phase)
+
+
+def _frames_hopper(run):
+    tr = run.trajectory
+    angle = tr["leg_angle"].values
+    force = tr["leg_force"].values
+    return dict(t=tr["time"].values, x=tr["x"].values, y=tr["y"].values,
+                length=tr["leg_length"].values, angle=angle,
+                fx=-force * np.cos(angle), fy=force * np.sin(angle), step=tr["step"].values,
+                phase=tr["phase"].values)
+
+
+def leg_points(leg, hip, length, angle):
+    """The leg's drawn joints, hip to foot, for a virtual leg of ``length`` at ``angle``
+    (from the forward horizontal, the foot below): a list of (x, y) points, and the spring's
+    two ends (or None)."""
+    from .legs import Damped, Pantograph, TwoSegment
+
+    if isinstance(leg, Damped):
+        leg = leg.leg
+    hx, hy = hip
+    vx, vy = length * math.cos(angle), -length * math.sin(angle)  # hip -> foot
+    foot = (hx + vx, hy + vy)
+    if isinstance(leg, Pantograph):
+        beta = float(leg.knee_angle(min(max(length, leg.min_length), leg.rest_length)))
+        phi = math.asin(min(1.0, leg.h * math.sin(beta) / max(length, 1e-12)))
+        ua = angle + phi
+        u = (math.cos(ua), -math.sin(ua))
+        l1 = l3 = 0.5 * leg.j
+        k1 = (hx + l1 * u[0], hy + l1 * u[1])
+        ankle = (foot[0] - l3 * u[0], foot[1] - l3 * u[1])
+        s1 = (k1[0] - leg.i * u[0], k1[1] - leg.i * u[1])
+        return [hip, k1, ankle, foot], (s1, ankle)
+    if isinstance(leg, TwoSegment):
+        l1, l2 = leg.thigh_length, leg.shank_length
+        L = min(max(length, abs(l1 - l2) + 1e-9), l1 + l2 - 1e-12)
+        # the knee ahead of the hip-foot line, by the law of cosines
+        a = math.acos((l1 ** 2 + L ** 2 - l2 ** 2) / (2 * l1 * L))
+        ka = angle - a
+        knee = (hx + l1 * math.cos(ka), hy - l1 * math.sin(ka))
+        return [hip, knee, foot], None
+    return [hip, foot], (hip, foot)
+
+
+def _spring(p, q, turns=6, width=0.06):
+    """A zigzag between p and q (its middle half), as (xs, ys)."""
+    p, q = np.asarray(p, float), np.asarray(q, float)
+    d = q - p
+    n = np.array([-d[1], d[0]]) / max(np.linalg.norm(d), 1e-12)
+    s = np.linspace(0.25, 0.75, 2 * turns + 1)
+    off = np.zeros_like(s)
+    off[1:-1:2], off[2:-1:2] = 1.0, -1.0
+    w = width * np.linalg.norm(d)
+    pts = p + np.outer(s, d) + np.outer(off * w, n)
+    pts = np.vstack([p, pts, q])
+    return pts[:, 0], pts[:, 1]
+
+
+def frames_of(source, *, fps: float = 30.0, speed: float = 1.0):
+    """The animation's frames: dict of per-frame arrays (time, body, leg angle, length, force,
+    step, phase), resampled from the source at ``fps`` frames per second of video."""
+    from .control.hopper import HopperRun
+    from .trajectory import Trajectory
+
+    if isinstance(source, Trajectory):
+        data = _frames_trajectory(source, getattr(source, "model", None))
+    elif isinstance(source, HopperRun):
+        data = _frames_hopper(source)
+    else:
+        raise ValueError(f"animate takes a leglab.Trajectory or a HopperRun; got {source!r}")
+    t = data["t"]
+    if t.size < 2:
+        raise ValueError("the trajectory has fewer than two samples: nothing to animate")
+    duration = (t[-1] - t[0]) / speed
+    n = int(math.floor(duration * fps + 1e-9)) + 1
+    times = t[0] + np.arange(n) * speed / fps
+    idx = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 1)
+    out = {"time": times}
+    for key in ("x", "y", "length", "angle", "fx", "fy"):
+        out[key] = np.interp(times, t, data[key])
+    for key in ("step", "phase"):
+        out[key] = data[key][idx]
+    # the foot stays put in stance: interpolating x and the angle separately would let it slide
+    stance = out["phase"] == 1
+    return out | {"stance": stance, "duration": duration}
+
+
+def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
+            terrain=None, dpi: int = 80):
+    """Write an animation of a runner to ``path`` (``.gif`` or ``.mp4``).
+
+    Parameters
+    ----------
+    source : Trajectory or HopperRun
+        From :func:`leglab.simulate` (the runner's leg geometry is taken from it) or
+        :func:`leglab.control.hopper.run`.
+    fps : float
+        Frames per second of the video.
+    speed : float
+        Playback speed: 1 is real time, 0.25 four times slower.
+    model : SpringMass or ControlledHopper, optional
+        The runner, when the source does not carry it.
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+        The animation (already written); ``anim.leglab_frames`` holds its frame data.
+    """
+    import matplotlib
+
+    from matplotlib import animation
+    import matplotlib.pyplot as plt
+
+    from .control.hopper import HopperRun
+
+    path = Path(path)
+    if path.suffix.lower() not in (".gif", ".mp4"):
+        raise ValueError(f"path must end in .gif or .mp4; got {str(path)!r}")
+    for name, value in (("fps", fps), ("speed", speed)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive number; got {value!r}")
+    frames = frames_of(source, fps=fps, speed=speed)
+    if isinstance(source, HopperRun):
+        runner = model if model is not None else getattr(source, "hopper", None)
+        leg = runner.leg if runner is not None else None
+        terrain = terrain if terrain is not None else getattr(runner, "terrain", None)
+        mass = runner.mass if runner is not None else 1.0
+    else:
+        runner = model if model is not None else getattr(source, "model", None)
+        leg = runner.leg if runner is not None else None
+        mass = runner.mass if runner is not None else 1.0
+    L0 = leg.rest_length if leg is not None else float(np.max(frames["length"]))
+    g = 9.81
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    fig.subplots_adjust(left=0.04, right=0.98, bottom=0.13, top=0.97)
+    ax.set_aspect("equal")
+    ax.set_ylim(-0.15 * L0, 2.0 * L0)
+    ax.set_xlabel("x [m]")
+    ax.set_yticks([])
+    xs = np.linspace(frames["x"].min() - 2 * L0, frames["x"].max() + 2 * L0, 800)
+    ground = terrain.height(xs) if terrain is not None else np.zeros_like(xs)
+    ax.fill_between(xs, ground, -L0, color="0.85", zorder=0)
+    ax.plot(xs, ground, color="0.3", lw=1)
+    body = plt.Circle((0, 0), 0.08 * L0, color="tab:blue", zorder=5)
+    ax.add_patch(body)
+    (leg_line,) = ax.plot([], [], "-o", color="k", lw=2, ms=3, zorder=4)
+    (spring_line,) = ax.plot([], [], "-", color="tab:orange", lw=1.2, zorder=4)
+    arrow = ax.annotate("", xy=(0, 0), xytext=(0, 0),
+                        arrowprops=dict(arrowstyle="->", color="tab:red", lw=1.5), zorder=6)
+    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize="small")
+    scale = 0.4 * L0 / (mass * g)  # m per N: body weight is 0.4 L0 long
+
+    def draw(k):
+        hip = (frames["x"][k], frames["y"][k])
+        pts, spring = leg_points(leg, hip, frames["length"][k], frames["angle"][k]) \
+            if leg is not None else ([hip, hip], None)
+        leg_line.set_data([p[0] for p in pts], [p[1] for p in pts])
+        if spring is not None:
+            spring_line.set_data(*_spring(*spring))
+        body.center = hip
+        foot = pts[-1]
+        if frames["stance"][k]:
+            arrow.xy = (foot[0] + scale * frames["fx"][k], foot[1] + scale * frames["fy"][k])
+            arrow.set_position(foot)
+            arrow.set_visible(True)
+        else:
+            arrow.set_visible(False)
+        ax.set_xlim(hip[0] - 1.6 * L0, hip[0] + 1.6 * L0)
+        label.set_text(f"t = {frames['time'][k]:.3f} s   step {int(frames['step'][k]) + 1}"
+                       + (f"   ({speed:g}× real time)" if speed != 1 else ""))
+        return leg_line, spring_line, body, arrow, label
+
+    anim = animation.FuncAnimation(fig, draw, frames=len(frames["time"]), interval=1000 / fps,
+                                   blit=False)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".gif":
+        writer = animation.PillowWriter(fps=fps)
+    else:
+        import imageio_ffmpeg
+
+        matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+        writer = animation.FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
+    anim.save(path, writer=writer, dpi=dpi)
+    anim.leglab_frames = frames
+    anim.leglab_draw = draw
+    anim.leglab_artists = {"leg": leg_line, "spring": spring_line, "body": body, "force": arrow}
+    plt.close(fig)
+    return anim
