@@ -674,6 +674,7 @@ def reproduce_command(
     name: Annotated[Optional[str], typer.Argument(help="Built-in experiment (see --list).")] = None,
     full: Annotated[bool, typer.Option("--full", help="Published resolution (slow) instead of coarse.")] = False,
     list_: Annotated[bool, typer.Option("--list", help="List the built-in experiments.")] = False,
+    report: Annotated[bool, typer.Option("--report", help="Also write an HTML report (out/index.html).")] = False,
     out: Out = Path("out"), scheduler: Scheduler = None,
 ):
     """Run a built-in experiment that reproduces a published figure."""
@@ -689,48 +690,59 @@ def reproduce_command(
         exp = load_experiment(name)
         with connected(scheduler) as client:
             typer.echo(f"{exp.title} — {exp.figure}")
-            run_experiment(exp, out, scale=1.0 if full else 0.3, demo=not full, echo=typer.echo,
-                           client=client)
+            started = time.perf_counter()
+            summaries = run_experiment(exp, out, scale=1.0 if full else 0.3, demo=not full,
+                                       echo=typer.echo, client=client)
     except ValueError as err:
         _fail(err)
+    if report:
+        from .report import experiment_section, write_report
+
+        page = write_report(out, [experiment_section(exp, summaries, out, time.perf_counter() - started,
+                                                     1.0 if full else 0.3)], title=exp.title)
+        typer.echo(f"report: {page.resolve()}")
 
 
 @app.command("demo")
 def demo_command(out: Out = Path("out")):
     """The main job on built-in defaults: coarse versions of every built-in experiment
-    (about a minute on two cores), figures and summaries in the output folder."""
+    (about a minute on two cores), figures, NetCDF, animations and an HTML report
+    (``out/index.html``) in the output folder."""
     import matplotlib
     import numpy as np
 
     matplotlib.use("Agg")
-    from .experiments import list_experiments, load_experiment, run_experiment
+    from .experiments import _format_summary, list_experiments, load_experiment, run_experiment
+    from .report import Section, animations, experiment_section, write_report
 
     t0 = time.perf_counter()
-    lines = []
+    lines, sections = [], []
     for name in list_experiments():
         exp = load_experiment(name)
         typer.echo(f"\n{exp.title} — {exp.figure}")
         lines.append(f"## {exp.title}\n{exp.figure}\n")
-        for s in run_experiment(exp, out, scale=0.3, demo=True, echo=typer.echo):
-            from .experiments import _format_summary
-
-            lines.append(f"- {_format_summary(s)}")
+        started = time.perf_counter()
+        summaries = run_experiment(exp, out, scale=0.3, demo=True, echo=typer.echo)
+        lines += [f"- {_format_summary(s)}" for s in summaries]
         if exp.published.get("min_speed"):
             pub = ", ".join(f"preload {float(k):.0%}: {v} m/s" for k, v in exp.published["min_speed"].items())
             typer.echo(f"  published minimal stable speeds: {pub}")
             lines.append(f"- published minimal stable speeds: {pub}")
         lines.append("")
+        sections.append(experiment_section(exp, summaries, Path(out), time.perf_counter() - started, 0.3))
     from .design import compare_designs
     from .io import save
     from .plot import design_comparison
 
     typer.echo("\nLeg designs at the Cheetah's scale (docs/designs.md)")
+    started = time.perf_counter()
     ds = compare_designs(_cheetah_designs(), [0.5, 1.0, 1.5, 2.0], alpha_deg=np.linspace(40, 89.5, 25),
                          k10=np.linspace(50, 2000, 25), robustness=True)
     Path(out).mkdir(parents=True, exist_ok=True)
     save(ds, Path(out) / "design_comparison.nc")
     design_comparison(ds).savefig(Path(out) / "design_comparison.png", dpi=110)
     lines.append("## Leg designs at the Cheetah's scale\n")
+    rows = []
     for name in ds["design"].values:
         d = ds.sel(design=name)
         line = (f"- {name}: stable area {100 * float(d.stable_fraction[-1]):.1f} % at 2 m/s, "
@@ -743,8 +755,19 @@ def demo_command(out: Out = Path("out")):
                 for v, e, m in own)
         typer.echo(line[2:])
         lines.append(line)
+        rows.append({"map": str(name), "text": line[2:], "seconds": 0.0})
+    sections.append(Section("Leg designs at the Cheetah's scale", "docs/designs.md",
+                            "Stable area of the α0 × k10% plane per design and speed; basin extent "
+                            "and mean first-passage time of each design's own gait.", rows, [],
+                            ["design_comparison.png"], ["design_comparison.nc"], [],
+                            {"leglab": __import__("leglab").__version__},
+                            time.perf_counter() - started))
     (Path(out) / "summary.md").write_text("# leglab demo\n\n" + "\n".join(lines) + "\n")
+    typer.echo("\nAnimations of one gait per leg design")
+    anims = animations(Path(out))
+    page = write_report(Path(out), sections, anims)
     typer.echo(f"\ndone in {time.perf_counter() - t0:.0f} s; figures, NetCDF and summary.md in {out}/")
+    typer.echo(f"report: {page.resolve()}")
 
 
 def _cheetah_designs():

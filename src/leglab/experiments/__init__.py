@@ -151,6 +151,7 @@ class Experiment:
     path: Path | None = None
     branches: list = field(default_factory=list)
     boundaries: list = field(default_factory=list)
+    published_table: list = field(default_factory=list)  # [[published]]: the report's table
 
     def expand(self, demo: bool = False, scale: float = 1.0) -> list[MapSpec]:
         """All maps, with ``vary`` combinations expanded and axes at ``scale`` resolution."""
@@ -220,7 +221,7 @@ def load_experiment(name_or_path) -> Experiment:
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"experiment {name!r}: invalid TOML: {err}") from None
     unknown = set(data) - {"title", "figure", "description", "model", "maps", "branches",
-                           "boundaries", "published_min_speed"}
+                           "boundaries", "published_min_speed", "published"}
     if unknown:
         raise ValueError(f"experiment {name!r}: unknown top-level keys {sorted(unknown)}")
     if "model" not in data or not any(k in data for k in ("maps", "branches", "boundaries")):
@@ -229,7 +230,12 @@ def load_experiment(name_or_path) -> Experiment:
     exp = Experiment(name, data.get("title", name), data.get("figure", ""), data.get("description", ""),
                      data["model"], data.get("maps", []),
                      {"min_speed": data.get("published_min_speed", {})}, path,
-                     data.get("branches", []), data.get("boundaries", []))
+                     data.get("branches", []), data.get("boundaries", []),
+                     data.get("published", []))
+    for entry in exp.published_table:
+        missing = {"quantity", "published", "map", "measure"} - set(entry)
+        if missing:
+            raise ValueError(f"experiment {name!r}: a [[published]] entry needs {sorted(missing)}")
     build_model(exp.model, f"{name}.model")  # validate early
     from .gaits import check_entries
 

@@ -144,7 +144,8 @@ def run_branches(exp, out: Path, echo) -> list[dict]:
                     f"{sum(len(br) for br in branches)} points, {seconds:.2f} s")
             echo(text)
             summaries.append({"map": name, "text": text, "seconds": seconds,
-                              "bifurcations": [(b.kind, b.value) for b in bifs]})
+                              "bifurcations": [(b.kind, b.value) for b in bifs],
+                              "gait_apex_height": gait.apex_height, "gait_speed": gait.speed})
     return summaries
 
 
