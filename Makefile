@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-PHONY_TARGETS := demo test bench clean clean-cache wheel-check
+PHONY_TARGETS := demo test docs bench clean clean-cache wheel-check
 .PHONY: $(PHONY_TARGETS)
 
 $(BIN)/python:
@@ -20,6 +20,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The documentation site (MkDocs + mkdocstrings, numpydoc docstrings) into build/site; strict:
+# a broken link or reference fails the build.  The test suite builds it too.
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict
 
 # The packaged wheel installs in a fresh venv and runs a small map from the command line there.
 WHEEL_VENV ?= build/wheel-venv
