@@ -77,7 +77,7 @@ def test_rough_ground_runs_match_a_step_by_step_recomputation():
                                seed=seed)
     rows, _ = leglab.runner.pack_models([SLIP])
     rng = np.random.default_rng(robust_blocks._seed(rows[0], 1.0, 5.0, seed))
-    heights = rng.normal(0.0, sigma, (trials, cap))
+    heights = rng.normal(0.0, sigma, (cap, trials)).T  # step by step, every run's next height
     for t in range(trials):
         Y, V, steps = 1.0, 5.0, cap
         for k in range(cap):
@@ -229,3 +229,22 @@ def test_controlled_hopper_on_rough_ground():
     assert int(runs.steps[0]) == min(expected, 15 if direct.survived else 14)
     calm = leglab.rough_ground(hopper, studies.START, sigma=1e-7, trials=2, max_steps=10)
     assert calm.attrs["fall_fraction"] == 0
+
+
+def test_recovery_steps_follow_the_nontrivial_multiplier(gait):
+    """A small push: the deviation from the gait the runner settles on shrinks by |λ| per
+    step (λ the non-trivial multiplier, from the eigen-decomposition of the linearised map),
+    so the settling step is the first k with |c_k| λ^k within the tolerance, to one step."""
+    from leglab.stability.gaits import _jacobian
+
+    J, _ = _jacobian(SLIP, gait.apex_height, gait.speed, 1)
+    w, V = np.linalg.eig(J)
+    k1 = int(np.argmin(np.abs(w - 1.0)))
+    lam = float(np.real(w[1 - k1]))
+    push, tol = 1e-3, 1e-8
+    coeff = np.real(np.linalg.solve(V, [0.0, push]))[1 - k1] * np.real(V[:, 1 - k1])
+    scale = np.array([tol * SLIP.touchdown_length, tol * gait.speed])
+    predicted = next(k for k in range(1, 200) if np.all(np.abs(coeff * lam ** k) <= scale))
+    steps = leglab.recovery_steps(gait, push=push, tol=tol)
+    assert abs(steps - predicted) <= 1
+    assert leglab.recovery_steps(gait, ground=0.5) == -1  # a 50 cm step: it falls

@@ -23,6 +23,7 @@ from .robustness import BasinExtent as BasinExtent
 from .robustness import basin as basin
 from .robustness import basin_extent as basin_extent
 from .robustness import gait_sensitivity as gait_sensitivity
+from .robustness import recovery_steps as recovery_steps
 from .robustness import rough_ground as rough_ground
 from .runner import STANDARD_GRAVITY as STANDARD_GRAVITY
 from .runner import SpringMass as SpringMass
@@ -50,6 +51,6 @@ from .trajectory import simulate as simulate
 __all__ = [
     "AbstractLeg", "ApexMap", "BasinExtent", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
     "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
-    "Trajectory", "TwoSegment", "__version__", "animate", "apex_map", "basin", "basin_extent", "continue_gait", "find_gait", "gait_sensitivity", "fixed_points", "gaits", "load", "rough_ground", "save", "simulate",
+    "Trajectory", "TwoSegment", "__version__", "animate", "apex_map", "basin", "basin_extent", "continue_gait", "find_gait", "gait_sensitivity", "fixed_points", "gaits", "load", "recovery_steps", "rough_ground", "save", "simulate",
     "stability_boundary", "stability_map", "step", "steps_to_fall",
 ]

@@ -19,7 +19,8 @@ from .sweep import robust_blocks as _rb
 from .sweep.maps import stability_map
 from .stepping import DEFAULT_ATOL, DEFAULT_RTOL
 
-__all__ = ["BasinExtent", "basin", "basin_extent", "gait_sensitivity", "rough_ground"]
+__all__ = ["BasinExtent", "basin", "basin_extent", "gait_sensitivity", "recovery_steps",
+           "rough_ground"]
 
 _OPTIONS = {"rtol": DEFAULT_RTOL, "atol": DEFAULT_ATOL}
 
@@ -380,3 +381,37 @@ def gait_sensitivity(gait: Gait, *, steps: int = 200) -> dict:
             total += float(np.sum(((Jk - P) @ B) ** 2))
         out[name] = math.sqrt(total)
     return out
+
+
+def recovery_steps(gait: Gait, *, push: float = 0.0, ground: float = 0.0, tol: float = 1e-3,
+                   max_steps: int = 100) -> int:
+    """Steps until the runner is back on a gait after a disturbance at the gait's apex: a
+    horizontal push (a change of the apex speed, m/s) and/or a ground raised by ``ground``
+    (m) under the next touchdown.  Counted as in :func:`basin`: the first step from which
+    every later apex stays within ``tol`` (× L_td in height, × the speed in speed) of the
+    final gait (for a conservative runner, the gait of its new energy).  -1 if the runner
+    falls or has not settled within ``max_steps``.
+
+    Examples
+    --------
+    >>> import numpy as np, leglab
+    >>> slip = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, np.radians(68))
+    >>> gait = leglab.find_gait(slip, 0.94, float(slip.speed_at(0.94, slip.energy(1.0, 5.0))))
+    >>> leglab.recovery_steps(gait, push=0.05) > 0
+    True
+    """
+    if not isinstance(gait, Gait) or not gait.converged:
+        raise ValueError(f"gait must be a converged leglab.Gait; got {gait!r}")
+    check_interval("tol", tol, 0.0, 0.1, closed="right")
+    for name, value in (("push", push), ("ground", ground)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise ValueError(f"{name} must be a finite number; got {value!r}")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 4:
+        raise ValueError(f"max_steps must be an integer >= 4; got {max_steps!r}")
+    rows, aux = pack_models([gait.model])
+    y0, v0 = gait.apex_height - float(ground), gait.speed + float(push)
+    if y0 < gait.model.touchdown_height or v0 <= 0:
+        return -1
+    out = _rb.basin_block(rows, aux, np.array([y0]), np.array([v0]),
+                          _OPTIONS | {"max_steps": int(max_steps), "settle_tol": float(tol)})
+    return int(out["settle_steps"][0]) if out["outcome"][0] in (_rb.PERIOD_1, _rb.PERIOD_2) else -1

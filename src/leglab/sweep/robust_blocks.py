@@ -45,8 +45,8 @@ def one_step(rows, aux, y, v, options):
 
 def basin_block(rows, aux, y0, v0, options):
     n, cap = rows.shape[0], options["max_steps"]
-    ys = np.full((n, cap + 1), np.nan)
-    vs = np.full((n, cap + 1), np.nan)
+    ys = np.empty((n, cap + 1))  # apex history (a fallen start's columns after its fall unused)
+    vs = np.empty((n, cap + 1))
     ys[:, 0], vs[:, 0] = y0, v0
     steps = np.full(n, cap, np.int16)
     status = np.zeros(n, np.int8)
@@ -71,23 +71,23 @@ def basin_block(rows, aux, y0, v0, options):
     for period in (1, 2):
         if cap < 2 * period:
             continue
-
-        def off(j):  # distance of apex j to the final orbit's apex of the same phase, in tol
-            ref = cap - ((cap - j) % period)
-            return np.maximum(np.abs(ys[:, j] - ys[:, ref]) / tol_y,
-                              np.abs(vs[:, j] - vs[:, ref]) / (options["settle_tol"] * np.abs(vs[:, ref])))
-
-        near = (outcome == UNSETTLED) & (np.maximum(
-            np.abs(last_y - ys[:, cap - period]) / tol_y,
-            np.abs(last_v - vs[:, cap - period]) / (options["settle_tol"] * np.abs(last_v))) <= 1.0)
+        with np.errstate(all="ignore"):  # the fallen starts hold no history: masked below
+            near = (outcome == UNSETTLED) & (np.maximum(
+                np.abs(last_y - ys[:, cap - period]) / tol_y,
+                np.abs(last_v - vs[:, cap - period]) / (options["settle_tol"] * np.abs(last_v)))
+                <= 1.0)
         if not near.any():
             continue
         outcome[near] = PERIOD_1 if period == 1 else PERIOD_2
-        first = np.full(n, 0, np.int16)
-        for j in range(cap, -1, -1):  # from the end back: the last apex still off the orbit
-            bad = near & (first == 0) & (off(j) > 1.0)
-            first[bad] = j + 1
-        settle[near] = first[near]
+        # each apex against the final orbit's apex of the same phase, for every step at once
+        j = np.arange(cap + 1)
+        ref = cap - ((cap - j) % period)
+        Y, V = ys[near], vs[near]
+        off = np.maximum(np.abs(Y - Y[:, ref]) / tol_y[near, None],
+                         np.abs(V - V[:, ref]) / (options["settle_tol"] * np.abs(V[:, ref])))
+        bad = off > 1.0
+        last_bad = cap - np.argmax(bad[:, ::-1], axis=1)  # the last apex still off the orbit
+        settle[near] = np.where(bad.any(axis=1), last_bad + 1, 0)
     return {"outcome": outcome, "steps": steps, "status": status, "settle_steps": settle,
             "final_apex_height": np.where(alive, last_y, np.nan),
             "final_speed": np.where(alive, last_v, np.nan)}
@@ -103,26 +103,28 @@ def _seed(row, y0, v0, seed):
 
 def rough_runs(rows, aux, y0, v0, sigma, trials, cap, seed, options):
     """``trials`` runs of each row over random ground: (steps before the fall (cap if
-    none), the StepStatus of the fall (0 if none)), each (n, trials)."""
+    none), the StepStatus of the fall (0 if none)), each (n, trials).
+
+    Each point's generator draws, step after step, the heights under the next touchdown of
+    all its runs (fallen ones too), so that a run's terrain does not depend on the others'."""
     n = rows.shape[0]
     rngs = [np.random.default_rng(_seed(rows[i], y0[i], v0[i], seed)) for i in range(n)]
-    heights = np.stack([r.normal(0.0, sigma, (trials, cap)) for r in rngs])  # (n, trials, cap)
     rows_t = np.repeat(rows, trials, axis=0)
     Y = np.repeat(np.asarray(y0, float), trials)  # apex height above level 0
     V = np.repeat(np.asarray(v0, float), trials)
-    h = heights.reshape(n * trials, cap)
     steps = np.full(n * trials, cap, np.int32)
     status = np.zeros(n * trials, np.int8)
     live = np.arange(n * trials)  # the runs still going, compacted as they fall
-    live_rows, Y, V, h = rows_t, Y, V, np.ascontiguousarray(h)
+    live_rows = rows_t
     for k in range(cap):
         if not live.size:
             break
-        y_rel, v, ok, st = one_step(live_rows, aux, Y - h[:, k], V, options)
-        Y, V = y_rel + h[:, k], v
+        h = np.concatenate([r.normal(0.0, sigma, trials) for r in rngs])[live]
+        y_rel, v, ok, st = one_step(live_rows, aux, Y - h, V, options)
+        Y, V = y_rel + h, v
         if not ok.all():
             steps[live[~ok]], status[live[~ok]] = k, st[~ok]
-            live, Y, V, h = live[ok], Y[ok], V[ok], h[ok]
+            live, Y, V = live[ok], Y[ok], V[ok]
             live_rows = np.ascontiguousarray(live_rows[ok])
     return steps.reshape(n, trials), status.reshape(n, trials)
 
