@@ -248,3 +248,21 @@ def test_recovery_steps_follow_the_nontrivial_multiplier(gait):
     steps = leglab.recovery_steps(gait, push=push, tol=tol)
     assert abs(steps - predicted) <= 1
     assert leglab.recovery_steps(gait, ground=0.5) == -1  # a 50 cm step: it falls
+
+
+def test_ctrl_c_keeps_the_rough_ground_runs_censored_where_they_got_to(gait, monkeypatch):
+    calls = {"n": 0}
+    original = robust_blocks.one_step
+
+    def stopping(*args):
+        calls["n"] += 1
+        if calls["n"] > 12:
+            raise KeyboardInterrupt
+        return original(*args)
+
+    monkeypatch.setattr(robust_blocks, "one_step", stopping)
+    with pytest.warns(leglab.InterruptedSweepWarning, match="censored at 12 steps"):
+        runs = leglab.rough_ground(SLIP, gait, sigma=0.01, trials=300, max_steps=100)
+    assert runs.attrs["interrupted"] == 1 and runs.attrs["max_steps"] == 12
+    assert runs.sizes["trial"] == 300 and int(runs.steps.max()) == 12
+    assert 0 < runs.attrs["fall_fraction"] < 1 and np.isfinite(runs.attrs["mfpt"])

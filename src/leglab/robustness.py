@@ -300,22 +300,37 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
         raise ValueError(f"trials × max_steps = {trials:,} × {max_steps:,} would need "
                          f"{needed / 2**30:.1f} GiB, over half the memory "
                          f"({_memory_budget() / 2**30:.1f} GiB); use fewer runs or steps")
+    interrupted = False
+    cap = int(max_steps)
     if isinstance(model, ControlledHopper):
-        steps, status = _hopper_runs(model, y0, v0, float(sigma), int(trials), int(max_steps),
-                                     int(seed), patch)
+        steps, status, interrupted = _hopper_runs(model, y0, v0, float(sigma), int(trials),
+                                                  int(max_steps), int(seed), patch)
     else:
         rows, aux = pack_models([model])
-        steps, status = _rb.rough_runs(rows, aux, np.array([y0]), np.array([v0]), float(sigma),
-                                       int(trials), int(max_steps), int(seed), _OPTIONS)
+        try:
+            steps, status = _rb.rough_runs(rows, aux, np.array([y0]), np.array([v0]), float(sigma),
+                                           int(trials), int(max_steps), int(seed), _OPTIONS,
+                                           interruptible=True)
+        except _rb.RunsInterrupted as stop:  # Ctrl-C: every run censored where it got to
+            steps, status, cap, interrupted = stop.steps, stop.status, stop.reached, True
         steps, status = steps[0], status[0]
-    fell = steps < max_steps
+    trials = len(steps)
+    if interrupted:
+        import warnings
+
+        from .sweep.maps import InterruptedSweepWarning
+
+        warnings.warn(f"rough-ground runs interrupted: returning {trials} runs censored at "
+                      f"{cap} steps", InterruptedSweepWarning, stacklevel=2)
+    fell = (steps < cap) | (status != 0)
     mfpt, low, high = (float(x) for x in _rb.first_passage(steps, fell, level))
     return xr.Dataset(
         {"steps": ("trial", steps, {"long_name": "steps before the fall (max_steps: none)"}),
          "status": ("trial", status, {"long_name": "StepStatus of the fall (0: none)"})},
         coords={"trial": np.arange(trials)},
         attrs={"mfpt": mfpt, "mfpt_low": low, "mfpt_high": high, "level": level,
-               "fall_fraction": float(fell.mean()), "sigma": float(sigma), "max_steps": max_steps,
+               "fall_fraction": float(fell.mean()), "sigma": float(sigma), "max_steps": cap,
+               "interrupted": int(interrupted),
                "seed": seed, "start_apex_height": y0, "start_speed": v0, "model": repr(model)})
 
 
@@ -331,15 +346,19 @@ def _hopper_runs(hopper, y0, v0, sigma, trials, max_steps, seed, patch):
     status = np.zeros(trials, np.int8)
     reach = max_steps * 4.0 * L0 + 2.0  # longer than any run's path
     x = np.arange(0.5 * L0, reach, patch)
-    for t in range(trials):
-        z = np.clip(rng.normal(0.0, sigma, x.size), -0.5 * hopper.touchdown_length,
-                    0.5 * hopper.touchdown_length)
-        terrain = Terrain.steps(x, np.diff(np.r_[0.0, z]))
-        result = run(hopper.replace(terrain=terrain), y0, v0, steps=max_steps)
-        done = int((result.steps["status"].values == 0).sum())  # steps completed
-        steps[t] = max_steps if result.survived and done >= max_steps else min(done, max_steps - 1)
-        status[t] = 0 if result.survived else result.status.value
-    return steps, status
+    t = 0
+    try:
+        for t in range(trials):
+            z = np.clip(rng.normal(0.0, sigma, x.size), -0.5 * hopper.touchdown_length,
+                        0.5 * hopper.touchdown_length)
+            terrain = Terrain.steps(x, np.diff(np.r_[0.0, z]))
+            result = run(hopper.replace(terrain=terrain), y0, v0, steps=max_steps)
+            done = int((result.steps["status"].values == 0).sum())  # steps completed
+            steps[t] = max_steps if result.survived and done >= max_steps else min(done, max_steps - 1)
+            status[t] = 0 if result.survived else result.status.value
+    except KeyboardInterrupt:  # Ctrl-C: the runs finished so far
+        return steps[:t], status[:t], True
+    return steps, status, False
 
 
 def gait_sensitivity(gait: Gait, *, steps: int = 200) -> dict:

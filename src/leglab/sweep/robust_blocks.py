@@ -101,7 +101,7 @@ def _seed(row, y0, v0, seed):
     return int.from_bytes(digest[:8], "little")
 
 
-def rough_runs(rows, aux, y0, v0, sigma, trials, cap, seed, options):
+def rough_runs(rows, aux, y0, v0, sigma, trials, cap, seed, options, interruptible=False):
     """``trials`` runs of each row over random ground: (steps before the fall (cap if
     none), the StepStatus of the fall (0 if none)), each (n, trials).
 
@@ -116,17 +116,32 @@ def rough_runs(rows, aux, y0, v0, sigma, trials, cap, seed, options):
     status = np.zeros(n * trials, np.int8)
     live = np.arange(n * trials)  # the runs still going, compacted as they fall
     live_rows = rows_t
-    for k in range(cap):
-        if not live.size:
-            break
-        h = np.concatenate([r.normal(0.0, sigma, trials) for r in rngs])[live]
-        y_rel, v, ok, st = one_step(live_rows, aux, Y - h, V, options)
-        Y, V = y_rel + h, v
-        if not ok.all():
-            steps[live[~ok]], status[live[~ok]] = k, st[~ok]
-            live, Y, V = live[ok], Y[ok], V[ok]
-            live_rows = np.ascontiguousarray(live_rows[ok])
+    k = 0
+    try:
+        for k in range(cap):
+            if not live.size:
+                break
+            h = np.concatenate([r.normal(0.0, sigma, trials) for r in rngs])[live]
+            y_rel, v, ok, st = one_step(live_rows, aux, Y - h, V, options)
+            Y, V = y_rel + h, v
+            if not ok.all():
+                steps[live[~ok]], status[live[~ok]] = k, st[~ok]
+                live, Y, V = live[ok], Y[ok], V[ok]
+                live_rows = np.ascontiguousarray(live_rows[ok])
+    except KeyboardInterrupt:
+        if not interruptible:
+            raise
+        steps[live] = k  # stopped: the runs still going are censored at the steps they made
+        raise RunsInterrupted(steps.reshape(n, trials), status.reshape(n, trials), k) from None
     return steps.reshape(n, trials), status.reshape(n, trials)
+
+
+class RunsInterrupted(Exception):
+    """Ctrl-C during rough-ground runs: what they reached, censored at step ``reached``."""
+
+    def __init__(self, steps, status, reached):
+        super().__init__(f"interrupted at step {reached}")
+        self.steps, self.status, self.reached = steps, status, reached
 
 
 def first_passage(steps, fell, level=0.95):
