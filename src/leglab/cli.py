@@ -314,6 +314,34 @@ def gait_command(
     typer.echo(f"wrote {out / 'gait.nc'}")
 
 
+#: the shared model flags of the gait and robustness commands (besides --leg and --damping)
+_MODEL_FLAGS = ("rest_length", "stiffness", "k10", "spring_stiffness", "nu2", "d14", "preload",
+                "mass", "alpha_deg", "touchdown_length", "liftoff_length")
+
+
+def _flags(scope: dict) -> dict:
+    """The model flags among a command's arguments (pass it ``locals()``)."""
+    return {name: scope[name] for name in _MODEL_FLAGS}
+
+
+def _save_result(ds, out: Path, name: str, draw):
+    """Save a result as ``out/<name>.nc`` and its figure, ``draw(ds)``'s axes, as PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io import save
+
+    out.mkdir(parents=True, exist_ok=True)
+    save(ds, out / f"{name}.nc")
+    fig = draw(ds).figure
+    fig.tight_layout()
+    fig.savefig(out / f"{name}.png", dpi=110)
+    plt.close(fig)
+    typer.echo(f"wrote {out / (name + '.nc')} and {out / (name + '.png')}")
+
+
 def _gait_runner(leg, damping, model_flags):
     """The runner of ``continue`` and ``boundary``: the Seyfarth et al. (2002) SLIP unless
     flags say otherwise, with an optional damper."""
@@ -378,16 +406,9 @@ def continue_command(
     Without flags: the Seyfarth et al. (2002) SLIP (20 kN/m, 80 kg, α0 = 68°) at the energy
     of 5 m/s at y0 = L0, continued in α0 to 75°.
     """
-    import matplotlib
-
-    from .io import save
-
     if experiment is not None:
         return _run_file(experiment, out)
-    model_flags = dict(rest_length=rest_length, stiffness=stiffness, k10=k10,
-                       spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
-                       mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
-                       liftoff_length=liftoff_length)
+    model_flags = _flags(locals())
     try:
         model = _gait_runner(leg, damping, model_flags)
         name, degrees = _parameter_flag(parameter, "--parameter")
@@ -412,16 +433,9 @@ def continue_command(
     if not branch.bifurcations:
         typer.echo("no bifurcation on the branch")
     typer.echo(f"{len(branch)} points in {seconds:.2f} s ({branch.points.attrs['ends']})")
-    out.mkdir(parents=True, exist_ok=True)
-    save(branch.points, out / "branch.nc")
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .plot import bifurcation_diagram
 
-    ax = branch.plot()
-    ax.figure.tight_layout()
-    ax.figure.savefig(out / "branch.png", dpi=110)
-    plt.close(ax.figure)
-    typer.echo(f"wrote {out / 'branch.nc'} and {out / 'branch.png'}")
+    _save_result(branch.points, out, "branch", bifurcation_diagram)
 
 
 @app.command("boundary")
@@ -443,16 +457,9 @@ def boundary_command(
     Without flags: the Seyfarth et al. (2002) α0 × k plane (50-80°, 5-50 kN/m) at the
     energy of 5 m/s at y0 = L0.
     """
-    import matplotlib
-
-    from .io import save
-
     if experiment is not None:
         return _run_file(experiment, out)
-    model_flags = dict(rest_length=rest_length, stiffness=stiffness, k10=k10,
-                       spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
-                       mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
-                       liftoff_length=liftoff_length)
+    model_flags = _flags(locals())
     import numpy as np
 
     try:
@@ -477,23 +484,19 @@ def boundary_command(
         _fail(err)
     typer.echo(f"{ds.sizes['curve']} curves ({', '.join(map(str, ds.kind.values))}) in "
                f"{time.perf_counter() - t0:.2f} s")
-    out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / "boundary.nc")
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    def draw(ds):
+        import matplotlib.pyplot as plt
 
-    from .plot import boundary_overlay
+        from .plot import boundary_overlay
+        from .plot.maps import _DISPLAY
 
-    fig, ax = plt.subplots(figsize=(5, 4))
-    boundary_overlay(ds, ax)
-    from .plot.maps import _DISPLAY
+        _, ax = plt.subplots(figsize=(5, 4))
+        boundary_overlay(ds, ax)
+        ax.set_xlabel(_DISPLAY.get(ds.attrs["x"], (ds.attrs["x"],))[0])
+        ax.set_ylabel(_DISPLAY.get(ds.attrs["y"], (ds.attrs["y"],))[0])
+        return ax
 
-    ax.set_xlabel(_DISPLAY.get(ds.attrs["x"], (ds.attrs["x"],))[0])
-    ax.set_ylabel(_DISPLAY.get(ds.attrs["y"], (ds.attrs["y"],))[0])
-    fig.tight_layout()
-    fig.savefig(out / "boundary.png", dpi=110)
-    plt.close(fig)
-    typer.echo(f"wrote {out / 'boundary.nc'} and {out / 'boundary.png'}")
+    _save_result(ds, out, "boundary", draw)
 
 
 def _run_file(experiment, out):
@@ -533,16 +536,11 @@ def basin_command(
 ):
     """Basin of attraction: where each start apex of a grid leads (a fall, or a gait, and
     after how many steps).  Without flags: the Seyfarth et al. (2002) SLIP at α0 = 68°."""
-    import matplotlib
 
-    from .io import save
     from .robustness import basin
     from .sweep.backends import connected
 
-    model_flags = dict(rest_length=rest_length, stiffness=stiffness, k10=k10,
-                       spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
-                       mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
-                       liftoff_length=liftoff_length)
+    model_flags = _flags(locals())
     try:
         model = _gait_runner(leg, damping, model_flags)
         if retraction_deg is not None:
@@ -557,18 +555,9 @@ def basin_command(
               ((0, "fell"), (1, "period-1 gait"), (2, "period-2 gait"), (3, "not settled"))}
     typer.echo(f"{ds.outcome.size} starts: " + ", ".join(f"{v} {k}" for k, v in counts.items())
                + f" ({time.perf_counter() - t0:.2f} s)")
-    out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / "basin.nc")
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from .plot import basin_map
 
-    ax = basin_map(ds)
-    ax.figure.tight_layout()
-    ax.figure.savefig(out / "basin.png", dpi=110)
-    plt.close(ax.figure)
-    typer.echo(f"wrote {out / 'basin.nc'} and {out / 'basin.png'}")
+    _save_result(ds, out, "basin", basin_map)
 
 
 @app.command("rough-ground")
@@ -588,15 +577,10 @@ def rough_ground_command(
     """Runs over random ground (a new height under each touchdown): the steps before a
     fall and the mean first-passage time.  Without --apex-height the runs start on the
     runner's gait at the energy of --speed at y0 = L0."""
-    import matplotlib
 
-    from .io import save
     from .robustness import rough_ground
 
-    model_flags = dict(rest_length=rest_length, stiffness=stiffness, k10=k10,
-                       spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
-                       mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
-                       liftoff_length=liftoff_length)
+    model_flags = _flags(locals())
     try:
         model = _gait_runner(leg, damping, model_flags)
         if apex_height is None:
@@ -614,18 +598,9 @@ def rough_ground_command(
     typer.echo(f"{trials} runs, σ = {sigma:g} m: {100 * a['fall_fraction']:.1f} % fell within "
                f"{max_steps} steps; mean first-passage time {a['mfpt']:.4g} steps "
                f"(95 %: {a['mfpt_low']:.4g}–{a['mfpt_high']:.4g}); {time.perf_counter() - t0:.2f} s")
-    out.mkdir(parents=True, exist_ok=True)
-    save(runs, out / "rough_ground.nc")
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from .plot import first_passage
 
-    ax = first_passage(runs)
-    ax.figure.tight_layout()
-    ax.figure.savefig(out / "rough_ground.png", dpi=110)
-    plt.close(ax.figure)
-    typer.echo(f"wrote {out / 'rough_ground.nc'} and {out / 'rough_ground.png'}")
+    _save_result(runs, out, "rough_ground", first_passage)
 
 
 @app.command("animate")
@@ -656,10 +631,7 @@ def animate_command(
         else:
             from .trajectory import simulate
 
-            model = _gait_runner(leg, damping, dict(
-                rest_length=rest_length, stiffness=stiffness, k10=k10,
-                spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload, mass=mass,
-                alpha_deg=alpha_deg, touchdown_length=touchdown_length, liftoff_length=liftoff_length))
+            model = _gait_runner(leg, damping, _flags(locals()))
             y0 = model.leg.rest_length if apex_height is None else apex_height
             source = simulate(model, y0, speed, steps=steps)
         anim = animate(source, path, fps=fps, speed=playback)

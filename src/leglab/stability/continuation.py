@@ -57,6 +57,19 @@ def with_parameter(model: SpringMass, name: str, value: float) -> SpringMass:
     raise ValueError(f"{name!r} is a start value, not a model parameter")
 
 
+def _cached(cache: dict, key, build, limit: int = 256):
+    """``build()`` memoised in ``cache`` (emptied when full); None where it raises a
+    ValueError (a parameter value outside its range)."""
+    if key not in cache:
+        if len(cache) > limit:
+            cache.clear()
+        try:
+            cache[key] = build()
+        except ValueError:
+            cache[key] = None
+    return cache[key]
+
+
 @dataclass(frozen=True)
 class Bifurcation:
     """A located bifurcation of a gait branch.
@@ -121,16 +134,7 @@ class _Family:
         if self.mode != "model":
             return self.base
         key = float(p)
-        m = self._models.get(key)
-        if m is None:
-            try:
-                m = with_parameter(self.base, self.parameter, key)
-            except ValueError:
-                return None
-            if len(self._models) > 64:
-                self._models.clear()
-            self._models[key] = m
-        return m
+        return _cached(self._models, key, lambda: with_parameter(self.base, self.parameter, key))
 
     def state(self, model, x, p):
         """The full apex state (y, v) of unknowns x at parameter p."""
@@ -674,17 +678,8 @@ class _Codim1:
 
     def model_at(self, a, b):
         key = (float(a), float(b))
-        m = self._models.get(key)
-        if m is None:
-            try:
-                m = with_parameter(with_parameter(self.base, self.names[0], key[0]),
-                                   self.names[1], key[1])
-            except ValueError:
-                return None
-            if len(self._models) > 256:
-                self._models.clear()
-            self._models[key] = m
-        return m
+        return _cached(self._models, key, lambda: with_parameter(
+            with_parameter(self.base, self.names[0], key[0]), self.names[1], key[1]))
 
     def _state(self, model, x):
         if self.conservative:
