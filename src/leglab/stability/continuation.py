@@ -57,6 +57,18 @@ def with_parameter(model: SpringMass, name: str, value: float) -> SpringMass:
     raise ValueError(f"{name!r} is a start value, not a model parameter")
 
 
+def _jacobian_batch(model, y, v):
+    """The nine engine rows and apex states of the period map at (y, v) and its Richardson
+    differences (steps hy, hv); None where the state is not a valid apex."""
+    if not (math.isfinite(v) and v > 0 and y >= model.touchdown_height):
+        return None
+    points = difference_points(model, y, v)
+    if points is None:
+        return None
+    ys, vs, hy, hv = points
+    return [model._engine_row()] * 9, [y] + ys, [v] + vs, hy, hv
+
+
 def _cached(cache: dict, key, build, limit: int = 256):
     """``build()`` memoised in ``cache`` (emptied when full); None where it raises a
     ValueError (a parameter value outside its range)."""
@@ -160,15 +172,10 @@ class _Family:
         if model is None:
             return None
         y, v = self.state(model, x, p)
-        if not (math.isfinite(v) and v > 0 and y >= model.touchdown_height):
+        batch = _jacobian_batch(model, y, v)
+        if batch is None:
             return None
-        points = difference_points(model, y, v)
-        if points is None:
-            return None
-        ys, vs, hy, hv = points
-        ys, vs = [y] + ys, [v] + vs
-        row = model._engine_row()
-        rows = [row] * 9
+        rows, ys, vs, hy, hv = batch
         hp = None
         if self.mode == "model":  # central differences, one-sided at a range's end
             hp = PARAMETER_STEP * max(abs(p), self.scale_p)
@@ -709,15 +716,13 @@ class _Codim1:
             if m is None:
                 return None
             y, v = self._state(m, w[:n])
-            if not (math.isfinite(v) and v > 0 and y >= m.touchdown_height):
+            batch = _jacobian_batch(m, y, v)
+            if batch is None:
                 return None
-            diff = difference_points(m, y, v)
-            if diff is None:
-                return None
-            dy, dv, hy, hv = diff
-            rows += [m._engine_row()] * 9
-            ys += [y] + dy
-            vs += [v] + dv
+            r, dy, dv, hy, hv = batch
+            rows += r
+            ys += dy
+            vs += dv
             meta.append((m, y, v, hy, hv))
         py, pv = period_map_rows(np.stack(rows), self.aux, ys, vs, self.period)
         if not np.all(np.isfinite(py)):
