@@ -210,3 +210,18 @@ def test_boundary_curves_bound_the_grid_maps_stable_region():
     for c in curves:
         inside = c[(c[:, 0] >= 1) & (c[:, 0] <= 29) & (c[:, 1] >= 1) & (c[:, 1] <= 29)]
         assert np.max([np.min(np.linalg.norm(edges - p, axis=1)) for p in inside]) <= 2.0
+
+
+@pytest.mark.parametrize("sweep, kwargs, match", [
+    ({"angle_of_attack": (1.0, 1.3)}, {"speed": 5.0}, "sweep must be a dict of two parameter ranges"),
+    ({"angle_of_attack": (1.0, 1.3), "speed": (4.0, 6.0)}, {"speed": 5.0},
+     "boundary parameters must be model parameters"),
+    ({"angle_of_attack": (1.3, 1.0), "stiffness": (1e4, 3e4)}, {"speed": 5.0},
+     "angle_of_attack must be a range"),
+    ({"angle_of_attack": (1.25, 1.3), "stiffness": (1e4, 3e4)}, {"speed": 5.0},
+     r"the runner's angle_of_attack = 1.18682 must lie inside the range"),
+    ({"angle_of_attack": (1.0, 1.3), "stiffness": (1e4, 3e4)}, {}, "give energy"),
+])
+def test_boundary_bad_input(sweep, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        leglab.stability_boundary(SLIP, sweep, **kwargs)
