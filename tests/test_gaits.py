@@ -125,3 +125,24 @@ def test_gaits_in_a_region_are_found_once_each():
 def test_gaits_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+@pytest.mark.parametrize("runner, guess", [(CHEETAH, (0.1500, 1.6)), (DAMPED, (0.94, 5.49))])
+def test_compiled_and_python_newton_agree(runner, guess):
+    """The compiled loop on the lanes and the Python loop take the same Newton steps (up to
+    rounding of the 2 × 2 solve) and reach the same gait."""
+    import importlib
+
+    G = importlib.import_module("leglab.stability.gaits")  # the module, not leglab.gaits
+
+    rows, aux = leglab.runner.pack_models([runner])
+    y, v = guess
+    if runner.conservative:
+        v = float(runner.speed_at(y, runner.energy(0.1473, 1.581)))
+    compiled = G._solve_compiled(rows[0], aux, y, v, 1, runner.conservative,
+                                 G.lane_law(rows), 20)
+    python = G._solve_python(runner, y, v, 1, runner.conservative, 20)
+    assert compiled[6] == python[6] == "converged"
+    assert compiled[0] == pytest.approx(python[0], abs=1e-12)
+    assert compiled[1] == pytest.approx(python[1], abs=1e-12)
+    np.testing.assert_allclose(compiled[2], python[2], atol=1e-8)

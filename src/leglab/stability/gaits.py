@@ -22,7 +22,7 @@ import numpy as np
 
 from .._validate import check_positive
 from ..engine._layout import ANGLE, L_TD, OUT_APEX, OUT_SPEED, OUT_WIDTH
-from ..engine.batch import run_batch
+from ..engine.batch import lane_law, run_batch
 from ..runner import SpringMass, pack_models
 from ..stepping import steps_to_fall
 from .fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
@@ -231,6 +231,44 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
         raise ValueError(f"the runner's first step from apex_height = {y:.6g} m, speed = "
                          f"{v:.6g} m/s falls ({first.status.name}): no gait can start there")
     conservative = model.conservative
+    rows, aux = pack_models([model])
+    kind = lane_law(rows)
+    if kind >= 0:
+        y, v, J, err, residual, iterations, status = _solve_compiled(
+            rows[0], aux, y, v, period, conservative, kind, max_iterations)
+    else:
+        y, v, J, err, residual, iterations, status = _solve_python(
+            model, y, v, period, conservative, max_iterations)
+    multipliers = np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(2, np.nan + 0j)
+    trivial = np.zeros(2, bool)
+    if conservative and np.all(np.isfinite(multipliers)):
+        trivial[np.argmin(np.abs(multipliers - 1.0))] = True
+    return Gait(model, y, v, int(period), multipliers.astype(complex), trivial, err, residual,
+                iterations, status)
+
+
+_STATUS = {0: "converged", 1: "not_converged", 2: "fell"}
+
+
+def _solve_compiled(row, aux, y, v, period, conservative, kind, max_iterations):
+    """Newton's loop in one kernel on the batch engine's lanes (:mod:`._gait_kernel`)."""
+    from .._jit import compile_notice
+    from . import _gait_kernel as gk
+
+    result = np.empty(gk.R_WIDTH)
+    with compile_notice(gk.newton_gait, "periodic gaits"):
+        gk.newton_gait(row, aux, float(y), float(v), int(period), bool(conservative), int(kind),
+                       DIFFERENCE_STEP, FIXED_POINT_RTOL, FIXED_POINT_ATOL, int(max_iterations),
+                       RESIDUAL_TOL, NOISE_TOL, result)
+    J = result[gk.R_J:gk.R_J + 4].reshape(2, 2).copy()
+    return (float(result[gk.R_Y]), float(result[gk.R_V]), J, float(result[gk.R_ERROR]),
+            float(result[gk.R_RESIDUAL]), int(result[gk.R_ITERATIONS]),
+            _STATUS[int(result[gk.R_STATUS])])
+
+
+def _solve_python(model, y, v, period, conservative, max_iterations):
+    """Newton's loop in Python, one batch call per evaluation (legs without a lane
+    kernel; the compiled loop's reference)."""
     energy = float(model.energy(y, v))
     iterations, status = 0, "not_converged"
     for iterations in range(1, max_iterations + 1):
@@ -263,12 +301,7 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
     if status == "not_converged" and residual <= RESIDUAL_TOL:
         status = "converged"
     J, err = _jacobian(model, y, v, period) if np.isfinite(residual) else (np.full((2, 2), np.nan), np.inf)
-    multipliers = np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(2, np.nan + 0j)
-    trivial = np.zeros(2, bool)
-    if conservative and np.all(np.isfinite(multipliers)):
-        trivial[np.argmin(np.abs(multipliers - 1.0))] = True
-    return Gait(model, y, v, int(period), multipliers.astype(complex), trivial, err, residual,
-                iterations, status)
+    return y, v, J, err, residual, iterations, status
 
 
 def gaits(model: SpringMass, apex_height, speed, *, period: int = 1, points: int = 5,
