@@ -95,3 +95,22 @@ def test_cli_reproduce_and_design_search_on_a_scheduler(cluster, tmp_path, comma
             continue
         twin = tmp_path / "local" / path.relative_to(tmp_path)
         xr.testing.assert_equal(leglab.load(path), leglab.load(twin))  # values, not run times
+
+
+def test_basin_and_rough_ground_maps_on_the_cluster_equal_local_threads(cluster):
+    """The robustness methods' blocks run on workers like the maps', with the same numbers
+    (each point draws its own terrain, whichever worker computes it)."""
+    heights, speeds = np.linspace(0.93, 1.3, 12), np.linspace(4.5, 5.5, 6)
+    rough = {"angle_of_attack": np.radians(np.linspace(66, 70, 6))}
+    local_basin = leglab.basin(SLIP, heights, speeds, max_steps=20, progress=False)
+    local_rough = leglab.stability_map(SLIP, rough, method="rough_ground", sigma=0.01, trials=30,
+                                       max_steps=30, speed=5.0, progress=False)
+    with distributed.Client(cluster) as client:
+        remote_basin = leglab.basin(SLIP, heights, speeds, max_steps=20, progress=False,
+                                    client=client, block_size=16)
+        remote_rough = leglab.stability_map(SLIP, rough, method="rough_ground", sigma=0.01,
+                                            trials=30, max_steps=30, speed=5.0, progress=False,
+                                            client=client, block_size=2)
+    for name in ("outcome", "steps", "settle_steps", "final_apex_height"):
+        np.testing.assert_array_equal(remote_basin[name], local_basin[name])
+    np.testing.assert_array_equal(remote_rough.mfpt, local_rough.mfpt)
