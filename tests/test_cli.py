@@ -195,3 +195,13 @@ def test_animate(tmp_path):
     assert (tmp_path / "run.gif").exists() and "frames" in out
     code, out = run("animate", str(tmp_path / "run.avi"))
     assert code == 2 and "path must end in .gif or .mp4" in out
+
+
+def test_reproduce_with_a_report(tmp_path):
+    code, out = run("reproduce", "precompressed", "--report", "--out", str(tmp_path))
+    assert code == 0, out
+    page = tmp_path / "index.html"
+    assert f"report: {page.resolve()}" in out
+    text = page.read_text()
+    assert "Preload against pre-compressed landing" in text and "seed §2.5, Fig. 2.12" in text
+    assert (tmp_path / "plotly.min.js").exists()
