@@ -685,6 +685,7 @@ def demo_command(out: Out = Path("out")):
 
     matplotlib.use("Agg")
     from .experiments import _format_summary, list_experiments, load_experiment, run_experiment
+    from ._version import __version__
     from .report import Section, animations, experiment_section, write_report
 
     t0 = time.perf_counter()
@@ -732,7 +733,7 @@ def demo_command(out: Out = Path("out")):
                             "Stable area of the α0 × k10% plane per design and speed; basin extent "
                             "and mean first-passage time of each design's own gait.", rows, [],
                             ["design_comparison.png"], ["design_comparison.nc"], [],
-                            {"leglab": __import__("leglab").__version__},
+                            {"leglab": __version__},
                             time.perf_counter() - started))
     (Path(out) / "summary.md").write_text("# leglab demo\n\n" + "\n".join(lines) + "\n")
     typer.echo("\nAnimations of one gait per leg design")

@@ -83,10 +83,8 @@ def experiment_section(exp, summaries, out: Path, seconds: float, scale: float) 
 
 def animations(out: Path) -> list[tuple[str, str]]:
     """One gait per leg design, animated into ``out/animations``: (title, relative path)."""
-    import math as m
-
     from .animation import animate
-    from .control import studies
+    from .control import Terrain, studies
     from .control.hopper import run
     from .legs import Pantograph, Telescopic, TwoSegment
     from .runner import SpringMass
@@ -97,14 +95,14 @@ def animations(out: Path) -> list[tuple[str, str]]:
     panto = Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
     runs = [
         ("SLIP (telescopic, 20 kN/m, 68°), its stable gait", "slip.gif",
-         simulate(SpringMass(Telescopic(1.0, 20e3), 80.0, m.radians(68)), 0.9403, 5.1159, steps=3), 0.5),
+         simulate(SpringMass(Telescopic(1.0, 20e3), 80.0, math.radians(68)), 0.9403, 5.1159, steps=3), 0.5),
         ("Cheetah pantograph (k10% 500 N/m, 65°): seed Fig. 2.14's gait", "cheetah.gif",
-         simulate(SpringMass(panto, 0.5, m.radians(65)), 0.14729, 1.5809, steps=3), 0.25),
+         simulate(SpringMass(panto, 0.5, math.radians(65)), 0.14729, 1.5809, steps=3), 0.25),
         ("Two-segment leg (knee 150°, k10% 500 N/m, 65°)", "two_segment.gif",
-         simulate(SpringMass(TwoSegment.from_rest_length(0.16, m.radians(150), k10=500.0), 0.5,
-                             m.radians(65)), 0.16, 1.5, steps=3), 0.25),
+         simulate(SpringMass(TwoSegment.from_rest_length(0.16, math.radians(150), k10=500.0), 0.5,
+                             math.radians(65)), 0.16, 1.5, steps=3), 0.25),
         ("The controlled hopper (seed ch. 3) over a 1.5 cm step down", "hopper.gif",
-         run(studies.seed_hopper().replace(terrain=__import__("leglab").Terrain.steps([0.6], [-0.015])),
+         run(studies.seed_hopper().replace(terrain=Terrain.steps([0.6], [-0.015])),
              *studies.START, steps=5), 0.25),
     ]
     out_list = []

@@ -75,6 +75,7 @@ def _identify_gaits(model, ds, settle_tol):
     """The distinct gaits that settled starts reached (non-conservative runners)."""
     index = np.full(ds.outcome.shape, -1, np.int16)
     found: list[Gait] = []
+    orbits = []  # each found gait's orbit, computed once
     if not model.conservative:
         outcome = ds.outcome.values
         fy, fv = ds.final_apex_height.values, ds.final_speed.values
@@ -83,11 +84,12 @@ def _identify_gaits(model, ds, settle_tol):
             i = np.unravel_index(flat, outcome.shape)
             period = int(outcome[i])
             match = next((k for k, g in enumerate(found) if g.period == period
-                          and _on_orbit(model, g, fy[i], fv[i], 10 * tol)), None)
+                          and _on_orbit(model, orbits[k], fy[i], fv[i], 10 * tol)), None)
             if match is None:
                 g = find_gait(model, float(fy[i]), float(fv[i]), period=period)
                 if g.converged and not any(_same(g, h) for h in found):
                     found.append(g)
+                    orbits.append(_orbit(model, g))
                     match = len(found) - 1
             index[i] = -1 if match is None else match
     ds["gait_index"] = (ds.outcome.dims, index, {"long_name": "index of the gait reached (-1: none "
@@ -105,8 +107,9 @@ def _orbit(model, gait):
     return orbit(model, gait.apex_height, gait.speed, gait.period)
 
 
-def _on_orbit(model, gait, y, v, tol):
-    ys, vs = _orbit(model, gait)
+def _on_orbit(model, orbit, y, v, tol):
+    """Whether the apex (y, v) lies within ``tol`` of a point of the orbit (heights, speeds)."""
+    ys, vs = orbit
     return bool(np.any((np.abs(ys - y) <= tol) & (np.abs(vs - v) <= tol / model.touchdown_length
                                                   * max(abs(v), 1e-9))))
 
@@ -139,23 +142,30 @@ class BasinExtent:
 
 
 def _returns(model, gait, ys, vs, max_steps, tol):
-    """Which starts come back to within ``tol`` of the gait's orbit after ``max_steps``."""
+    """Which starts come back to within ``tol`` of the gait's orbit after ``max_steps``
+    (one batch of ``max_steps``-step runs)."""
+    from .engine._layout import OUT_APEX, OUT_SPEED, OUT_WIDTH
+    from .engine.batch import run_batch
+
+    y, v = np.asarray(ys, float), np.asarray(vs, float)
+    valid = np.flatnonzero(np.isfinite(y) & np.isfinite(v) & (v > 0))
+    back = np.zeros(y.size, bool)
+    if not valid.size:
+        return back
     rows, aux = pack_models([model])
-    rows = np.repeat(rows, len(ys), axis=0)
-    y, v = np.asarray(ys, float).copy(), np.asarray(vs, float).copy()
-    alive = np.isfinite(y) & np.isfinite(v) & (v > 0)
-    for _ in range(max_steps):
-        idx = np.flatnonzero(alive)
-        if not idx.size:
-            break
-        yy, vv, ok, _ = _rb.one_step(rows[idx], aux, y[idx], v[idx], _OPTIONS)
-        y[idx[ok]], v[idx[ok]] = yy[ok], vv[ok]
-        alive[idx[~ok]] = False
-    oy, ov = _orbit(model, gait)
-    near = np.zeros(len(ys), bool)
-    for a, b in zip(oy, ov):
-        near |= (np.abs(y - a) <= tol) & (np.abs(v - b) <= tol / model.touchdown_length * b)
-    return alive & near
+    n = valid.size
+    out = np.empty((n, OUT_WIDTH))
+    count = np.empty(n, np.int32)
+    status = np.empty(n, np.int8)
+    run_batch(np.ascontiguousarray(np.repeat(rows, n, axis=0)), aux, np.ascontiguousarray(y[valid]),
+              np.ascontiguousarray(v[valid]), int(max_steps), _OPTIONS["rtol"], _OPTIONS["atol"],
+              out, count, status, True)
+    fy, fv = out[:, OUT_APEX], out[:, OUT_SPEED]
+    near = np.zeros(n, bool)
+    for a, b in zip(*_orbit(model, gait)):
+        near |= (np.abs(fy - a) <= tol) & (np.abs(fv - b) <= tol / model.touchdown_length * b)
+    back[valid] = (count == max_steps) & near
+    return back
 
 
 def basin_extent(model: SpringMass, gait: Gait, *, max_steps: int = 100,
@@ -295,7 +305,8 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
             raise ValueError(f"{name} must be an integer in [{low}, {high}]; got {value!r}")
     from .sweep.maps import _memory_budget
 
-    needed = trials * (max_steps + 40) * 8 * 3  # heights, rows and states, with copies
+    # the runs' rows and states with their copies, bounded generously by the step cap too
+    needed = trials * (max_steps + 40) * 8 * 3
     if needed > _memory_budget():
         raise ValueError(f"trials × max_steps = {trials:,} × {max_steps:,} would need "
                          f"{needed / 2**30:.1f} GiB, over half the memory "

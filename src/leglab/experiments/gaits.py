@@ -79,7 +79,7 @@ def _start(model, start):
 def _label(value, name):
     if name == "angle_of_attack":
         return f"{math.degrees(value):.3f}°"
-    return f"{value:.4g} {'' if name in ('preload', 'nu2', 'd14') else ''}".strip()
+    return f"{value:.4g}"
 
 
 def run_branches(exp, out: Path, echo) -> list[dict]:

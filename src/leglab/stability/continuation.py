@@ -527,7 +527,8 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
     >>> gait = leglab.find_gait(slip, 0.97, float(slip.speed_at(0.97, energy)))
     >>> branch = leglab.continue_gait(gait, slip, "angle_of_attack", np.radians(75),
     ...                               switch_period_doubling=False)
-    >>> [(b.kind, round(np.degrees(b.value), 3)) for b in branch.bifurcations]  # doctest: +SKIP
+    >>> [(b.kind, round(float(np.degrees(b.value)), 3)) for b in branch.bifurcations]
+    [('period_doubling', 68.854)]
     """
     start, stop = _check_start(gait, model, parameter, stop)
     for name, value, low in (("max_points", max_points, 2),):

@@ -24,7 +24,6 @@ import numpy as np
 
 from ..engine._layout import L_TD, OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import run_batch
-from ..engine.status import StepStatus
 
 # basin outcomes
 NOT_COMPUTED, FELL, PERIOD_1, PERIOD_2, UNSETTLED = -1, 0, 1, 2, 3
@@ -172,7 +171,8 @@ def rough_block(rows, aux, y0, v0, options):
             "fall_fraction": fell.mean(axis=1), "mean_steps": steps.mean(axis=1)}
 
 
-__all__ = ["OUTCOMES", "basin_block", "first_passage", "rough_block", "rough_runs", "StepStatus"]
+__all__ = ["OUTCOMES", "basin_block", "first_passage", "rough_block", "rough_runs",
+           "tolerance_block"]
 
 
 #: parameters a tolerance study can perturb, and how: "relative" (× (1 + u·w)) or
