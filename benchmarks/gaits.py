@@ -41,20 +41,29 @@ def scipy_gait():
     return z, np.linalg.eigvals(J)
 
 
+def best_of(f, repeats, number=1):
+    """The best time per call of ``f`` over ``repeats`` runs of ``number`` calls (the
+    machine's other tenants only ever add time)."""
+    best = math.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(number):
+            out = f()
+        best = min(best, (time.perf_counter() - t) / number)
+    return best, out
+
+
 def main():
     leglab.find_gait(DAMPED, *GUESS)  # compile / load
-    n = 20
-    t = time.perf_counter()
-    for _ in range(n):
-        ours = leglab.find_gait(DAMPED, *GUESS)
-    t_ours = (time.perf_counter() - t) / n
-    t = time.perf_counter()
-    z, mult = scipy_gait()
-    t_ref = time.perf_counter() - t
+    t_ours, ours = best_of(lambda: leglab.find_gait(DAMPED, *GUESS), repeats=7, number=50)
+    t_diff, _ = best_of(lambda: leglab.find_gait(DAMPED, *GUESS, jacobian="differences"),
+                        repeats=7, number=50)
+    t_ref, (z, mult) = best_of(scipy_gait, repeats=3)
     print("damped SLIP (20 kN/m, 20 N·s/m, 70°, lands at 0.97 m), gait with multipliers")
     print(f"  scipy (solve_ivp + fsolve + differences): {t_ref * 1e3:9.1f} ms")
-    print(f"  leglab.find_gait                        : {t_ours * 1e3:9.2f} ms "
-          f"({ours.iterations} Newton iterations)")
+    print(f"  leglab.find_gait                        : {t_ours * 1e3:9.3f} ms "
+          f"({ours.iterations} Newton iterations, variational Jacobian)")
+    print(f"  leglab.find_gait(jacobian='differences'): {t_diff * 1e3:9.3f} ms")
     print(f"  ratio: {t_ref / t_ours:,.0f}×;  |Δ apex| {abs(ours.apex_height - z[0]):.1e} m, "
           f"|Δ multipliers| {np.max(np.abs(np.sort_complex(ours.multipliers) - np.sort_complex(mult))):.1e}")
 

@@ -17,7 +17,8 @@ from leglab import LiftoffReason, StepStatus
 G = 9.81
 
 
-def unilateral_step(force, *, mass, angle, l_td, l_lo, apex_height, speed, g=G, unload=True):
+def unilateral_step(force, *, mass, angle, l_td, l_lo, apex_height, speed, g=G, unload=True,
+                    rtol=1e-12):
     """One apex-to-apex step with ``force(L, dL/dt)``; stance ends at the lift-off
     length or (with ``unload``) where the force reaches zero, whichever comes first."""
     y_td = l_td * math.sin(angle)
@@ -48,7 +49,7 @@ def unilateral_step(force, *, mass, angle, l_td, l_lo, apex_height, speed, g=G, 
     def never(t, s):
         return 1.0
 
-    sol = solve_ivp(rhs, (0.0, 5.0), s0, method="DOP853", rtol=1e-12, atol=1e-14,
+    sol = solve_ivp(rhs, (0.0, 5.0), s0, method="DOP853", rtol=rtol, atol=1e-14,
                     events=(at_length, unloaded if unload else never, ground))
     hit = [k for k in range(3) if len(sol.t_events[k])]
     if sol.status != 1 or hit[0] == 2:

@@ -389,14 +389,14 @@ def gait_sensitivity(gait: Gait, *, steps: int = 200) -> dict:
     dict
         ``{"ground_height": norm, "push": norm}``.
     """
-    from .stability.gaits import _jacobian
+    from .stability.gaits import jacobian
 
     if not isinstance(gait, Gait) or not gait.converged:
         raise ValueError(f"gait must be a converged leglab.Gait; got {gait!r}")
     if not gait.stable:
         raise ValueError("the gait sensitivity norm needs a stable gait (its series diverges "
                          "otherwise)")
-    J, _ = _jacobian(gait.model, gait.apex_height, gait.speed, gait.period)
+    J, _ = jacobian(gait.model, gait.apex_height, gait.speed, gait.period)
     w, V = np.linalg.eig(J)
     P = np.zeros((2, 2))
     if gait.trivial.any():

@@ -6,7 +6,7 @@ import math
 
 from numba import njit
 
-from ..legs._laws import leg_force_of
+from ..legs._laws import leg_force_of, leg_force_slopes
 from ._layout import GRAVITY, LEG, MASS
 
 
@@ -48,3 +48,23 @@ def stance_rhs(row, aux, t, y, out):
     out[1] = y[3]
     out[2] = ax
     out[3] = az
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def tangent_coefficients(row, aux, inv_mass, x, z, vx, vz):
+    """The stance's variational equations at ``(x, z, vx, vz)``: with the acceleration
+    ``q·(x, z) - g ẑ``, ``q = F(L, L')/(m L)``, a tangent ``(dx, dz, dvx, dvz)`` moves as
+    ``(dvx, dvz, dq·x + q·dx, dq·z + q·dz)`` with ``dq = w·(dx, dz, dvx, dvz)``.  Returns
+    ``(q, w0, w1, w2, w3)``."""
+    length = math.sqrt(x * x + z * z)
+    inv_length = 1.0 / length
+    ux = x * inv_length
+    uz = z * inv_length
+    rate = (x * vx + z * vz) * inv_length
+    force, f_length, f_rate = leg_force_slopes(row, LEG, aux, length, rate)
+    c = inv_mass * inv_length
+    # dq = c·((F_L - F/L)·dL + F_L'·dL'), dL = u·(dx, dz), dL' = ((v - L' u)·(dx, dz) + u·(dvx, dvz))/L
+    a = (f_length - force * inv_length) * c
+    b = f_rate * c
+    return (force * c, a * ux + b * (vx - rate * ux) * inv_length,
+            a * uz + b * (vz - rate * uz) * inv_length, b * ux, b * uz)

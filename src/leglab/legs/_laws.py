@@ -75,23 +75,28 @@ TAB_AUX_START, TAB_KNOTS = slot(TABULATED, "aux_start"), slot(TABULATED, "knots"
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _knot_interval(aux, start, n, length):
+    """The table's piece at ``length``: the last knot <= length (the end pieces beyond)."""
+    if length <= aux[start]:
+        return 0
+    if length >= aux[start + n - 1]:
+        return n - 2
+    lo = 0
+    hi = n - 2
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if aux[start + mid] <= length:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _tabulated(aux, start, n, length):
     """Piecewise cubic (SciPy PCHIP coefficients) in ``aux[start:]``:
     n knots, then 4 × (n - 1) coefficients, highest power first."""
-    lo = 0
-    hi = n - 2
-    if length <= aux[start]:
-        k = 0
-    elif length >= aux[start + n - 1]:
-        k = n - 2
-    else:
-        while lo < hi:  # the interval whose left knot is the last one <= length
-            mid = (lo + hi + 1) // 2
-            if aux[start + mid] <= length:
-                lo = mid
-            else:
-                hi = mid - 1
-        k = lo
+    k = _knot_interval(aux, start, n, length)
     d = length - aux[start + k]
     c = start + n + k
     m = n - 1
@@ -166,6 +171,57 @@ def _other_law(p, o, aux, length, kind):
     if kind == TABULATED:
         return _tabulated(aux, int(p[o + TAB_AUX_START]), int(p[o + TAB_KNOTS]), length)
     return math.nan
+
+
+@njit(**KERNEL)
+def leg_force_slopes(p, o, aux, length, length_rate):
+    """:func:`leg_force` and its partial derivatives in the length and in the length's
+    rate, ``(F, ∂F/∂L, ∂F/∂L')``, in closed form for every law (scalar rows).
+
+    The variational equations of the stance (:mod:`leglab.engine.tangent`) need the
+    force's slopes; a test checks them against differences of :func:`leg_force`.
+    """
+    kind = int(p[o + LAW])
+    force = leg_force(p, o, aux, length, length_rate)
+    if kind == TELESCOPIC:
+        slope = -p[o + TEL_STIFFNESS]
+    elif kind == PANTOGRAPH:
+        ratio = p[o + PAN_I] / p[o + PAN_J]
+        j, h, i = p[o + PAN_J], p[o + PAN_H], p[o + PAN_I]
+        d = math.sqrt(i * i + h * h - ratio * (j * j + h * h - length * length))
+        spring = p[o + PAN_SPRING] * (p[o + PAN_D0] - d + p[o + PAN_PRELOAD])  # spring force
+        # F = ratio·L·spring/d with dd/dL = ratio·L/d and d(spring)/dL = -k·dd/dL
+        dd = ratio * length / d
+        slope = ratio * (spring / d - length * p[o + PAN_SPRING] * dd / d - length * spring * dd / (d * d))
+    elif kind == POWER_LAW:
+        dl = p[o + REST_LENGTH] - length
+        n = p[o + POW_EXPONENT]
+        slope = -p[o + POW_STIFFNESS] * n * abs(dl) ** (n - 1.0)
+    elif kind == TWO_SEGMENT:
+        a = p[o + TWO_THIGH]
+        b = p[o + TWO_SHANK]
+        cos_phi = (a * a + b * b - length * length) / (2.0 * a * b)
+        cos_phi = min(max(cos_phi, -1.0 + 1e-12), 1.0 - 1e-12)
+        sin_phi = math.sqrt(1.0 - cos_phi * cos_phi)
+        moment = p[o + TWO_KNEE] * (p[o + TWO_REST_ANGLE] - math.acos(cos_phi))
+        dphi = length / (a * b * sin_phi)  # F = M(φ)·dφ/dL
+        d2phi = (1.0 - length * cos_phi * dphi / sin_phi) / (a * b * sin_phi)
+        slope = -p[o + TWO_KNEE] * dphi * dphi + moment * d2phi
+    elif kind == TABULATED:
+        slope = _tabulated_slope(aux, int(p[o + TAB_AUX_START]), int(p[o + TAB_KNOTS]), length)
+    else:
+        slope = math.nan
+    return force, slope, -p[o + DAMPING]
+
+
+@njit(**KERNEL)
+def _tabulated_slope(aux, start, n, length):
+    """The derivative of :func:`_tabulated`'s piece at ``length``."""
+    k = _knot_interval(aux, start, n, length)
+    d = length - aux[start + k]
+    c = start + n + k
+    m = n - 1
+    return (3.0 * aux[c] * d + 2.0 * aux[c + m]) * d + aux[c + 2 * m]
 
 
 @njit(cache=True, error_model="numpy", nogil=True)

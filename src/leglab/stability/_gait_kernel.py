@@ -1,12 +1,14 @@
-"""A compiled Newton iteration for periodic gaits on the SIMD lanes of the batch engine.
+"""Compiled Newton iterations for periodic gaits.
 
-:func:`newton_gait` is :func:`leglab.find_gait`'s loop in one kernel: each iteration runs the
-period map at the apex state and at the eight points of the Jacobian's Richardson
-differences in one pass of the lanes kernel, takes the Newton step (along the energy level for
-a conservative runner), and halves it until the residual shrinks.  The arithmetic is that of
-``leglab.stability.gaits`` (the same difference points, the same extrapolation, the same
-acceptance rule), so both paths give the same gait; the Python one remains for legs without a
-lane kernel (two-segment, tabulated).
+:func:`newton_gait_tangent` (the default) takes the Jacobian from the variational
+equations (:mod:`leglab.engine.tangent`): one period map per evaluation, for every leg
+law.  :func:`newton_gait` is the cross-check with Richardson differences on the SIMD lanes of
+the batch engine: each iteration runs the period map at the apex state and at the eight
+points of the differences in one pass of the lanes kernel.  Both take the Newton step along
+the energy level for a conservative runner, and halve it until the residual shrinks.  The
+differences' arithmetic is that of ``leglab.stability.gaits`` (the same difference points,
+the same extrapolation, the same acceptance rule), whose Python loop remains for legs
+without a lane kernel (two-segment, tabulated).
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ import math
 import numpy as np
 from numba import njit
 
-from .._jit import ALLOCATING
+from .._jit import ALLOCATING, KERNEL
 from ..engine._layout import ANGLE, GRAVITY, L_TD, LEG, MASS, OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import lanes_kernel
+from ..engine.stance import workspace
+from ..engine.tangent import period_map_with_jacobian, tangent_workspace
 from ..legs._laws import REST_LENGTH
 
 _LANES = lanes_kernel.kernel
@@ -27,9 +31,14 @@ _LANES = lanes_kernel.kernel
 R_Y, R_V, R_RESIDUAL, R_ITERATIONS, R_STATUS = 0, 1, 2, 3, 4
 R_J = 5  # J00, J01, J10, J11
 R_ERROR = 9
-R_WIDTH = 10
+R_FIRST = 10  # the status of the first step from the guess (newton_gait_tangent)
+R_WIDTH = 11
 # statuses
 CONVERGED, NOT_CONVERGED, FELL = 0, 1, 2
+#: the variational Jacobian's error estimate: its change at this many times the tolerance
+LOOSER = 100.0
+#: Newton's far iterations: the period map's tolerance while the residual is above
+COARSE_RTOL, COARSE_ABOVE = 1e-8, 1e-3
 
 
 @njit(**ALLOCATING)
@@ -65,6 +74,111 @@ def _richardson(out, hy, hv, J):
         J[comp, 1] = (4.0 * d1v - d0v) / 3.0
         err = max(err, abs(d1y - d0y) / 3.0, abs(d1v - d0v) / 3.0)
     return err
+
+
+@njit(**KERNEL)
+def newton_direction(J, r0, r1, conservative, g, v):
+    """The Newton step for the residual (r0, r1) with the period map's Jacobian J: along
+    the energy level for a conservative runner (v follows y, dv/dy = -g / v)."""
+    if conservative:
+        dv = -g / v
+        dy = -r0 / (J[0, 0] + J[0, 1] * dv - 1.0)
+        return dy, dv * dy
+    a, b, c, d = J[0, 0] - 1.0, J[0, 1], J[1, 0], J[1, 1] - 1.0
+    det = a * d - b * c
+    return (-r0 * d + b * r1) / det, (-a * r1 + c * r0) / det
+
+
+@njit(**KERNEL)
+def _residual(row, aux, y, v, period, rtol, atol, out, J, J_step, ws, tw):
+    """The period map at (y, v) with its Jacobian into ``J``: the residual's max norm (inf
+    where the runner falls) and the status of the first step."""
+    n, first = period_map_with_jacobian(row, aux, y, v, period, rtol, atol, out, J, J_step, ws, tw)
+    if n != period:
+        return math.inf, first if n == 0 else 0
+    return max(abs(out[OUT_APEX] - y), abs(out[OUT_SPEED] - v)), 0
+
+
+@njit(**ALLOCATING)
+def newton_gait_tangent(row, aux, y, v, period, conservative, rtol, atol, max_iterations, tol,
+                        noise_tol, result):
+    """Newton's method for a period-``period`` gait from (y, v) with the exact Jacobian of
+    the variational equations (:mod:`leglab.engine.tangent`): one period map per
+    evaluation, its Jacobian along.  The acceptance rule is :func:`newton_gait`'s.
+
+    Far from the gait (residual above ``COARSE_ABOVE``) the map is integrated at
+    ``COARSE_RTOL``: its error there is far below the residual, so the steps are as good,
+    and cheaper; near the gait, and for the result, at ``rtol``.
+    """
+    ws = workspace()
+    tw = tangent_workspace()
+    out = np.empty(OUT_WIDTH)
+    J = np.empty((2, 2))
+    J_trial = np.empty((2, 2))
+    J_step = np.empty((2, 2))
+    m, g = row[MASS], row[GRAVITY]
+    y_td = row[L_TD] * math.sin(row[ANGLE])
+    energy = m * (0.5 * v * v + g * y)
+    coarse = max(rtol, COARSE_RTOL)
+    code, it = NOT_CONVERGED, 0
+    norm, first = _residual(row, aux, y, v, period, coarse, atol, out, J, J_step, ws, tw)
+    tight = coarse == rtol
+    result[R_FIRST] = first
+    for it in range(1, max_iterations + 1):
+        if not math.isfinite(norm):
+            code = FELL
+            break
+        if norm <= tol and not tight:  # judge the point at the tight tolerance
+            norm, _ = _residual(row, aux, y, v, period, rtol, atol, out, J, J_step, ws, tw)
+            tight = True
+            if not math.isfinite(norm):
+                code = FELL
+                break
+        if norm <= tol:
+            break
+        r0, r1 = out[OUT_APEX] - y, out[OUT_SPEED] - v
+        s0, s1 = newton_direction(J, r0, r1, conservative, g, v)
+        trial_rtol = rtol if norm <= COARSE_ABOVE else coarse
+        scale, moved = 1.0, False
+        for _ in range(30):  # halved until the map is defined there and the residual shrinks
+            y_new = y + scale * s0
+            if conservative:
+                v2 = 2.0 * (energy / m - g * y_new)
+                v_new = math.sqrt(v2) if v2 > 0.0 else math.nan
+            else:
+                v_new = v + scale * s1
+            if math.isfinite(y_new) and math.isfinite(v_new) and y_new > y_td and v_new > 0.0:
+                norm_new, _ = _residual(row, aux, y_new, v_new, period, trial_rtol, atol, out,
+                                        J_trial, J_step, ws, tw)
+                if norm_new < norm:
+                    y, v, norm, moved = y_new, v_new, norm_new, True
+                    tight = trial_rtol == rtol
+                    J[:, :] = J_trial
+                    break
+            scale *= 0.5
+        if not moved and not tight:  # judge the point at the tight tolerance, and go on
+            norm, _ = _residual(row, aux, y, v, period, rtol, atol, out, J, J_step, ws, tw)
+            tight = True
+        elif not moved:  # no smaller residual near: the engine's noise floor, or no gait
+            code = CONVERGED if norm <= noise_tol else FELL
+            break
+    if norm <= tol and tight:
+        code = CONVERGED
+    error = math.inf
+    if math.isfinite(norm):  # the error estimate: J's change when the tolerance is 100× looser
+        n, _ = period_map_with_jacobian(row, aux, y, v, period, LOOSER * rtol, atol, out, J_trial,
+                                        J_step, ws, tw)
+        if n == period:
+            error = 0.0
+            for a in range(2):
+                for b in range(2):
+                    error = max(error, abs(J_trial[a, b] - J[a, b]))
+    else:
+        J[:, :] = math.nan
+    result[R_Y], result[R_V], result[R_RESIDUAL] = y, v, norm
+    result[R_ITERATIONS], result[R_STATUS] = it, code
+    result[R_J], result[R_J + 1], result[R_J + 2], result[R_J + 3] = J[0, 0], J[0, 1], J[1, 0], J[1, 1]
+    result[R_ERROR] = error
 
 
 @njit(**ALLOCATING)
@@ -107,15 +221,7 @@ def newton_gait(row, aux, y, v, period, conservative, kind, step, rtol, atol, ma
             code = FELL
             break
         _richardson(out, hy, hv, J)
-        if conservative:  # along the energy level: v follows y, dv/dy = -g / v
-            dv = -g / v
-            dy = -r0 / (J[0, 0] + J[0, 1] * dv - 1.0)
-            s0, s1 = dy, dv * dy
-        else:
-            a, b, c, d = J[0, 0] - 1.0, J[0, 1], J[1, 0], J[1, 1] - 1.0
-            det = a * d - b * c
-            s0 = (-r0 * d + b * r1) / det
-            s1 = (-a * r1 + c * r0) / det
+        s0, s1 = newton_direction(J, r0, r1, conservative, g, v)
         scale, moved = 1.0, False
         for _ in range(30):  # halved until the map is defined there and the residual shrinks
             y_new = y + scale * s0

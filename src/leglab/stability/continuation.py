@@ -34,7 +34,9 @@ from .._validate import check_finite
 from ..runner import SpringMass, pack_models
 from ..sweep.maps import InterruptedSweepWarning
 from ..sweep.parameters import PARAMETERS, build_leg, check_names, current_value
-from .gaits import RESIDUAL_TOL, Gait, difference_points, find_gait, period_map_rows, richardson
+from ._gait_kernel import LOOSER
+from .fixed_points import FIXED_POINT_RTOL
+from .gaits import RESIDUAL_TOL, Gait, find_gait, period_map_jacobians, period_map_rows
 
 __all__ = ["Bifurcation", "Branch", "continue_gait", "stability_boundary", "with_parameter"]
 
@@ -45,6 +47,9 @@ CORRECTOR_ITERATIONS = 8
 #: bifurcations are located to this fraction of the parameter's scale
 LOCATE_TOL = 1e-11
 KINDS = ("fold", "period_doubling", "neimark_sacker")
+#: a branch ends where an apex of its orbit comes this close to the touchdown height (times
+#: the rest length): the flight vanishes there and the apex map stops being smooth
+GRAZE = 1e-5
 
 
 def with_parameter(model: SpringMass, name: str, value: float) -> SpringMass:
@@ -57,16 +62,9 @@ def with_parameter(model: SpringMass, name: str, value: float) -> SpringMass:
     raise ValueError(f"{name!r} is a start value, not a model parameter")
 
 
-def _jacobian_batch(model, y, v):
-    """The nine engine rows and apex states of the period map at (y, v) and its Richardson
-    differences (steps hy, hv); None where the state is not a valid apex."""
-    if not (math.isfinite(v) and v > 0 and y >= model.touchdown_height):
-        return None
-    points = difference_points(model, y, v)
-    if points is None:
-        return None
-    ys, vs, hy, hv = points
-    return [model._engine_row()] * 9, [y] + ys, [v] + vs, hy, hv
+def _apex_ok(model, y, v):
+    """Whether (y, v) is an apex the period map (and its Jacobian) is defined at."""
+    return math.isfinite(y) and math.isfinite(v) and v > 0 and y > model.touchdown_height
 
 
 def _cached(cache: dict, key, build, limit: int = 256):
@@ -164,18 +162,20 @@ class _Family:
     def evaluate(self, u):
         """(G, DG, J, J error, y, v) at u, or None where the map is not defined there.
 
-        DG's state columns come from the apex map's Jacobian J (Richardson differences),
-        its parameter column from central differences in the parameter, all in one batch.
+        DG's state columns come from the apex map's Jacobian J (the variational equations,
+        with J's error estimate from a 100× looser tolerance), its parameter column from
+        central differences in the parameter, all in one batch.
         """
         x, p = u[:-1], float(u[-1])
         model = self.model_at(p)
         if model is None:
             return None
         y, v = self.state(model, x, p)
-        batch = _jacobian_batch(model, y, v)
-        if batch is None:
+        if not _apex_ok(model, y, v):
             return None
-        rows, ys, vs, hy, hv = batch
+        row = model._engine_row()
+        rows, ys, vs = [row, row], [y, y], [v, v]
+        rtols = [FIXED_POINT_RTOL, LOOSER * FIXED_POINT_RTOL]
         hp = None
         if self.mode == "model":  # central differences, one-sided at a range's end
             hp = PARAMETER_STEP * max(abs(p), self.scale_p)
@@ -189,15 +189,16 @@ class _Family:
             hp = sides[0][0] - sides[1][0]
             for q, m in sides:
                 yy, vv = self.state(m, x, q)
-                if not (math.isfinite(vv) and vv > 0):
+                if not _apex_ok(m, yy, vv):
                     return None
                 ys.append(yy)
                 vs.append(vv)
                 rows.append(m._engine_row())
-        py, pv = period_map_rows(np.stack(rows), self.aux, ys, vs, self.period)
-        if not np.all(np.isfinite(py)):
+                rtols.append(FIXED_POINT_RTOL)
+        py, pv, Js = period_map_jacobians(np.stack(rows), self.aux, ys, vs, self.period, rtols)
+        if not (np.all(np.isfinite(py)) and np.all(np.isfinite(Js[:2]))):
             return None
-        J, err = richardson(py[1:9], pv[1:9], hy, hv)
+        J, err = Js[0], float(np.max(np.abs(Js[1] - Js[0])))
         n = self.n
         DG = np.empty((n, n + 1))
         if self.conservative:
@@ -211,11 +212,11 @@ class _Family:
                 if self.mode == "energy":
                     DG[0, 1] = J[0, 1] / (model.mass * v)
                 else:
-                    DG[0, 1] = (py[9] - py[10]) / hp
+                    DG[0, 1] = (py[2] - py[3]) / hp
         else:
             G = np.array([py[0] - y, pv[0] - v])
             DG[:, :2] = J - np.eye(2)
-            DG[:, 2] = [(py[9] - py[10]) / hp, (pv[9] - pv[10]) / hp]
+            DG[:, 2] = [(py[2] - py[3]) / hp, (pv[2] - pv[3]) / hp]
         return G, DG, J, err, y, v
 
 
@@ -381,6 +382,9 @@ class _Tracer:
                     break
                 tests, cpair = self._check(u, t, tests, cpair, u_new, ev_new, t_new)
                 self.record(u_new, ev_new, t_new)
+                if self._grazes():
+                    self.end = "touchdown_height"
+                    break
                 u, ev, t = u_new, ev_new, t_new
                 if its <= 3:
                     ds = min(ds * 1.5, ds_max)
@@ -390,15 +394,21 @@ class _Tracer:
             self.end = "interrupted"
         return self
 
+    def _grazes(self):
+        """Whether an apex of the last point's orbit lies within ``GRAZE`` of the touchdown
+        height: its flight vanishes there, and the map stops being smooth."""
+        last = self.points[-1]
+        model = self.family.model_at(last["p"])
+        if not isinstance(model, SpringMass):  # (a map of the tests, not a runner)
+            return False
+        heights = [last["y"]] if self.family.period == 1 else \
+            orbit(model, last["y"], last["v"], self.family.period)[0]
+        return np.nanmin(heights) - model.touchdown_height < GRAZE * model.leg.rest_length
+
     def _why_ended(self):
         """Why the corrector found no gait beyond the last point: an apex of the orbit at
         the touchdown height (its flight vanishes) or no gait (it falls, or turns away)."""
-        last = self.points[-1]
-        model = self.family.model_at(last["p"])
-        heights = orbit(model, last["y"], last["v"], self.family.period)[0]
-        if np.nanmin(heights) - model.touchdown_height < 1e-5 * model.leg.rest_length:
-            return "touchdown_height"
-        return "no_gait_beyond"
+        return "touchdown_height" if self._grazes() else "no_gait_beyond"
 
     def _land(self, u, t, bound):
         """The branch's point at p = bound, from u (Newton at fixed parameter)."""
@@ -717,26 +727,23 @@ class _Codim1:
             if m is None:
                 return None
             y, v = self._state(m, w[:n])
-            batch = _jacobian_batch(m, y, v)
-            if batch is None:
+            if not _apex_ok(m, y, v):
                 return None
-            r, dy, dv, hy, hv = batch
-            rows += r
-            ys += dy
-            vs += dv
-            meta.append((m, y, v, hy, hv))
-        py, pv = period_map_rows(np.stack(rows), self.aux, ys, vs, self.period)
-        if not np.all(np.isfinite(py)):
+            rows.append(m._engine_row())
+            ys.append(y)
+            vs.append(v)
+            meta.append((m, y, v))
+        rtols = [FIXED_POINT_RTOL] * len(points) + [LOOSER * FIXED_POINT_RTOL]  # + J's error
+        py, pv, Js = period_map_jacobians(np.stack(rows + rows[:1]), self.aux, ys + ys[:1],
+                                          vs + vs[:1], self.period, rtols)
+        if not (np.all(np.isfinite(py)) and np.all(np.isfinite(Js))):
             return None
         G = np.empty((len(points), n))
         phi = np.empty(len(points))
-        for k, (m, y, v, hy, hv) in enumerate(meta):
-            sl = slice(9 * k, 9 * k + 9)
-            J, err = richardson(py[sl][1:], pv[sl][1:], hy, hv)
-            G[k] = [py[sl][0] - y] if self.conservative else [py[sl][0] - y, pv[sl][0] - v]
-            phi[k] = self._phi(J, m, v)
-            if k == 0:
-                J0, err0, y0, v0 = J, err, y, v
+        for k, (m, y, v) in enumerate(meta):
+            G[k] = [py[k] - y] if self.conservative else [py[k] - y, pv[k] - v]
+            phi[k] = self._phi(Js[k], m, v)
+        J0, err0, y0, v0 = Js[0], float(np.max(np.abs(Js[-1] - Js[0]))), meta[0][1], meta[0][2]
         DH = np.empty((n + 1, n + 2))
         for i, h in enumerate(steps):
             DH[:n, i] = (G[1 + 2 * i] - G[2 + 2 * i]) / (2 * h)

@@ -9,22 +9,30 @@ guess's energy, where the map is one-dimensional (the other multiplier is then
 :func:`leglab.fixed_points`' λ).  Runners that do not conserve energy (damped legs,
 lift-off lengths other than the touchdown length) are solved in both coordinates.
 
-The Jacobian comes from central differences of the compiled apex map, extrapolated by
-Richardson (two step sizes), with an error estimate; the engine integrates at tight
-tolerances (rtol 1e-12) so that the differences resolve it.  See docs/model.md §3.
+The Jacobian comes from the stance's variational equations, integrated on the compiled
+engine's own steps, with the saltation at lift-off (:mod:`leglab.engine.tangent`); central
+differences of the compiled apex map, extrapolated by Richardson (two step sizes), remain as
+the cross-check (``jacobian="differences"``).  The engine integrates at tight tolerances
+(rtol 1e-12).  See docs/model.md §3.
 """
 
 from __future__ import annotations
 
+import cmath
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._jit import compile_notice
 from .._validate import check_positive
 from ..engine._layout import ANGLE, L_TD, OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import lane_law, run_batch
+from ..engine.status import StepStatus
+from ..engine.tangent import apex_jacobians
 from ..runner import SpringMass, pack_models
 from ..stepping import steps_to_fall
+from . import _gait_kernel as gk
 from .fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
 
 __all__ = ["Gait", "find_gait", "gaits"]
@@ -125,6 +133,44 @@ def period_map_rows(rows, aux, y, v, period):
     return out_y, out_v
 
 
+def period_map_jacobians(rows, aux, y, v, period, rtol=FIXED_POINT_RTOL):
+    """P^period and its Jacobian from the variational equations at many apex states, one
+    packed runner row (and optionally one relative tolerance) each: (next heights, next
+    speeds, Jacobians n × 2 × 2), NaN where the runner falls within the period."""
+    y = np.ascontiguousarray(y, dtype=float)
+    v = np.ascontiguousarray(v, dtype=float)
+    rtol = np.ascontiguousarray(np.broadcast_to(rtol, y.shape), dtype=float)
+    n = y.size
+    out = np.full((n, OUT_WIDTH), np.nan)
+    J = np.full((n, 2, 2), np.nan)
+    count = np.zeros(n, np.int32)
+    status = np.zeros(n, np.int8)
+    with np.errstate(invalid="ignore"):
+        ok = (y >= rows[:, L_TD] * np.sin(rows[:, ANGLE])) & (v > 0)
+    if ok.all():
+        with compile_notice(apex_jacobians, "periodic gaits"):
+            apex_jacobians(np.ascontiguousarray(rows), aux, y, v, int(period), rtol,
+                           FIXED_POINT_ATOL, out, J, count, status)
+    elif ok.any():
+        py, pv, Jk = period_map_jacobians(rows[ok], aux, y[ok], v[ok], period, rtol[ok])
+        out[ok, OUT_APEX], out[ok, OUT_SPEED], J[ok] = py, pv, Jk
+        count[ok] = np.where(np.isfinite(py), period, 0)
+    done = count == period
+    py = np.where(done, out[:, OUT_APEX], np.nan)
+    pv = np.where(done, out[:, OUT_SPEED], np.nan)
+    J[~done] = np.nan
+    return py, pv, J
+
+
+def jacobian(model, y, v, period):
+    """The Jacobian of P^period at (y, v) from the variational equations and its error
+    estimate (its change at a 100× looser tolerance); NaN where the runner falls."""
+    rows = np.repeat(model._engine_row()[None], 2, axis=0)
+    _, _, J = period_map_jacobians(rows, model.aux, [y, y], [v, v], period,
+                                   [FIXED_POINT_RTOL, gk.LOOSER * FIXED_POINT_RTOL])
+    return J[0], float(np.max(np.abs(J[1] - J[0])))
+
+
 def difference_points(model, y, v):
     """The eight apex states of the Richardson central differences at (y, v) and the two
     steps (hy, hv); None at the touchdown height itself (no room for a difference)."""
@@ -184,8 +230,11 @@ def _damped_step(model, y, v, step, r, period, energy):
     return None
 
 
+JACOBIANS = ("variational", "differences")
+
+
 def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: int = 1,
-              max_iterations: int = 20) -> Gait:
+              max_iterations: int = 20, jacobian: str = "variational") -> Gait:
     """A periodic gait near the apex state ``(apex_height, speed)``, by Newton's method.
 
     Parameters
@@ -200,6 +249,13 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
         Steps per period (1: a period-1 gait).
     max_iterations : int
         Newton iterations before giving up (status ``"not_converged"``).
+    jacobian : {"variational", "differences"}
+        Where the period map's Jacobian comes from: the stance's variational equations with
+        the saltation at lift-off (exact for the integrator's own steps; one period map per
+        Newton iteration), or Richardson-extrapolated central differences (eight more period
+        maps per iteration; the cross-check).  ``multiplier_error`` estimates the error of
+        the Jacobian's entries: its change at a 100× looser tolerance, or the Richardson
+        estimate.
 
     Returns
     -------
@@ -223,23 +279,27 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
     if y < model.touchdown_height:
         raise ValueError(f"apex_height must be >= the touchdown height L_td·sin(angle_of_attack) = "
                          f"{model.touchdown_height:.6g} m; got {y:.6g} m")
+    if jacobian not in JACOBIANS:
+        raise ValueError(f"jacobian must be one of {', '.join(map(repr, JACOBIANS))}; got {jacobian!r}")
     for name, value, low in (("period", period, 1), ("max_iterations", max_iterations, 1)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
-    first = steps_to_fall(model, y, v, max_steps=1)
-    if first.steps < 1:
-        raise ValueError(f"the runner's first step from apex_height = {y:.6g} m, speed = "
-                         f"{v:.6g} m/s falls ({first.status.name}): no gait can start there")
     conservative = model.conservative
-    rows, aux = pack_models([model])
-    kind = lane_law(rows)
-    if kind >= 0:
-        y, v, J, err, residual, iterations, status = _solve_compiled(
-            rows[0], aux, y, v, period, conservative, kind, max_iterations)
+    if jacobian == "variational":
+        first, solved = _solve_tangent(model._engine_row(), model.aux, y, v, period,
+                                       conservative, max_iterations)
     else:
-        y, v, J, err, residual, iterations, status = _solve_python(
-            model, y, v, period, conservative, max_iterations)
-    multipliers = np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.full(2, np.nan + 0j)
+        first, solved = steps_to_fall(model, y, v, max_steps=1).status, None
+    if first is not StepStatus.OK:
+        raise ValueError(f"the runner's first step from apex_height = {y:.6g} m, speed = "
+                         f"{v:.6g} m/s falls ({first.name}): no gait can start there")
+    if solved is None:
+        rows, aux = pack_models([model])
+        kind = lane_law(rows)
+        solved = (_solve_compiled(rows[0], aux, y, v, period, conservative, kind, max_iterations)
+                  if kind >= 0 else _solve_python(model, y, v, period, conservative, max_iterations))
+    y, v, J, err, residual, iterations, status = solved
+    multipliers = eigenvalues(J)
     trivial = np.zeros(2, bool)
     if conservative and np.all(np.isfinite(multipliers)):
         trivial[np.argmin(np.abs(multipliers - 1.0))] = True
@@ -248,22 +308,49 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
 
 
 _STATUS = {0: "converged", 1: "not_converged", 2: "fell"}
+_FIRST = {int(s): s for s in StepStatus}  # (the enum's own lookup costs microseconds)
+
+
+def _solve_tangent(row, aux, y, v, period, conservative, max_iterations):
+    """Newton's loop in one kernel, the Jacobian from the variational equations."""
+    result = np.empty(gk.R_WIDTH)
+    with compile_notice(gk.newton_gait_tangent, "periodic gaits"):
+        gk.newton_gait_tangent(row, aux, float(y), float(v), int(period), bool(conservative),
+                               FIXED_POINT_RTOL, FIXED_POINT_ATOL, int(max_iterations),
+                               RESIDUAL_TOL, NOISE_TOL, result)
+    return _FIRST[int(result[gk.R_FIRST])], _unpack(result)
+
+
+def eigenvalues(J):
+    """The two eigenvalues of a 2 × 2 matrix (complex; NaN if it is not finite), in closed
+    form: the larger root of the characteristic polynomial without cancellation, the
+    other from the determinant."""
+    (a, b), (c, d) = J.tolist()
+    if not math.isfinite(a + b + c + d):
+        return np.full(2, complex(math.nan, math.nan))
+    half = 0.5 * (a + d)
+    root = cmath.sqrt(half * half - (a * d - b * c))
+    big = half + root if half.real >= 0.0 else half - root
+    det = a * d - b * c
+    small = det / big if big != 0.0 else half - root
+    return np.array([small, big], dtype=complex)
+
+
+def _unpack(result):
+    r = result.tolist()
+    J = np.array([r[gk.R_J:gk.R_J + 2], r[gk.R_J + 2:gk.R_J + 4]])
+    return (r[gk.R_Y], r[gk.R_V], J, r[gk.R_ERROR], r[gk.R_RESIDUAL], int(r[gk.R_ITERATIONS]),
+            _STATUS[int(r[gk.R_STATUS])])
 
 
 def _solve_compiled(row, aux, y, v, period, conservative, kind, max_iterations):
     """Newton's loop in one kernel on the batch engine's lanes (:mod:`._gait_kernel`)."""
-    from .._jit import compile_notice
-    from . import _gait_kernel as gk
-
     result = np.empty(gk.R_WIDTH)
     with compile_notice(gk.newton_gait, "periodic gaits"):
         gk.newton_gait(row, aux, float(y), float(v), int(period), bool(conservative), int(kind),
                        DIFFERENCE_STEP, FIXED_POINT_RTOL, FIXED_POINT_ATOL, int(max_iterations),
                        RESIDUAL_TOL, NOISE_TOL, result)
-    J = result[gk.R_J:gk.R_J + 4].reshape(2, 2).copy()
-    return (float(result[gk.R_Y]), float(result[gk.R_V]), J, float(result[gk.R_ERROR]),
-            float(result[gk.R_RESIDUAL]), int(result[gk.R_ITERATIONS]),
-            _STATUS[int(result[gk.R_STATUS])])
+    return _unpack(result)
 
 
 def _solve_python(model, y, v, period, conservative, max_iterations):

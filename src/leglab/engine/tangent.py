@@ -1,0 +1,216 @@
+"""The apex map's Jacobian from the stance's variational equations, with saltation (compiled).
+
+One step maps the apex state z = (apex height, speed) to the next one.  Its Jacobian is
+the chain of four pieces, each exact:
+
+1. **Touchdown** (closed form).  The stance starts from
+   ``u0 = (-L cos α, L sin α, v, -g t)`` relative to the foot, ``t`` the fall time from
+   apex; ``∂u0/∂z`` follows by differentiating the fall (with a retracting leg,
+   ``α = α0 + ω t`` and ``∂t/∂y`` comes from the implicit function theorem on the foot's
+   clearance).
+2. **Stance.**  The tangent ``Ψ = ∂u/∂z`` (4 × 2) obeys ``Ψ' = Df(u) Ψ``.  It is advanced
+   with the same DOP853 steps as the state, on the same mesh (the state's steps, step sizes
+   and events are those of :func:`leglab.engine.stance.integrate_stance`, call for call):
+   the stages of Ψ are the derivatives of the state's stages, so Ψ is the exact
+   derivative of the integrator's own map for its mesh ("internal numerical
+   differentiation", Bock 1981).  ``Df`` needs the force's slopes in the length and its
+   rate (:func:`leglab.legs._laws.leg_force_slopes`).
+3. **Lift-off** (saltation).  The stance ends where an event ``g(u) = 0`` is met (the leg
+   back at its lift-off length, or the axial force down to zero); the event time moves
+   with z, so ``∂u_lo/∂z = (I - f ∇g / (∇g·f)) Ψ`` at the event.
+4. **Flight to apex** (closed form): ``y' = z_lo + vz²/(2g)``, ``v' = vx``.
+
+See docs/model.md §3.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from .._jit import ALLOCATING, KERNEL
+from ..legs._laws import leg_force_slopes
+from . import dop853 as rk
+from ._dop853_unrolled import tangent_step
+from . import stance as st
+from ._layout import GRAVITY, L_TD, LEG, MASS, OUT_APEX, OUT_SPEED, OUT_TD_ANGLE, RETRACTION_SPEED
+from .step import (APEX_BELOW_TOUCHDOWN, LEG_PAST_VERTICAL, OK, after_stance, clear,
+                   stance_time_limit, touchdown)
+
+N = rk.STATE_SIZE
+N_DIR = 2  # the tangent's directions: apex height and speed
+
+
+class TangentWorkspace(NamedTuple):
+    """The tangent's arrays (per call; numba passes it as a struct)."""
+
+    P: np.ndarray  # Ψ at the start of the current step: P[c, k] = ∂u_k / ∂z_c
+    P_new: np.ndarray  # and at its end
+    K_event: np.ndarray  # stages of the step to the event
+    y_event: np.ndarray  # the state that step ends at (unused: the interpolant's is kept)
+
+
+@njit(**ALLOCATING)
+def tangent_workspace():
+    """A fresh :class:`TangentWorkspace`."""
+    return TangentWorkspace(np.empty((N_DIR, N)), np.empty((N_DIR, N)), np.empty((rk.N_EXT, N)),
+                            np.empty(N))
+
+
+@njit(**KERNEL)
+def touchdown_tangent(row, apex_height, t_down, alpha, P):
+    """``∂u0/∂z`` of the touchdown state (see the module) into ``P``."""
+    g = row[GRAVITY]
+    w = row[RETRACTION_SPEED]
+    l_td = row[L_TD]
+    # the fall time's slope in the apex height: the clearance y - g t²/2 - L sin(α0 + ω t)
+    # stays zero, so dt/dy = 1 / (g t + L ω cos α)
+    dt = 1.0 / (g * t_down + l_td * w * math.cos(alpha))
+    P[0, 0] = l_td * math.sin(alpha) * w * dt
+    P[0, 1] = l_td * math.cos(alpha) * w * dt
+    P[0, 2] = 0.0
+    P[0, 3] = -g * dt
+    P[1, 0] = 0.0
+    P[1, 1] = 0.0
+    P[1, 2] = 1.0
+    P[1, 3] = 0.0
+
+
+@njit(**KERNEL)
+def _event_gradient(row, aux, outcome, u):
+    """The gradient of the event that ended the stance, at ``u`` (a 4-tuple)."""
+    x, z, vx, vz = u
+    length = math.sqrt(x * x + z * z)
+    lx = x / length
+    lz = z / length
+    if outcome == st.LIFTOFF:
+        return lx, lz, 0.0, 0.0
+    # unloading: F·L/m, with F(L, L')
+    rate = (x * vx + z * vz) / length
+    force, f_length, f_rate = leg_force_slopes(row, LEG, aux, length, rate)
+    rx = vx / length - rate * lx / length
+    rz = vz / length - rate * lz / length
+    m = row[MASS]
+    return ((f_length * lx * length + f_rate * rx * length + force * lx) / m,
+            (f_length * lz * length + f_rate * rz * length + force * lz) / m,
+            f_rate * lx * length / m, f_rate * lz * length / m)
+
+
+@njit(**KERNEL)
+def saltation(row, aux, outcome, u, P):
+    """Ψ at the event: ``P - f (∇g·P) / (∇g·f)``, in place (``u`` the event state)."""
+    ax, az = rk.stance_accel(row, 0, aux, u[0], u[1], u[2], u[3])
+    f0, f1, f2, f3 = u[2], u[3], ax, az
+    g0, g1, g2, g3 = _event_gradient(row, aux, outcome, (u[0], u[1], u[2], u[3]))
+    rate = g0 * f0 + g1 * f1 + g2 * f2 + g3 * f3
+    for c in range(N_DIR):
+        shift = (g0 * P[c, 0] + g1 * P[c, 1] + g2 * P[c, 2] + g3 * P[c, 3]) / rate
+        P[c, 0] -= f0 * shift
+        P[c, 1] -= f1 * shift
+        P[c, 2] -= f2 * shift
+        P[c, 3] -= f3 * shift
+
+
+@njit(**KERNEL)
+def _copy_tangent(src, dst):
+    for c in range(N_DIR):
+        for k in range(N):
+            dst[c, k] = src[c, k]
+
+
+@njit(**KERNEL)
+def stance_with_tangent(row, aux, y0, t_max, rtol, atol, ws, tw):
+    """:func:`leglab.engine.stance.integrate_stance` (the same calls, so the same steps,
+    events and end state) with the tangent ``tw.P`` (set to ∂u0/∂z before the call)
+    advanced along; at a lift-off or unloading, ``tw.P`` is ∂u_lo/∂z, saltation included.
+
+    Returns ``(outcome, t_end)``; the end state is ``ws.y_end``.
+    """
+    K, y, y_new, sc = ws.K, ws.y, ws.y_new, ws.scalars
+    st.stance_begin(row, aux, y0, t_max, rtol, atol, ws)
+    while True:
+        rk.rk_step(row, aux, 0.0, y, sc[st.S_H], K, y_new)
+        code = st.stance_check(row, aux, rtol, atol, ws)
+        if code == st.REJECTED:
+            continue
+        if code == st.STEP_FAILED:
+            return st.STEP_FAILED, sc[st.S_T]
+        if code >= 0:  # the event's part of the step, taken as a step of its own
+            h = sc[st.S_EVENT] * sc[st.S_H]
+            Ke = tw.K_event
+            for k in range(N):
+                Ke[0, k] = K[0, k]
+            rk.rk_step(row, aux, 0.0, y, h, Ke, tw.y_event)
+            tangent_step(row, aux, h, y, Ke, tw.P, tw.P_new)
+            _copy_tangent(tw.P_new, tw.P)
+            if code == st.LIFTOFF or code == st.UNLOADED:
+                saltation(row, aux, code, ws.y_end, tw.P)
+            return code, st.stance_end_time(ws, code)
+        tangent_step(row, aux, sc[st.S_H], y, K, tw.P, tw.P_new)
+        _copy_tangent(tw.P_new, tw.P)
+        if not st.stance_advance(ws):
+            return st.TIMEOUT, sc[st.S_T]
+
+
+@njit(**KERNEL)
+def step_with_jacobian(row, aux, apex_height, speed, rtol, atol, out, J, ws, tw):
+    """One step from apex (:func:`leglab.engine.step.step_kernel`'s result in ``out``) and
+    its 2 × 2 Jacobian ``J = ∂(apex height, speed)' / ∂(apex height, speed)``; returns the
+    step's status."""
+    clear(out)
+    y0 = ws.y0
+    t_down, alpha = touchdown(row, apex_height, speed, y0)
+    out[OUT_TD_ANGLE] = alpha
+    if t_down < 0.0:
+        return APEX_BELOW_TOUCHDOWN if t_down == -1.0 else LEG_PAST_VERTICAL
+    x_td = y0[0]
+    touchdown_tangent(row, apex_height, t_down, alpha, tw.P)
+    outcome, t_end = stance_with_tangent(row, aux, y0, stance_time_limit(row), rtol, atol, ws, tw)
+    status = after_stance(row, outcome, t_end, ws.y_end, t_down, speed, x_td, out)
+    if status != OK:
+        return status
+    vz_over_g = ws.y_end[3] / row[GRAVITY]
+    P = tw.P
+    for c in range(N_DIR):
+        J[0, c] = P[c, 1] + vz_over_g * P[c, 3]
+        J[1, c] = P[c, 2]
+    return status
+
+
+@njit(**KERNEL)
+def period_map_with_jacobian(row, aux, apex_height, speed, period, rtol, atol, out, J, J_step, ws,
+                             tw):
+    """``period`` steps from apex and the Jacobian of the period map (the product of the
+    steps' Jacobians) into ``J``; returns ``(steps taken, last status)``, the last apex in
+    ``out[OUT_APEX]``, ``out[OUT_SPEED]``."""
+    J[0, 0], J[0, 1], J[1, 0], J[1, 1] = 1.0, 0.0, 0.0, 1.0
+    y, v = apex_height, speed
+    for n in range(period):
+        status = step_with_jacobian(row, aux, y, v, rtol, atol, out, J_step, ws, tw)
+        if status != OK:
+            return n, status
+        a = J_step[0, 0] * J[0, 0] + J_step[0, 1] * J[1, 0]
+        b = J_step[0, 0] * J[0, 1] + J_step[0, 1] * J[1, 1]
+        c = J_step[1, 0] * J[0, 0] + J_step[1, 1] * J[1, 0]
+        d = J_step[1, 0] * J[0, 1] + J_step[1, 1] * J[1, 1]
+        J[0, 0], J[0, 1], J[1, 0], J[1, 1] = a, b, c, d
+        y, v = out[OUT_APEX], out[OUT_SPEED]
+    return period, OK
+
+
+@njit(**ALLOCATING)
+def apex_jacobians(rows, aux, apex_height, speed, period, rtol, atol, out, J, count, status):
+    """:func:`period_map_with_jacobian` for many points (one model row and one relative
+    tolerance ``rtol[i]`` each): the last apex into ``out``, the Jacobians into ``J``
+    (n × 2 × 2)."""
+    ws = st.workspace()
+    tw = tangent_workspace()
+    J_step = np.empty((2, 2))
+    for i in range(apex_height.shape[0]):
+        n, code = period_map_with_jacobian(rows[i], aux, apex_height[i], speed[i], period, rtol[i],
+                                           atol, out[i], J[i], J_step, ws, tw)
+        count[i] = n
+        status[i] = code
