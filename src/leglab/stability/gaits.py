@@ -61,7 +61,9 @@ class Gait:
     trivial : ndarray of bool
         Which multipliers belong to the energy direction of a conservative runner (= 1).
     multiplier_error : float
-        Estimated error of the multipliers (from the Richardson extrapolation).
+        Estimated error of the Jacobian's entries, which bounds the multipliers' for a
+        well-conditioned eigenproblem (variational: the change at a 100× looser tolerance;
+        differences: the Richardson estimate).
     residual : float
         |P^k(z) - z| at the result (m and m/s together, max norm).
     iterations : int
