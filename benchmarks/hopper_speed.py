@@ -1,7 +1,7 @@
 """Steps per second of the controlled hopper against a plain SciPy implementation.
 
-The same model (seed Table 3.3 hopper at α0 74°, k_rot 2 N·m/rad, PID energy
-control) written directly with ``solve_ivp`` (DOP853, rtol 1e-10, terminal
+The same model (the configuration closest to seed Table 3.3: α0 74°, k_rot 1 N·m/rad,
+relative damper, the motor replaying the previous stance, PID energy control) written directly with ``solve_ivp`` (DOP853, rtol 1e-10, terminal
 events), run in this process for the same number of steps from the same apex;
 prints steps per second for both, the ratio and the largest apex difference.
 
@@ -15,14 +15,14 @@ import time
 import numpy as np
 from _common import ROOT  # noqa: F401  (puts the tests' references on the path)
 
-from leglab.control import run, seed_hopper
+from leglab.control import closest_seed_hopper, run
 from reference_hopper import scipy_hopper
 
 STEPS = 30
 
 
 def main():
-    hopper = seed_hopper()
+    hopper = closest_seed_hopper()
     run(hopper, 0.155, 1.0, steps=3)  # compile / load
     t = time.perf_counter()
     ours = run(hopper, 0.155, 1.0, steps=STEPS, dt=1.0)

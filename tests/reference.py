@@ -15,10 +15,11 @@ from scipy.integrate import solve_ivp
 
 
 def reference_step(force, *, mass, angle, l_td, l_lo, apex_height, speed, g=9.81,
-                   rtol=1e-12, atol=1e-14):
+                   rtol=1e-12, atol=1e-14, dense=False):
     """One apex-to-apex step; returns a dict (``ok`` False on any failure).
 
-    ``force`` maps a leg length (m) to the axial force (N).
+    ``force`` maps a leg length (m) to the axial force (N).  With ``dense``, the dict's
+    ``stance`` is the stance's dense output (state relative to the foot at time t).
     """
     y_td = l_td * math.sin(angle)
     t_down = math.sqrt(2 * (apex_height - y_td) / g)
@@ -46,7 +47,7 @@ def reference_step(force, *, mass, angle, l_td, l_lo, apex_height, speed, g=9.81
     reversal.direction = -1
 
     sol = solve_ivp(rhs, (0.0, 50 * math.sqrt(l_lo / g)), s0, method="DOP853", rtol=rtol,
-                    atol=atol, events=(liftoff, ground, reversal))
+                    atol=atol, events=(liftoff, ground, reversal), dense_output=dense)
     if sol.status != 1 or len(sol.t_events[0]) == 0:
         return {"ok": False}
     x, z, vx, vz = sol.y_events[0][0]
@@ -55,6 +56,7 @@ def reference_step(force, *, mass, angle, l_td, l_lo, apex_height, speed, g=9.81
     t_up = vz / g
     return {
         "ok": True,
+        "stance": sol.sol if dense else None,
         "apex_height": z + vz * vz / (2 * g),
         "speed": vx,
         "stance_time": sol.t_events[0][0],

@@ -61,7 +61,7 @@ def test_mp4_from_a_hopper_run(tmp_path):
     from leglab.control import studies
     from leglab.control.hopper import run
 
-    result = run(studies.seed_hopper(), *studies.START, steps=2)
+    result = run(studies.closest_seed_hopper(), *studies.START, steps=2)
     anim = result.animate(tmp_path / "hopper.mp4", fps=25)
     n, _ = imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "hopper.mp4"))
     assert n == len(anim.leglab_frames["time"])

@@ -113,10 +113,22 @@ def test_compare_designs_and_design_search(tmp_path):
 
 def test_hopper_commands(tmp_path):
     code, out = run("hopper", "step-study", "--out", str(tmp_path))
-    assert code == 0, out
-    assert "OK:" in out and (tmp_path / "step_study.png").exists()
+    assert code == 0, out  # the closest reading passes the step down, falls at the step up
+    assert "LIFTOFF_DOWNWARD:" in out and (tmp_path / "step_study.png").exists()
+    code, out = run("hopper", "step-study", "--down", "-0.01", "--up", "0.0", "--out", str(tmp_path))
+    assert code == 0 and "OK:" in out
+    code, out = run("hopper", "--seed-table", "step-study", "--out", str(tmp_path))
+    assert code == 0 and "REVERSED:" in out  # the Table's values fall within a few steps
     code, out = run("hopper", "sensing", "--out", str(tmp_path))
     assert code == 0 and "β = 122°" in out
+    code, out = run("hopper", "readings", "--out", str(tmp_path))
+    assert code == 0 and "replay  relative    200  OK" in out
+    import leglab
+
+    ds = leglab.load(tmp_path / "readings.nc")
+    assert ds.sizes == {"stance_motor": 4, "damper": 2} and int(ds.steps.sel(stance_motor="off", damper="relative")) == 200
+    code, out = run("hopper", "--stance-motor", "hold", "min-speed")
+    assert code != 0 and "stance_motor must be one of 'replay', 'sweep', 'model', 'off'; got 'hold'" in out
 
 
 def test_gait_of_a_damped_runner(tmp_path):

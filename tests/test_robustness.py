@@ -217,7 +217,7 @@ def test_controlled_hopper_on_rough_ground():
     from leglab.control import studies
     from leglab.control.hopper import run
 
-    hopper = studies.seed_hopper()
+    hopper = studies.closest_seed_hopper()
     runs = leglab.rough_ground(hopper, studies.START, sigma=0.01, trials=3, max_steps=15, seed=2)
     rng = np.random.default_rng(2)
     x = np.arange(0.5 * 0.16, 15 * 4.0 * 0.16 + 2.0, 0.16)

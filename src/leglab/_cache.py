@@ -23,7 +23,9 @@ PACKAGE = Path(__file__).resolve().parent
 ENGINE_SOURCES = ("engine", "legs", "control", "stability", "_jit.py", "_cache.py")
 #: files among them that hold no compiled code (no kernel can inline from them): an edit
 #: there keeps the cache
-PURE_PYTHON = ("stability/gaits.py", "stability/continuation.py")
+PURE_PYTHON = ("stability/gaits.py", "stability/continuation.py", "stability/fixed_points.py",
+               "control/hopper.py", "control/studies.py", "control/controllers.py",
+               "control/terrain.py")
 
 
 def engine_stamp() -> str:

@@ -13,7 +13,8 @@ from typing import Annotated, Optional
 import typer
 
 app = typer.Typer(help="leglab: stability of compliant legs for running robots.",
-                  no_args_is_help=True, add_completion=False)
+                  no_args_is_help=True, add_completion=False,
+                  rich_markup_mode=None)  # help texts are plain: "[deg]" is a unit, not markup
 
 Out = Annotated[Path, typer.Option("--out", "-o", help="Output folder.")]
 
@@ -627,7 +628,7 @@ def animate_command(
             from .control import studies
             from .control.hopper import run
 
-            source = run(studies.seed_hopper(), *studies.START, steps=steps)
+            source = run(studies.closest_seed_hopper(), *studies.START, steps=steps)
         else:
             from .trajectory import simulate
 
@@ -839,19 +840,39 @@ def design_search_command(
     typer.echo(f"{time.perf_counter() - t0:.0f} s; wrote {out / 'design_search.png'}")
 
 
-hopper_app = typer.Typer(help="The controlled hopper (seed chapter 3): studies on the seed's Table 3.3 hopper.",
+hopper_app = typer.Typer(help="The controlled hopper (seed chapter 3): studies on the configuration "
+                         "closest to the seed's Table 3.3 (or on the Table's values, --seed-table). "
+                         "Options go before the study: leglab hopper --stance-motor sweep step-study.",
                          no_args_is_help=True)
 app.add_typer(hopper_app, name="hopper")
 
-AlphaHop = Annotated[float, typer.Option("--alpha-deg", help="Desired angle of attack [deg].")]
-KRot = Annotated[float, typer.Option(help="Rotational stiffness k_rot [N·m/rad].")]
-HipPassive = Annotated[bool, typer.Option("--hip-passive", help="No motor torque in stance.")]
 
+@hopper_app.callback()
+def hopper_options(
+    ctx: typer.Context,
+    alpha_deg: Annotated[Optional[float], typer.Option("--alpha-deg", help="Desired angle of attack [deg] (default: 74, with --seed-table 70).")] = None,
+    k_rot: Annotated[Optional[float], typer.Option(help="Rotational stiffness k_rot [N·m/rad] (default 1).")] = None,
+    damper: Annotated[str, typer.Option(help="Damper reading: relative (motor-leg rate) or leg (eq. 3.1.8 as printed).")] = "relative",
+    stance_motor: Annotated[str, typer.Option(help="Stance motor: replay, sweep, model or off.")] = "replay",
+    swing_fraction: Annotated[Optional[float], typer.Option(help="Swing time / predicted flight time (default 0.6, with --seed-table 0.8).")] = None,
+    seed_table: Annotated[bool, typer.Option("--seed-table", help="The seed's Table 3.3 values unchanged (70°, 2.15 % preload).")] = False,
+):
+    """Choose the hopper the studies below run on."""
+    import math
 
-def _hopper(alpha_deg, k_rot, hip_passive):
     from .control import studies
 
-    return studies.seed_hopper(alpha_deg, k_rot, hip_in_stance=not hip_passive)
+    changes = {"damper": damper, "stance_motor": stance_motor}
+    if alpha_deg is not None:
+        changes["angle_of_attack"] = math.radians(alpha_deg)
+    if k_rot is not None:
+        changes["rotational_stiffness"] = k_rot
+    if swing_fraction is not None:
+        changes["swing_fraction"] = swing_fraction
+    try:
+        ctx.obj = (studies.seed_hopper if seed_table else studies.closest_seed_hopper)(**changes)
+    except ValueError as err:
+        _fail(err)
 
 
 def _save_run(result, out: Path, name: str):
@@ -870,16 +891,46 @@ def _save_run(result, out: Path, name: str):
         hopper_stance_forces(result, step=1).savefig(out / f"{name}_stance_forces.png", dpi=110)
 
 
+@hopper_app.command("readings")
+def hopper_readings(ctx: typer.Context, out: Out = Path("out")):
+    """The seed's chapter-3 claims measured under every reading of the stance motor and
+    the damper (docs/hopper.md): a table on screen and readings.nc."""
+    import math
+
+    from .control import studies
+    from .io import save
+
+    ds = studies.readings(ctx.obj)
+    out.mkdir(parents=True, exist_ok=True)
+    save(ds, out / "readings.nc")
+
+    def cm(v):
+        return "—" if math.isnan(v) else f"{100 * v:+.1f} cm"
+
+    typer.echo("motor   damper    steps  ended              energy held  hip/leg force  step down  step up  "
+               "slowest start  sensing error")
+    for m in ds.stance_motor.values:
+        for d in ds.damper.values:
+            r = ds.sel(stance_motor=m, damper=d)
+            spread, ratio = float(r.energy_spread), float(r.hip_force_ratio)
+            speed, sense = float(r.minimal_speed), float(r.sensing_error)
+            typer.echo(f"{m:7s} {d:8s}  {int(r.steps):5d}  {str(r.status.values):17s}  "
+                       f"{'—' if math.isnan(spread) else f'{1e3 * spread:.3f} mJ':>11s}  "
+                       f"{'—' if math.isnan(ratio) else f'{ratio:.1e}':>13s}  {cm(float(r.step_down)):>9s}  "
+                       f"{cm(float(r.step_up)):>7s}  {'—' if math.isnan(speed) else f'{speed:.2f} m/s':>13s}  "
+                       f"{'—' if math.isnan(sense) else f'±{100 * sense:.1f} %':>13s}")
+    typer.echo(f"wrote {out / 'readings.nc'}")
+
+
 @hopper_app.command("step-study")
-def hopper_step_study(down: Annotated[float, typer.Option(help="Step down at x = 5 m [m].")] = -0.015,
+def hopper_step_study(ctx: typer.Context, down: Annotated[float, typer.Option(help="Step down at x = 5 m [m].")] = -0.015,
                       up: Annotated[float, typer.Option(help="Step up at x = 10 m [m].")] = 0.015,
-                      alpha_deg: AlphaHop = 74.0, k_rot: KRot = 2.0, hip_passive: HipPassive = False,
                       out: Out = Path("out")):
     """Seed Table 3.3: a step down at x = 5 m and back up at x = 10 m."""
     from .control import studies
 
     try:
-        result = studies.step_study(_hopper(alpha_deg, k_rot, hip_passive), down=down, up=up)
+        result = studies.step_study(ctx.obj, down=down, up=up)
     except ValueError as err:
         _fail(err)
     _save_run(result, out, "step_study")
@@ -889,14 +940,13 @@ def hopper_step_study(down: Annotated[float, typer.Option(help="Step down at x =
 
 
 @hopper_app.command("largest-step")
-def hopper_largest_step(direction: Annotated[str, typer.Argument(help="down or up")] = "down",
-                        alpha_deg: AlphaHop = 74.0, k_rot: KRot = 2.0, hip_passive: HipPassive = False,
+def hopper_largest_step(ctx: typer.Context, direction: Annotated[str, typer.Argument(help="down or up")] = "down",
                         out: Out = Path("out")):
     """The largest step down or up the hopper survives (bisection) and its recovery."""
     from .control import studies
 
     try:
-        found = studies.largest_step(_hopper(alpha_deg, k_rot, hip_passive), direction)
+        found = studies.largest_step(ctx.obj, direction)
     except ValueError as err:
         _fail(err)
     _save_run(found["run"], out, f"largest_step_{direction}")
@@ -905,22 +955,21 @@ def hopper_largest_step(direction: Annotated[str, typer.Argument(help="down or u
 
 
 @hopper_app.command("min-speed")
-def hopper_min_speed(alpha_deg: AlphaHop = 74.0, k_rot: KRot = 2.0, hip_passive: HipPassive = False):
+def hopper_min_speed(ctx: typer.Context):
     """The slowest start speed from which the hopper keeps running (seed: 0.7 m/s)."""
     from .control import studies
 
-    typer.echo(f"minimal stable speed: {studies.minimal_speed(_hopper(alpha_deg, k_rot, hip_passive)):.2f} m/s")
+    typer.echo(f"minimal stable speed: {studies.minimal_speed(ctx.obj):.2f} m/s")
 
 
 @hopper_app.command("disturbance")
-def hopper_disturbance(kick: Annotated[float, typer.Option(help="Change of apex kinetic energy [J].")] = -0.02,
-                       alpha_deg: AlphaHop = 74.0, k_rot: KRot = 2.0, hip_passive: HipPassive = False,
+def hopper_disturbance(ctx: typer.Context, kick: Annotated[float, typer.Option(help="Change of apex kinetic energy [J].")] = -0.02,
                        out: Out = Path("out")):
     """Recovery from an energy disturbance at one apex."""
     from .control import studies
 
     try:
-        found = studies.disturbance_recovery(_hopper(alpha_deg, k_rot, hip_passive), kick=kick)
+        found = studies.disturbance_recovery(ctx.obj, kick=kick)
     except ValueError as err:
         _fail(err)
     _save_run(found["run"], out, "disturbance")
@@ -928,8 +977,7 @@ def hopper_disturbance(kick: Annotated[float, typer.Option(help="Change of apex 
 
 
 @hopper_app.command("sensing")
-def hopper_sensing(error: Annotated[float, typer.Option(help="Relative error of the β potentiometer.")] = 0.03,
-                   alpha_deg: AlphaHop = 74.0, k_rot: KRot = 2.0, hip_passive: HipPassive = False,
+def hopper_sensing(ctx: typer.Context, error: Annotated[float, typer.Option(help="Relative error of the β potentiometer.")] = 0.03,
                    out: Out = Path("out")):
     """Seed §3.4.2 / Fig. 3.6: leg-force error from a β measurement error, and the speed
     measurement error the controller tolerates in simulation."""
@@ -952,7 +1000,7 @@ def hopper_sensing(error: Annotated[float, typer.Option(help="Relative error of 
     fig.savefig(out / "sensing_error.png", dpi=110)
     typer.echo(f"leg-force error for {100 * error:+g} % on β: at most {err[k]:.3f} N ({100 * rel[k]:.1f} %) at "
                f"β = {beta[k]:.0f}°")
-    tol = studies.tolerated_sensing_error(_hopper(alpha_deg, k_rot, hip_passive))
+    tol = studies.tolerated_sensing_error(ctx.obj)
     typer.echo(f"apex-speed measurement error tolerated for 60 steps: ±{100 * tol:.1f} %")
 
 

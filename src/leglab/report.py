@@ -102,7 +102,7 @@ def animations(out: Path) -> list[tuple[str, str]]:
          simulate(SpringMass(TwoSegment.from_rest_length(0.16, math.radians(150), k10=500.0), 0.5,
                              math.radians(65)), 0.16, 1.5, steps=3), 0.25),
         ("The controlled hopper (seed ch. 3) over a 1.5 cm step down", "hopper.gif",
-         run(studies.seed_hopper().replace(terrain=Terrain.steps([0.6], [-0.015])),
+         run(studies.closest_seed_hopper().replace(terrain=Terrain.steps([0.6], [-0.015])),
              *studies.START, steps=5), 0.25),
     ]
     out_list = []

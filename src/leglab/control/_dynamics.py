@@ -49,17 +49,71 @@ def flight_length(p, t):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def motor_angle(p, t):
-    """Commanded (virtual-leg) motor angle: in flight π - α0 → α0 over the swing time;
-    in stance the passive sweep from the touchdown angle θ_td to π - θ_td over the
-    predicted stance time (the motor follows the leg as in passive running)."""
+def replay_angle(p, aux, t):
+    """The tabulated stance trajectory at ``t``: cubic Hermite through the samples'
+    angles and rates (C¹), continued along the last sample's rate; ``(θ, dθ/dt)``."""
+    n = int(p[H.REPLAY_N])
+    o = int(p[H.REPLAY_AT])
+    if t <= aux[o]:
+        return aux[o + n], aux[o + 2 * n]
+    if t >= aux[o + n - 1]:
+        rate = aux[o + 3 * n - 1]
+        return aux[o + 2 * n - 1] + rate * (t - aux[o + n - 1]), rate
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if aux[o + mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    h = aux[o + hi] - aux[o + lo]
+    s = (t - aux[o + lo]) / h
+    y0, y1 = aux[o + n + lo], aux[o + n + hi]
+    d0, d1 = aux[o + 2 * n + lo] * h, aux[o + 2 * n + hi] * h
+    s2 = s * s
+    s3 = s2 * s
+    value = (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * d1
+    slope = ((6 * s2 - 6 * s) * y0 + (3 * s2 - 4 * s + 1) * d0 + (-6 * s2 + 6 * s) * y1
+             + (3 * s2 - 2 * s) * d1) / h
+    return value, slope
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def motor(p, aux, t):
+    """Commanded (virtual-leg) motor angle and its rate, ``(θ_m, dθ_m/dt)``.
+
+    Flight: π - α0 → α0 linearly over the swing time.  Stance, by ``STANCE_MOTOR``: the
+    sweep from the touchdown angle θ_td to π - θ_td over the predicted stance time, or the
+    tabulated trajectory (the previous stance's leg angle, or the passive runner's).
+    """
     if p[H.PHASE] == H.FLIGHT:
         a0 = p[H.ALPHA]
         ts = p[H.T_SWING]
-        return a0 + (math.pi - 2.0 * a0) * (1.0 - t / ts) if t < ts else a0
+        if t < ts:
+            return a0 + (math.pi - 2.0 * a0) * (1.0 - t / ts), -(math.pi - 2.0 * a0) / ts
+        return a0, 0.0
+    if p[H.STANCE_MOTOR] == H.REPLAY:
+        return replay_angle(p, aux, t)
     a0 = p[H.THETA_TD]
     ts = p[H.T_STANCE]
-    return a0 + (math.pi - 2.0 * a0) * t / ts if t < ts else math.pi - a0
+    if t < ts:
+        return a0 + (math.pi - 2.0 * a0) * t / ts, (math.pi - 2.0 * a0) / ts
+    return math.pi - a0, 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hip_moment(p, aux, t, theta, theta_rate):
+    """The moment of the spring and damper between motor and leg on the leg (N·m):
+    ``k_rot (θ_m - θ) + d_rot (dθ_m/dt - dθ/dt)`` with the relative damper (in series with
+    the motor, Fig. 3.1), ``k_rot (θ_m - θ) - d_rot dθ/dt`` with eq. 3.1.8 as printed; zero in
+    stance with the motor off."""
+    if p[H.PHASE] != H.FLIGHT and p[H.STANCE_MOTOR] == H.MOTOR_OFF:
+        return 0.0
+    angle, rate = motor(p, aux, t)
+    if p[H.DAMPER] == H.DAMPER_RELATIVE:
+        return p[H.K_ROT] * (angle - theta) + p[H.D_ROT] * (rate - theta_rate)
+    return p[H.K_ROT] * (angle - theta) - p[H.D_ROT] * theta_rate
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -72,8 +126,7 @@ def hopper_rhs(p, aux, t, s0, s1, s2, s3, s4):
             return 0.0, 0.0, 0.0, 0.0, 0.0
         length = flight_length(p, t)
         inertia = p[H.LEG_MASS] * length * length / 3.0
-        moment = p[H.K_ROT] * (motor_angle(p, t) - s0) - p[H.D_ROT] * s1
-        return s1, moment / inertia, 0.0, 0.0, 0.0
+        return s1, hip_moment(p, aux, t, s0, s1) / inertia, 0.0, 0.0, 0.0
     x = s0
     z = s1
     vx = s2
@@ -82,11 +135,10 @@ def hopper_rhs(p, aux, t, s0, s1, s2, s3, s4):
     length = math.sqrt(l2)
     rate = (x * vx + z * vz) / length
     force = leg_force(p, H.LEG, aux, length, rate)
-    moment = 0.0
     theta_rate = (z * vx - x * vz) / l2
-    if p[H.HIP_IN_STANCE] != 0.0:
-        theta = math.atan2(z, -x)
-        moment = p[H.K_ROT] * (motor_angle(p, t) - theta) - p[H.D_ROT] * theta_rate
+    moment = 0.0
+    if p[H.STANCE_MOTOR] != H.MOTOR_OFF:
+        moment = hip_moment(p, aux, t, math.atan2(z, -x), theta_rate)
     m = p[H.MASS]
     # leg force along foot → COM; the hip torque by virtual work, δW = M δθ, θ = atan2(z, -x)
     ax = (force * x / length + moment * z / l2) / m

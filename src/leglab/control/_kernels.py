@@ -22,7 +22,7 @@ from ..engine.stance import (after_acceptance, after_rejection, armed_after, fal
                              rises_through)
 from . import _dop853_hopper as rk
 from . import _layout as H
-from ._dynamics import flight_length, hopper_rhs, motor_angle, terrain_height
+from ._dynamics import flight_length, hopper_rhs, motor, terrain_height
 
 # outcomes
 TOUCHDOWN = 0
@@ -43,8 +43,9 @@ def flight_com(p, t):
 
 
 @njit(**KERNEL)
-def flight_leg_angle(p, t, theta_state):
-    return motor_angle(p, t) if p[H.IDEAL_SWING] != 0.0 else theta_state
+def flight_leg_angle(p, aux, t, theta_state):
+    """The leg's angle in flight: the motor's with an ideal swing, else the state's."""
+    return motor(p, aux, t)[0] if p[H.IDEAL_SWING] != 0.0 else theta_state
 
 
 @njit(**KERNEL)
@@ -52,7 +53,7 @@ def events(p, aux, t, s0, s1, s2, s3, g):
     """Event functions of the phase (each crossing downward through zero, lift-off upward)."""
     if p[H.PHASE] == H.FLIGHT:
         x, z = flight_com(p, t)
-        theta = flight_leg_angle(p, t, s0)
+        theta = flight_leg_angle(p, aux, t, s0)
         length = flight_length(p, t)
         foot_x = x + length * math.cos(theta)
         g[0] = z - length * math.sin(theta) - terrain_height(p, aux, foot_x)  # foot clearance

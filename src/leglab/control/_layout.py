@@ -14,7 +14,7 @@ L_LO = G + 7
 L_RET = G + 8
 T_SWING = G + 9  # swing time T_sb
 T_STANCE = G + 10  # predicted stance time (motor sweep in stance)
-HIP_IN_STANCE = G + 11
+STANCE_MOTOR = G + 11  # what the motor does in stance: MOTOR_OFF, SWEEP, REPLAY (also 'model')
 IDEAL_SWING = G + 12
 PHASE = G + 13  # 0 flight, 1 stance
 X_FOOT = G + 14
@@ -27,7 +27,18 @@ N_TERRAIN = G + 20
 TERRAIN_AT = G + 21  # offset of the terrain knots in aux: x..., then heights...
 MIN_LENGTH = G + 22
 THETA_TD = G + 23  # leg angle at this stance's touchdown
-WIDTH = G + 24
+DAMPER = G + 24  # DAMPER_LEG (eq. 3.1.8 as printed) or DAMPER_RELATIVE
+REPLAY_AT = G + 25  # offset in aux of the stance motor's table: times..., angles..., rates...
+REPLAY_N = G + 26  # its number of samples
+WIDTH = G + 27
+
+# stance motor codes (STANCE_MOTOR)
+MOTOR_OFF = 0
+SWEEP = 1
+REPLAY = 2  # a tabulated leg-angle trajectory: the previous stance's, or the passive runner's
+# damper codes (DAMPER)
+DAMPER_LEG = 0
+DAMPER_RELATIVE = 1
 
 FLIGHT = 0
 STANCE = 1

@@ -20,7 +20,14 @@ from . import _layout as H
 from .controllers import PID, FixedLiftoff
 from .terrain import Terrain
 
-__all__ = ["ControlledHopper", "HopperRun", "run"]
+__all__ = ["ControlledHopper", "HopperRun", "run", "DAMPERS", "STANCE_MOTORS"]
+
+PREDICTORS = ("last", "model")
+DAMPERS = ("relative", "leg")
+STANCE_MOTORS = ("replay", "sweep", "model", "off")
+_MOTOR_CODE = {"replay": H.REPLAY, "model": H.REPLAY, "sweep": H.SWEEP, "off": H.MOTOR_OFF}
+#: the stance motor's table (replayed trajectories) is sampled at least this finely (× sqrt(L0/g))
+REPLAY_DT = 1.0 / 400
 
 
 @dataclass(frozen=True)
@@ -50,9 +57,21 @@ class ControlledHopper:
         Phase durations of the next step: those measured in the last step (the
         seed's choice), or those of the passive spring-mass runner from the
         current apex ("model", our stand-in for the seed's model-based predictor).
-    hip_in_stance : bool
-        Whether the motor keeps acting in stance (sweeping α0 → π - α0 over the
-        predicted stance time).
+    damper : {"relative", "leg"}
+        Where the damper acts: on the rate between motor and leg (``"relative"``, the
+        default: in series with the motor as in seed Fig. 3.1), ``M = k_rot (θ_m - θ) +
+        d_rot (dθ_m/dt - dθ/dt)``; or on the leg's own rate (``"leg"``, seed eq. 3.1.8 as
+        printed), ``M = k_rot (θ_m - θ) - d_rot dθ/dt``.
+    stance_motor : {"replay", "sweep", "model", "off"}
+        What the motor does in stance: replay the leg angle measured in the previous
+        stance (``"replay"``, the default: the seed's "follow the passive trajectory" with
+        its last-step prediction; the first stance replays the passive runner's), sweep
+        linearly from the touchdown angle θ_td to π - θ_td over the predicted stance time
+        (``"sweep"``), follow the passive runner's stance predicted from each apex
+        (``"model"``), or nothing (``"off"``: no hip torque in stance).
+    min_length : float, optional
+        Leg-compression limit (m), default 0.3 L0: a stance that compresses the leg below
+        it is a fall (``StepStatus.OVERCOMPRESSED``).
     ideal_swing : bool
         Leg angle follows the motor command exactly in flight (no leg dynamics).
     controller : object, optional
@@ -72,7 +91,9 @@ class ControlledHopper:
     retraction: float | None = None
     swing_fraction: float = 0.8
     predictor: str = "last"
-    hip_in_stance: bool = True
+    damper: str = "relative"
+    stance_motor: str = "replay"
+    min_length: float | None = None
     ideal_swing: bool = False
     controller: object = field(default_factory=PID)
     terrain: Terrain = field(default_factory=Terrain.flat)
@@ -99,8 +120,15 @@ class ControlledHopper:
                                                 hint="the retracted leg must stay longer than its shortest length"))
         set_(self, "swing_fraction", check_interval("swing_fraction", self.swing_fraction, 0.0, 1.0,
                                                     closed="right", hint="the swing must end before touchdown"))
-        if self.predictor not in ("last", "model"):
-            raise ValueError(f"predictor must be 'last' or 'model'; got {self.predictor!r}")
+        for name, options in (("predictor", PREDICTORS), ("damper", DAMPERS),
+                              ("stance_motor", STANCE_MOTORS)):
+            if getattr(self, name) not in options:
+                raise ValueError(f"{name} must be one of {', '.join(map(repr, options))}; "
+                                 f"got {getattr(self, name)!r}")
+        limit = 0.3 * L0 if self.min_length is None else self.min_length
+        set_(self, "min_length", check_interval(
+            "min_length", limit, self.leg.min_length, self.touchdown_length, closed="left", unit="m",
+            hint="the compression limit lies between the leg's shortest length and its touchdown length"))
         if self.controller is None:
             set_(self, "controller", FixedLiftoff())
         for method in ("reset", "liftoff_length"):
@@ -138,9 +166,10 @@ class ControlledHopper:
         p[H.ALPHA] = self.angle_of_attack
         p[H.L_TD] = self.touchdown_length
         p[H.L_RET] = self.retraction
-        p[H.HIP_IN_STANCE] = float(self.hip_in_stance)
+        p[H.STANCE_MOTOR] = _MOTOR_CODE[self.stance_motor]
+        p[H.DAMPER] = H.DAMPER_RELATIVE if self.damper == "relative" else H.DAMPER_LEG
         p[H.IDEAL_SWING] = float(self.ideal_swing)
-        p[H.MIN_LENGTH] = self.leg.min_length
+        p[H.MIN_LENGTH] = self.min_length
         return p
 
 
@@ -164,7 +193,7 @@ class HopperRun:
         return animate(self, path, **kwargs)
 
 
-_OUTCOME_STATUS = {k.GROUND: None, k.REVERSAL: StepStatus.REVERSED, k.LEG_LIMIT: StepStatus.LEG_LIMIT,
+_OUTCOME_STATUS = {k.GROUND: None, k.REVERSAL: StepStatus.REVERSED, k.LEG_LIMIT: StepStatus.OVERCOMPRESSED,
                    k.TIMEOUT: StepStatus.NO_LIFTOFF, k.STEP_FAILED: StepStatus.INTEGRATION_FAILED}
 
 
@@ -257,15 +286,22 @@ class _Simulation:
 
         p = self.p = hopper._row()
         table = hopper.leg.table()
-        self.aux = np.concatenate([table if table is not None else np.zeros(0), hopper.terrain.table()])
+        self.t_limit = 50 * math.sqrt(L0 / g)
+        # the stance is sampled finely enough for the stance motor's table, and recorded every dt
+        self.dt_stance = min(dt, REPLAY_DT * math.sqrt(L0 / g))
+        cap = int(self.t_limit / self.dt_stance) + 3
+        self.buf_t, self.buf_y = np.empty(cap), np.empty((cap, H.STATE_SIZE))
+        self.passive_buf = np.empty((cap, 4))
+        leg_part = table if table is not None else np.zeros(0)
+        terrain_part = hopper.terrain.table()
+        # aux: the leg's table, the terrain's, then room for the stance motor's table
+        self.aux = np.concatenate([leg_part, terrain_part, np.zeros(3 * cap)])
         p[H.N_TERRAIN] = hopper.terrain.x.size
-        p[H.TERRAIN_AT] = 0 if table is None else table.size
+        p[H.TERRAIN_AT] = leg_part.size
+        p[H.REPLAY_AT] = leg_part.size + terrain_part.size
         if table is not None:
             p[H.LEG + TAB_AUX_START] = 0.0
         self.ws = k.workspace()
-        self.t_limit = 50 * math.sqrt(L0 / g)
-        cap = int(self.t_limit / dt) + 3
-        self.buf_t, self.buf_y = np.empty(cap), np.empty((cap, H.STATE_SIZE))
 
         # first predictions from the passive runner
         self.passive = passive = hopper.passive()
@@ -275,6 +311,8 @@ class _Simulation:
             else math.pi * math.sqrt(m / max(hopper.leg.k10, 1e-9))
         self.t_flight = first.flight_time if first is not None and np.isfinite(first.flight_time) \
             else 2 * math.sqrt(2 * L0 / g)
+        if hopper.stance_motor == "replay":  # the first stance replays the passive runner's
+            self._replay_passive(apex_height - ground0, speed, hopper.touchdown_length)
         hopper.controller.reset(float(hopper.energy(apex_height, speed)))
         self.rows, self.samples = [], []
         self.status = StepStatus.OK
@@ -297,8 +335,45 @@ class _Simulation:
             pred = self.passive_step(self.passive.replace(liftoff_length=l_lo), apex_y - self.ground0, vx)
             if pred.status is StepStatus.OK:
                 self.t_stance, self.t_flight = pred.stance_time, pred.flight_time
+        if hopper.stance_motor == "model":
+            self._replay_passive(apex_y - self.ground0, vx, l_lo)
         return {"x": apex_x, "y": apex_y, "vx": vx, "energy": energy, "l_lo": l_lo,
                 "from_apex": state.from_apex}
+
+    def _replay_passive(self, apex_height, speed, l_lo):
+        """The stance motor's table from the passive runner's stance from this apex (kept
+        unchanged where the passive runner has no stance from it)."""
+        from ..engine.step import step_kernel
+        from ..engine.stance import workspace
+        from ..engine._layout import OUT_WIDTH
+
+        passive = self.passive if l_lo == self.passive.liftoff_length else \
+            self.passive.replace(liftoff_length=l_lo)
+        if not apex_height >= passive.touchdown_height:
+            return
+        out = np.empty(OUT_WIDTH)
+        status, n = step_kernel(passive._engine_row(), passive.aux, float(apex_height), float(speed),
+                                self.rtol, self.atol, out, self.dt_stance, self.buf_t, self.passive_buf,
+                                workspace())
+        if n >= 2 and status in (int(StepStatus.OK), int(StepStatus.LIFTOFF_DOWNWARD)):
+            self._set_replay(self.buf_t[:n], self.passive_buf[:n])
+
+    def _set_replay(self, t, states):
+        """The stance motor's table from sampled stance states (x, z, vx, vz rel. to the foot)."""
+        x, z, vx, vz = states[:, 0], states[:, 1], states[:, 2], states[:, 3]
+        n = t.size
+        o = int(self.p[H.REPLAY_AT])
+        self.aux[o:o + n] = t
+        self.aux[o + n:o + 2 * n] = np.arctan2(z, -x)
+        self.aux[o + 2 * n:o + 3 * n] = (z * vx - x * vz) / (x * x + z * z)
+        self.p[H.REPLAY_N] = n
+
+    def _motor(self, times):
+        """Motor angles and rates at ``times`` of the current phase (NumPy arrays)."""
+        if times.size == 0:
+            return np.zeros(0), np.zeros(0)
+        commands = np.array([D.motor(self.p, self.aux, t) for t in times])
+        return commands[:, 0], commands[:, 1]
 
     def flight(self, index, state, apex):
         """Flight from lift-off (or the start apex) to touchdown: the touchdown (COM, foot,
@@ -308,7 +383,8 @@ class _Simulation:
         p[H.PHASE] = H.FLIGHT
         p[H.X0], p[H.Z0], p[H.VX0], p[H.VZ0] = x, z, vx, vz
         p[H.L_LO] = apex["l_lo"]
-        p[H.T_SWING] = 1e-12 if state.from_apex else hopper.swing_fraction * self.t_flight
+        # from the start apex the leg is already at α0: no swing (and no motor rate)
+        p[H.T_SWING] = 0.0 if state.from_apex else hopper.swing_fraction * self.t_flight
         p[H.T_STANCE] = self.t_stance
         y0 = np.array([state.theta, state.theta_rate, 0.0, 0.0, 0.0])
         with compile_notice(k.integrate_phase, "the controlled hopper"):
@@ -316,9 +392,9 @@ class _Simulation:
                                                  self.dt, self.buf_t, self.buf_y, self.ws)
         yf = self.ws.y_end.copy()
         tt = self.buf_t[:n].copy()
-        th = np.array([k.flight_leg_angle(p, t, s) for t, s in zip(tt, self.buf_y[:n, 0])])
+        th = np.array([k.flight_leg_angle(p, self.aux, t, s) for t, s in zip(tt, self.buf_y[:n, 0])])
         lens = np.array([D.flight_length(p, t) for t in tt]) if n else np.zeros(0)
-        cmd = np.array([D.motor_angle(p, t) for t in tt]) if n else np.zeros(0)
+        cmd, _ = self._motor(tt)
         zero = np.zeros(n)
         self.samples.append(dict(time=self.time0 + tt, x=x + vx * tt, y=z + vz * tt - 0.5 * g * tt**2,
                                  vx=np.full(n, vx), vy=vz - g * tt, leg_length=lens, leg_angle=th,
@@ -328,7 +404,7 @@ class _Simulation:
             self.status = StepStatus.FELL_OVERRAN if outcome == k.GROUND else StepStatus.NO_LIFTOFF
             self._record(index, apex, math.nan, t_fl, math.nan)
             return None
-        theta_td = float(k.flight_leg_angle(p, t_fl, yf[0]))
+        theta_td = float(k.flight_leg_angle(p, self.aux, t_fl, yf[0]))
         length_td = float(D.flight_length(p, t_fl))
         xc, zc = x + vx * t_fl, z + vz * t_fl - 0.5 * g * t_fl**2
         foot_x = xc + length_td * math.cos(theta_td)
@@ -345,22 +421,28 @@ class _Simulation:
         p[H.THETA_TD] = touchdown["theta"]
         s0 = np.array([xc - foot_x, zc - foot_z, vx, vz, 0.0])
         outcome, t_st, n = k.integrate_phase(p, self.aux, s0, self.t_limit, self.rtol, self.atol,
-                                             self.dt, self.buf_t, self.buf_y, self.ws)
+                                             self.dt_stance, self.buf_t, self.buf_y, self.ws)
         ys = self.ws.y_end.copy()
-        st, tt = self.buf_y[:n].copy(), self.buf_t[:n].copy()
+        full_t, full_s = self.buf_t[:n].copy(), self.buf_y[:n].copy()
+        every = max(int(round(self.dt / self.dt_stance)), 1)  # the record: every dt, and the end
+        keep = np.unique(np.r_[np.arange(0, n, every), n - 1]) if n else np.zeros(0, int)
+        st, tt = full_s[keep], full_t[keep]
         L = np.hypot(st[:, 0], st[:, 1])
         rate = (st[:, 0] * st[:, 2] + st[:, 1] * st[:, 3]) / L
         th = np.arctan2(st[:, 1], -st[:, 0])
         th_rate = (st[:, 1] * st[:, 2] - st[:, 0] * st[:, 3]) / L**2
-        cmd = np.array([D.motor_angle(p, t) for t in tt]) if n else np.zeros(0)
-        on = float(hopper.hip_in_stance)
+        cmd, cmd_rate = self._motor(tt)
+        on = float(hopper.stance_motor != "off")
+        damper_rate = cmd_rate - th_rate if hopper.damper == "relative" else -th_rate
         self.samples.append(dict(time=self.time0 + tt, x=foot_x + st[:, 0], y=foot_z + st[:, 1],
                                  vx=st[:, 2], vy=st[:, 3], leg_length=L, leg_angle=th, motor_angle=cmd,
                                  leg_force=axial_force(p[H.LEG:H.LEG + LEG_WIDTH], self.aux, L, rate),
                                  spring_force=on * hopper.rotational_stiffness * (cmd - th) / L,
-                                 damper_force=-on * hopper.rotational_damping * th_rate / L,
-                                 phase=np.ones(n, int), step=np.full(n, index)))
+                                 damper_force=on * hopper.rotational_damping * damper_rate / L,
+                                 phase=np.ones(tt.size, int), step=np.full(tt.size, index)))
         self.time0 += t_st
+        if outcome == k.LIFTOFF and hopper.stance_motor == "replay":  # the next stance replays this
+            self._set_replay(full_t, full_s[:, :4])
         if outcome != k.LIFTOFF:
             code = _OUTCOME_STATUS[outcome]
             if code is None:

@@ -27,6 +27,7 @@ class StepStatus(enum.IntEnum):
     INTEGRATION_FAILED = 7
     LEG_LIMIT = 8
     LEG_PAST_VERTICAL = 9
+    OVERCOMPRESSED = 10
 
     def __str__(self) -> str:
         return self.name
@@ -53,6 +54,8 @@ _MESSAGES = {
     StepStatus.LEG_LIMIT: "fell: the leg compressed to its shortest length (joint fully flexed, "
                           "or past the end of its force table)",
     StepStatus.LEG_PAST_VERTICAL: "the retracting leg swept past the vertical before touchdown",
+    StepStatus.OVERCOMPRESSED: "fell: the controlled hopper's leg compressed below its compression "
+                               "limit (min_length)",
 }
 
 
