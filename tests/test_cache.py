@@ -42,7 +42,9 @@ def test_plain_python_edits_do_not_recompile(tmp_path, monkeypatch):
 def test_files_kept_out_of_the_stamp_hold_no_compiled_code():
     for name in _cache.PURE_PYTHON:
         text = (_cache.PACKAGE / name).read_text()
-        assert "numba" not in text and "KERNEL" not in text and "batch_kernel" not in text
+        # (calling a kernel from another module is fine: its code is stamped there)
+        assert "import numba" not in text and "from numba" not in text
+        assert "@njit" not in text and "BatchKernel(" not in text and "**KERNEL" not in text
 
 
 def test_a_slow_first_call_is_announced_once_on_stderr(capsys, monkeypatch):

@@ -172,3 +172,57 @@ def test_matches_independent_scipy_implementation(motor, damper):
     ours = run(hopper, 0.155, 1.0, steps=4, dt=1.0).steps.apex_height.values
     ref = scipy_hopper(hopper, 0.155, 1.0, 4)
     np.testing.assert_allclose(ours, ref, atol=5e-9)
+
+
+CLOSED_LOOP_CASES = [(f"{m}/{d}", closest_seed_hopper(stance_motor=m, damper=d), {}) for m, d in READINGS] + [
+    ("model predictor", closest_seed_hopper(predictor="model"), {}),
+    ("sensing error", closest_seed_hopper(), {"sensing_error": 0.02, "seed": 3}),
+    ("steps", closest_seed_hopper(terrain=Terrain.steps([2.0, 4.0], [-0.01, 0.005])), {"until_x": 5.0}),
+    ("energy kick", closest_seed_hopper(), {"energy_kick": (10, -0.02)}),
+    ("fixed lift-off", closest_seed_hopper(controller=FixedLiftoff()), {}),
+    ("own set point", closest_seed_hopper(controller=PID(setpoint=1.0)), {}),
+]
+
+
+@pytest.mark.parametrize("name, hopper, options", CLOSED_LOOP_CASES, ids=[c[0] for c in CLOSED_LOOP_CASES])
+def test_compiled_closed_loop_equals_the_python_loop(name, hopper, options):
+    """The whole loop compiled (trajectory=False) and the Python step loop that calls the
+    controller object give the same steps: apexes to 1e-12 m (measured: bit for bit)."""
+    python = run(hopper, 0.155, 1.0, steps=40, **options)
+    compiled = run(hopper, 0.155, 1.0, steps=40, trajectory=False, **options)
+    assert compiled.status is python.status
+    a, b = python.steps, compiled.steps
+    assert a.sizes == b.sizes
+    for name in ("apex_height", "speed", "energy", "liftoff_length", "hip_work", "stance_time"):
+        np.testing.assert_allclose(b[name].values, a[name].values, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(b.status.values, a.status.values)
+
+
+def test_batches_of_hoppers_equal_single_runs():
+    """Different hoppers and starts in one batch on the threads: each run equals run()."""
+    from leglab.control import run_batch
+
+    hoppers = [closest_seed_hopper(angle_of_attack=math.radians(a), stance_motor=m)
+               for a, m in ((73.0, "replay"), (74.0, "replay"), (74.5, "off"), (75.0, "sweep"))] * 10
+    speeds = np.linspace(0.95, 1.05, len(hoppers))
+    ds = run_batch(hoppers, 0.155, speeds, steps=25)
+    assert ds.sizes == {"run": 40, "step": 25}
+    for i in (0, 1, 2, 3, 17, 39):
+        single = run(hoppers[i], 0.155, float(speeds[i]), steps=25, trajectory=False)
+        n = single.steps.sizes["step"]
+        np.testing.assert_array_equal(ds.apex_height.values[i, :n], single.steps.apex_height.values)
+        assert int(ds.final_status[i]) == int(single.status)
+        assert int(ds.steps[i]) == int((single.steps.status.values == 0).sum())
+        assert np.all(ds.status.values[i, n:] == leglab.StepStatus.NOT_RUN)
+
+
+def test_batch_refuses_a_python_controller_and_a_kick_too_large():
+    from leglab.control import run_batch
+
+    class Mine(PID):
+        pass
+
+    with pytest.raises(ValueError, match=r"run_batch runs the built-in controllers \(PID, FixedLiftoff\) only"):
+        run_batch([closest_seed_hopper(controller=Mine())], 0.155, 1.0)
+    with pytest.raises(ValueError, match="energy_kick removes more than the kinetic energy at step 2"):
+        run(closest_seed_hopper(), 0.155, 1.0, steps=5, energy_kick=(2, -1.0), trajectory=False)

@@ -5,8 +5,9 @@ from .controllers import FixedLiftoff as FixedLiftoff
 from .hopper import ControlledHopper as ControlledHopper
 from .hopper import HopperRun as HopperRun
 from .hopper import run as run
+from .hopper import run_batch as run_batch
 from .studies import closest_seed_hopper as closest_seed_hopper
 from .studies import seed_hopper as seed_hopper
 from .terrain import Terrain as Terrain
 
-__all__ = ["ControlledHopper", "FixedLiftoff", "HopperRun", "PID", "Terrain", "run", "seed_hopper", "closest_seed_hopper"]
+__all__ = ["ControlledHopper", "FixedLiftoff", "HopperRun", "PID", "Terrain", "run", "run_batch", "seed_hopper", "closest_seed_hopper"]

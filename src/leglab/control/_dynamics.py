@@ -11,6 +11,7 @@ import math
 
 from numba import njit
 
+from .._jit import KERNEL
 from ..legs._laws import leg_force
 from . import _layout as H
 
@@ -48,7 +49,7 @@ def flight_length(p, t):
     return p[H.L_TD]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(**KERNEL)
 def replay_angle(p, aux, t):
     """The tabulated stance trajectory at ``t``: cubic Hermite through the samples'
     angles and rates (C¹), continued along the last sample's rate; ``(θ, dθ/dt)``."""
@@ -59,14 +60,13 @@ def replay_angle(p, aux, t):
     if t >= aux[o + n - 1]:
         rate = aux[o + 3 * n - 1]
         return aux[o + 2 * n - 1] + rate * (t - aux[o + n - 1]), rate
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if aux[o + mid] <= t:
-            lo = mid
-        else:
-            hi = mid
+    # the samples lie at k·dt (the last at the stance's end): the piece by division
+    lo = min(int(t / p[H.REPLAY_DT]), n - 2)
+    while lo > 0 and aux[o + lo] > t:  # (rounding at a sample)
+        lo -= 1
+    while lo < n - 2 and aux[o + lo + 1] <= t:
+        lo += 1
+    hi = lo + 1
     h = aux[o + hi] - aux[o + lo]
     s = (t - aux[o + lo]) / h
     y0, y1 = aux[o + n + lo], aux[o + n + hi]
@@ -102,7 +102,7 @@ def motor(p, aux, t):
     return math.pi - a0, 0.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(**KERNEL)
 def hip_moment(p, aux, t, theta, theta_rate):
     """The moment of the spring and damper between motor and leg on the leg (N·m):
     ``k_rot (θ_m - θ) + d_rot (dθ_m/dt - dθ/dt)`` with the relative damper (in series with
@@ -120,7 +120,8 @@ def hip_moment(p, aux, t, theta, theta_rate):
 def hopper_rhs(p, aux, t, s0, s1, s2, s3, s4):
     """Flight: leg rotation about the hip under the motor spring and damper.
     Stance: COM on the leg spring plus the hip torque as a force M/L normal to the leg,
-    and the hip's work on the COM as a fifth state."""
+    and the hip's work on the COM as a fifth state.  (The moment is a call, compiled once:
+    inlined into each of the Runge–Kutta step's stages it would multiply the compile time.)"""
     if p[H.PHASE] == H.FLIGHT:
         if p[H.IDEAL_SWING] != 0.0:
             return 0.0, 0.0, 0.0, 0.0, 0.0

@@ -96,6 +96,20 @@ def _locate(p, aux, F, y_old, t, h, which, g0, g1, g):
     return b
 
 
+@njit(**KERNEL)
+def breakpoint(p, aux):
+    """Where the phase's commands have a kink (s from the phase's start; -1 for none): the
+    swing's end in flight, the sweep's or the replayed table's end in stance.  The
+    integrator lands a step on it instead of resolving it by rejected steps."""
+    if p[H.PHASE] == H.FLIGHT:
+        return p[H.T_SWING] if p[H.T_SWING] > 0.0 and p[H.IDEAL_SWING] == 0.0 else -1.0
+    if p[H.STANCE_MOTOR] == H.SWEEP:
+        return p[H.T_STANCE]
+    if p[H.STANCE_MOTOR] == H.REPLAY:
+        return aux[int(p[H.REPLAY_AT]) + int(p[H.REPLAY_N]) - 1]
+    return -1.0
+
+
 class PhaseWorkspace(NamedTuple):
     """One phase's integrator state (per call; numba passes it as a struct)."""
 
@@ -155,9 +169,14 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     events(p, aux, t, y[0], y[1], y[2], y[3], g_old)
     # flight: touchdown counts once the foot has left the ground; stance: lift-off once compressed
     armed = g_old[0] > 0.0 if flight else g_old[0] < 0.0
+    t_break = breakpoint(p, aux)
     more = True
     while more:
         rejected = False
+        h_wanted = h
+        cut = t < t_break < t + h
+        if cut:  # land on the commands' kink, then step on from it
+            h = t_break - t
         while True:  # the step-size decisions are the passive stance's (engine.stance)
             rk.rk_step(p, aux, t, y, h, K, y_new)
             err = rk.error_norm(K, h, y, y_new, rtol, atol)
@@ -214,6 +233,9 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
                 outcome = (LIFTOFF, GROUND, REVERSAL, LEG_LIMIT)[first]
             return outcome, t_event, n_samples
         t, h, more = after_acceptance(t, h, factor, t_max)
+        if cut and not rejected:  # the step was cut at the kink: on from it at the wanted size
+            t = t_break
+            h = min(max(h, h_wanted), t_max - t)
         for k in range(N):
             y[k] = y_new[k]
             K[0, k] = K[N_STAGES, k]

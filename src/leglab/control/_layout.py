@@ -30,7 +30,8 @@ THETA_TD = G + 23  # leg angle at this stance's touchdown
 DAMPER = G + 24  # DAMPER_LEG (eq. 3.1.8 as printed) or DAMPER_RELATIVE
 REPLAY_AT = G + 25  # offset in aux of the stance motor's table: times..., angles..., rates...
 REPLAY_N = G + 26  # its number of samples
-WIDTH = G + 27
+REPLAY_DT = G + 27  # their spacing (s): sample k at k·dt, the last at the stance's end
+WIDTH = G + 28
 
 # stance motor codes (STANCE_MOTOR)
 MOTOR_OFF = 0

@@ -14,13 +14,16 @@ from .._validate import check_angle, check_interval, check_positive
 from ..engine.status import StepStatus
 from ..legs import AbstractLeg
 from ..legs._laws import LEG_WIDTH, TAB_AUX_START, axial_force
+from ..engine._layout import OUT_WIDTH
+from ..engine.stance import workspace
 from . import _dynamics as D
 from . import _kernels as k
 from . import _layout as H
+from . import _loop
 from .controllers import PID, FixedLiftoff
 from .terrain import Terrain
 
-__all__ = ["ControlledHopper", "HopperRun", "run", "DAMPERS", "STANCE_MOTORS"]
+__all__ = ["ControlledHopper", "HopperRun", "run", "run_batch", "DAMPERS", "STANCE_MOTORS"]
 
 PREDICTORS = ("last", "model")
 DAMPERS = ("relative", "leg")
@@ -200,7 +203,7 @@ _OUTCOME_STATUS = {k.GROUND: None, k.REVERSAL: StepStatus.REVERSED, k.LEG_LIMIT:
 def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: int = 20,
         until_x: float | None = None, x0: float = 0.0, dt: float | None = None,
         sensing_error: float = 0.0, seed: int = 0, energy_kick: tuple[int, float] | None = None,
-        rtol: float = 1e-10, atol: float = 1e-12) -> HopperRun:
+        rtol: float = 1e-10, atol: float = 1e-12, trajectory: bool = True) -> HopperRun:
     """Run the hopper from an apex for ``steps`` steps (or until the COM passes ``until_x``).
 
     Each step is an apex (the controller sets the lift-off length), a flight and a
@@ -217,13 +220,20 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         ``(step, ΔE)``: change the horizontal kinetic energy by ΔE (J) at that apex.
     dt : float, optional
         Trajectory sampling interval (s); default sqrt(L0/g)/200.
+    trajectory : bool
+        Record the sampled trajectory.  Without it, a hopper with a built-in controller
+        (:class:`PID`, :class:`FixedLiftoff`) runs its whole closed loop compiled
+        (``leglab.control._loop``), with the same numbers; a controller written in Python
+        always takes the Python step loop.
 
     Returns
     -------
     HopperRun
     """
     sim = _Simulation(hopper, apex_height, speed, steps, x0, dt, sensing_error, rtol, atol)
-    rng = np.random.default_rng(seed)
+    seen = sim.seen_factors(steps, seed)
+    if not trajectory and _compiled_controller(hopper.controller):
+        return sim.compiled(steps, until_x, energy_kick, seen)
     state = _FlightStart(x0, apex_height, speed, 0.0, hopper.angle_of_attack, 0.0, from_apex=True)
     for index in range(steps):
         if until_x is not None and state.x >= until_x:
@@ -233,7 +243,7 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
             break
         if energy_kick is not None and energy_kick[0] == index:
             state = state.kicked(energy_kick[1], hopper.mass, index)
-        apex = sim.apex(index, state, rng)
+        apex = sim.apex(index, state, seen[index])
         touchdown = sim.flight(index, state, apex)
         if touchdown is None:
             break
@@ -241,6 +251,85 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         if state is None:
             break
     return sim.result()
+
+
+def run_batch(hoppers, apex_height, speed, *, steps: int = 20, until_x: float | None = None,
+              sensing_error: float = 0.0, seed: int = 0, rtol: float = 1e-10,
+              atol: float = 1e-12):
+    """Many runs of the compiled closed loop at once, on the threads (like the passive maps).
+
+    Parameters
+    ----------
+    hoppers : ControlledHopper or sequence of them
+        One hopper, or one per run (different parameters or terrains); each with a built-in
+        controller (:class:`PID` or :class:`FixedLiftoff`).
+    apex_height, speed : float or array
+        Start apexes, broadcast against the hoppers.
+    steps, until_x, sensing_error, seed, rtol, atol
+        As :func:`run` (run ``i`` draws its sensing errors from ``seed + i``).
+
+    Returns
+    -------
+    xarray.Dataset
+        Per run and step (dims ``run``, ``step``): ``apex_x``, ``apex_height``, ``speed``,
+        ``energy``, ``liftoff_length``, ``stance_time``, ``flight_time``, ``hip_work`` and
+        ``status`` (NaN and ``NOT_RUN`` after a run's end); per run ``steps`` (successful
+        steps) and ``final_status``.  Each run equals :func:`run` of its hopper and start.
+    """
+    import xarray as xr
+
+    single = isinstance(hoppers, ControlledHopper)
+    hoppers = [hoppers] if single else list(hoppers)
+    if not hoppers or not all(isinstance(h, ControlledHopper) for h in hoppers):
+        raise ValueError(f"hoppers must be a ControlledHopper or a sequence of them; got {hoppers!r}")
+    for h in hoppers:
+        if not _compiled_controller(h.controller):
+            raise ValueError(f"run_batch runs the built-in controllers (PID, FixedLiftoff) only; got "
+                             f"{h.controller!r} (use run() for a controller written in Python)")
+    index = np.arange(len(hoppers))
+    try:
+        index, y, v = np.broadcast_arrays(index if not single else 0, np.asarray(apex_height, float),
+                                          np.asarray(speed, float))
+    except ValueError:
+        raise ValueError(f"hoppers ({len(hoppers)}), apex_height {np.shape(apex_height)} and speed "
+                         f"{np.shape(speed)} do not broadcast together") from None
+    index, y, v = index.ravel(), y.ravel(), v.ravel()
+    sims = [_Simulation(hoppers[i], float(yy), float(vv), steps, 0.0, None, sensing_error, rtol, atol,
+                        batch=True) for i, yy, vv in zip(index, y, v)]
+    n = len(sims)
+    settings = np.stack([s.settings(until_x, None) for s in sims])
+    settings[:, _loop.C_FIRST_REPLAY] = [float(s.hopper.stance_motor == "replay") for s in sims]
+    seen = np.stack([s.seen_factors(steps, seed + k) for k, s in enumerate(sims)])
+
+    def stacked(arrays):
+        width = max(a.size for a in arrays)
+        out = np.zeros((len(arrays), width))
+        for k, a in enumerate(arrays):
+            out[k, :a.size] = a
+        return out
+
+    P = np.stack([s.p for s in sims])
+    AUX = stacked([s.aux[:int(s.p[H.REPLAY_AT])] for s in sims])
+    PASSIVE = np.stack([s.passive_row for s in sims])
+    PAUX = stacked([s.passive.aux for s in sims])
+    records = np.full((n, steps, _loop.R_WIDTH), np.nan)
+    count = np.zeros(n, np.int64)
+    status = np.zeros(n, np.int64)
+    _loop.batch_kernel(n, P, AUX, PASSIVE, PAUX, settings, np.zeros(n), y, v, int(steps), seen,
+                       float(rtol), float(atol), records, count, status)
+    st = records[..., _loop.R_STATUS]
+    st = np.where(np.isnan(st), int(StepStatus.NOT_RUN), st).astype(np.int8)
+    names = (("apex_x", _loop.R_APEX_X, "m"), ("apex_height", _loop.R_APEX_Y, "m"),
+             ("speed", _loop.R_SPEED, "m/s"), ("energy", _loop.R_ENERGY, "J"),
+             ("liftoff_length", _loop.R_L_LO, "m"), ("stance_time", _loop.R_T_ST, "s"),
+             ("flight_time", _loop.R_T_FL, "s"), ("hip_work", _loop.R_WORK, "J"))
+    data = {name: (("run", "step"), records[..., col], {"units": unit}) for name, col, unit in names}
+    data["status"] = (("run", "step"), st)
+    data["steps"] = ("run", (st == int(StepStatus.OK)).sum(axis=1))
+    data["final_status"] = ("run", status.astype(np.int8))
+    return xr.Dataset(data, coords={"run": np.arange(n), "step": np.arange(steps),
+                                    "start_apex_height": ("run", y), "start_speed": ("run", v)},
+                      attrs={"models": repr(hoppers[0]) if single else f"{len(hoppers)} hoppers"})
 
 
 @dataclass(frozen=True)
@@ -262,17 +351,24 @@ class _FlightStart:
         return dataclasses.replace(self, vx=math.sqrt(vx2))
 
 
+def _compiled_controller(controller) -> bool:
+    """Whether the compiled loop implements this controller (exactly these classes)."""
+    return type(controller) in (PID, FixedLiftoff)
+
+
 class _Simulation:
     """One run's set-up, the phases of a step, and the records they leave."""
 
-    def __init__(self, hopper, apex_height, speed, steps, x0, dt, sensing_error, rtol, atol):
+    def __init__(self, hopper, apex_height, speed, steps, x0, dt, sensing_error, rtol, atol,
+                 batch=False):
         from ..stepping import step as passive_step
 
         if not isinstance(hopper, ControlledHopper):
             raise ValueError(f"hopper must be a leglab.ControlledHopper; got {hopper!r}")
         L0, g, m = hopper.leg.rest_length, hopper.gravity, hopper.mass
         check_positive("speed", speed, "m/s")
-        self.ground0 = ground0 = float(hopper.terrain.height(x0))
+        self.ground0 = ground0 = None  # (set once the row and its terrain table are packed)
+        ground0 = float(hopper.terrain.height(x0))
         if not apex_height - ground0 >= hopper.touchdown_length * math.sin(hopper.angle_of_attack):
             raise ValueError(f"apex_height must be >= the touchdown height above the ground "
                              f"({ground0 + hopper.touchdown_length * math.sin(hopper.angle_of_attack):.6g}"
@@ -289,36 +385,48 @@ class _Simulation:
         self.t_limit = 50 * math.sqrt(L0 / g)
         # the stance is sampled finely enough for the stance motor's table, and recorded every dt
         self.dt_stance = min(dt, REPLAY_DT * math.sqrt(L0 / g))
-        cap = int(self.t_limit / self.dt_stance) + 3
-        self.buf_t, self.buf_y = np.empty(cap), np.empty((cap, H.STATE_SIZE))
-        self.passive_buf = np.empty((cap, 4))
+        cap = _loop.replay_capacity(L0, g, self.dt_stance)
+        n_buf = 1 if batch else cap
+        self.buf_t, self.buf_y = np.empty(n_buf), np.empty((n_buf, H.STATE_SIZE))
+        self.passive_buf = np.empty((n_buf, 4))
         leg_part = table if table is not None else np.zeros(0)
         terrain_part = hopper.terrain.table()
         # aux: the leg's table, the terrain's, then room for the stance motor's table
-        self.aux = np.concatenate([leg_part, terrain_part, np.zeros(3 * cap)])
+        # (a batch's kernel makes the table's room for each run itself)
+        self.aux = np.concatenate([leg_part, terrain_part, np.zeros(1 if batch else 3 * cap)])
         p[H.N_TERRAIN] = hopper.terrain.x.size
         p[H.TERRAIN_AT] = leg_part.size
         p[H.REPLAY_AT] = leg_part.size + terrain_part.size
         if table is not None:
             p[H.LEG + TAB_AUX_START] = 0.0
         self.ws = k.workspace()
+        self.ground0 = ground0 = float(D.terrain_height(p, self.aux, x0))  # (the kernels' own)
 
         # first predictions from the passive runner
         self.passive = passive = hopper.passive()
-        first = passive_step(passive, apex_height, speed) \
+        self.passive_row = passive._engine_row().copy()  # (its lift-off length is set per step)
+        self.passive_ws = workspace()
+        first = passive_step(passive, apex_height - ground0, speed) \
             if apex_height - ground0 >= passive.touchdown_height else None
         self.t_stance = first.stance_time if first is not None and np.isfinite(first.stance_time) \
             else math.pi * math.sqrt(m / max(hopper.leg.k10, 1e-9))
         self.t_flight = first.flight_time if first is not None and np.isfinite(first.flight_time) \
             else 2 * math.sqrt(2 * L0 / g)
-        if hopper.stance_motor == "replay":  # the first stance replays the passive runner's
+        self.start = (x0, apex_height, speed)
+        if hopper.stance_motor == "replay" and not batch:  # the first stance replays the passive runner's
             self._replay_passive(apex_height - ground0, speed, hopper.touchdown_length)
         hopper.controller.reset(float(hopper.energy(apex_height, speed)))
         self.rows, self.samples = [], []
         self.status = StepStatus.OK
         self.time0 = 0.0
 
-    def apex(self, index, state, rng):
+    def seen_factors(self, steps, seed):
+        """The factor on the apex speed the controller sees at each step (sensing error)."""
+        if not self.sensing_error:
+            return np.ones(steps)
+        return 1 + self.sensing_error * np.random.default_rng(seed).uniform(-1, 1, steps)
+
+    def apex(self, index, state, seen_factor):
         """The apex of this flight (closed form), the energy there and the controller's
         lift-off length; the predicted phase durations with the model predictor."""
         hopper, g = self.hopper, self.hopper.gravity
@@ -327,7 +435,7 @@ class _Simulation:
         apex_y = state.z + state.vz * t_apex - 0.5 * g * t_apex**2
         vx = state.vx
         energy = float(hopper.energy(apex_y, vx))
-        seen = vx * (1 + self.sensing_error * rng.uniform(-1, 1)) if self.sensing_error else vx
+        seen = vx * seen_factor
         l_lo = float(hopper.controller.liftoff_length(float(hopper.energy(apex_y, seen)), hopper))
         check_interval("liftoff_length", l_lo, hopper.leg.min_length, hopper.leg.rest_length,
                        closed="right", unit="m", hint="the controller's output must lie in the leg's range")
@@ -343,30 +451,11 @@ class _Simulation:
     def _replay_passive(self, apex_height, speed, l_lo):
         """The stance motor's table from the passive runner's stance from this apex (kept
         unchanged where the passive runner has no stance from it)."""
-        from ..engine.step import step_kernel
-        from ..engine.stance import workspace
-        from ..engine._layout import OUT_WIDTH
-
-        passive = self.passive if l_lo == self.passive.liftoff_length else \
-            self.passive.replace(liftoff_length=l_lo)
-        if not apex_height >= passive.touchdown_height:
+        if not apex_height >= self.passive.touchdown_height:
             return
-        out = np.empty(OUT_WIDTH)
-        status, n = step_kernel(passive._engine_row(), passive.aux, float(apex_height), float(speed),
-                                self.rtol, self.atol, out, self.dt_stance, self.buf_t, self.passive_buf,
-                                workspace())
-        if n >= 2 and status in (int(StepStatus.OK), int(StepStatus.LIFTOFF_DOWNWARD)):
-            self._set_replay(self.buf_t[:n], self.passive_buf[:n])
-
-    def _set_replay(self, t, states):
-        """The stance motor's table from sampled stance states (x, z, vx, vz rel. to the foot)."""
-        x, z, vx, vz = states[:, 0], states[:, 1], states[:, 2], states[:, 3]
-        n = t.size
-        o = int(self.p[H.REPLAY_AT])
-        self.aux[o:o + n] = t
-        self.aux[o + n:o + 2 * n] = np.arctan2(z, -x)
-        self.aux[o + 2 * n:o + 3 * n] = (z * vx - x * vz) / (x * x + z * z)
-        self.p[H.REPLAY_N] = n
+        _loop.replay_passive(self.p, self.aux, self.passive_row, self.passive.aux, float(apex_height),
+                             float(speed), float(l_lo), self.rtol, self.atol, self.dt_stance, self.buf_t,
+                             self.passive_buf, np.empty(OUT_WIDTH), self.passive_ws)
 
     def _motor(self, times):
         """Motor angles and rates at ``times`` of the current phase (NumPy arrays)."""
@@ -409,7 +498,7 @@ class _Simulation:
         xc, zc = x + vx * t_fl, z + vz * t_fl - 0.5 * g * t_fl**2
         foot_x = xc + length_td * math.cos(theta_td)
         self.time0 += t_fl
-        return {"com": (xc, zc, vx, vz - g * t_fl), "foot": (foot_x, float(hopper.terrain.height(foot_x))),
+        return {"com": (xc, zc, vx, vz - g * t_fl), "foot": (foot_x, float(D.terrain_height(p, self.aux, foot_x))),
                 "theta": theta_td, "time": t_fl}
 
     def stance(self, index, apex, touchdown):
@@ -442,7 +531,7 @@ class _Simulation:
                                  phase=np.ones(tt.size, int), step=np.full(tt.size, index)))
         self.time0 += t_st
         if outcome == k.LIFTOFF and hopper.stance_motor == "replay":  # the next stance replays this
-            self._set_replay(full_t, full_s[:, :4])
+            _loop.set_replay(p, self.aux, self.buf_t, self.buf_y, n)
         if outcome != k.LIFTOFF:
             code = _OUTCOME_STATUS[outcome]
             if code is None:
@@ -456,9 +545,57 @@ class _Simulation:
             if not apex["from_apex"]:
                 self.t_flight = touchdown["time"]
         # lift-off: the next flight, the leg leaving at its kinematic angle and rate
-        L = math.hypot(ys[0], ys[1])
+        length2 = ys[0] * ys[0] + ys[1] * ys[1]
         return _FlightStart(foot_x + ys[0], foot_z + ys[1], ys[2], ys[3], math.atan2(ys[1], -ys[0]),
-                            (ys[1] * ys[2] - ys[0] * ys[3]) / L**2)
+                            (ys[1] * ys[2] - ys[0] * ys[3]) / length2)
+
+    def settings(self, until_x, energy_kick):
+        """The compiled loop's settings row (``leglab.control._loop``)."""
+        hopper, L0 = self.hopper, self.hopper.leg.rest_length
+        c = np.zeros(_loop.C_WIDTH)
+        ctl = hopper.controller
+        if type(ctl) is PID:
+            c[_loop.C_PID] = 1.0
+            c[_loop.C_KP], c[_loop.C_KI], c[_loop.C_KD] = ctl.kp, ctl.ki, ctl.kd
+            c[_loop.C_LOWER], c[_loop.C_UPPER] = ctl.lower * L0, ctl.upper * L0
+            c[_loop.C_SETPOINT] = float(hopper.energy(self.start[1], self.start[2])) \
+                if ctl.setpoint is None else ctl.setpoint
+        else:
+            length = hopper.touchdown_length if ctl.length is None else ctl.length
+            c[_loop.C_FIXED] = check_interval("liftoff_length", length, hopper.leg.min_length, L0,
+                                              closed="right", unit="m",
+                                              hint="the controller's output must lie in the leg's range")
+        c[_loop.C_SWING] = hopper.swing_fraction
+        c[_loop.C_PREDICT_MODEL] = float(hopper.predictor == "model")
+        c[_loop.C_MOTOR_MODEL] = float(hopper.stance_motor == "model")
+        c[_loop.C_REPLAY_LAST] = float(hopper.stance_motor == "replay")
+        c[_loop.C_UNTIL_X] = math.inf if until_x is None else until_x
+        c[_loop.C_KICK_STEP] = -1 if energy_kick is None else energy_kick[0]
+        c[_loop.C_KICK_ENERGY] = 0.0 if energy_kick is None else energy_kick[1]
+        c[_loop.C_GROUND0] = self.ground0
+        c[_loop.C_DT_STANCE] = self.dt_stance
+        c[_loop.C_T_LIMIT] = self.t_limit
+        c[_loop.C_T_STANCE], c[_loop.C_T_FLIGHT] = self.t_stance, self.t_flight
+        c[_loop.C_PASSIVE_TD] = self.passive.touchdown_height
+        c[_loop.C_REST_LENGTH] = hopper.leg.rest_length
+        return c
+
+    def compiled(self, steps, until_x, energy_kick, seen):
+        """The whole run in the compiled loop: the per-step table, no trajectory."""
+        records = np.full((steps, _loop.R_WIDTH), np.nan)
+        x0, y0, v0 = self.start
+        with compile_notice(_loop.closed_loop, "the controlled hopper's closed loop"):
+            n, status = _loop.closed_loop(self.p, self.aux, self.passive_row, self.passive.aux,
+                                          self.settings(until_x, energy_kick), float(x0), float(y0),
+                                          float(v0), int(steps), seen, self.rtol, self.atol, records)
+        if status == _loop.KICK_TOO_LARGE:
+            raise ValueError(f"energy_kick removes more than the kinetic energy at step {energy_kick[0]}")
+        self.status = StepStatus(status)
+        for r in records[:n]:
+            self.rows.append(_row(len(self.rows), r[_loop.R_APEX_X], r[_loop.R_APEX_Y], r[_loop.R_SPEED],
+                                  r[_loop.R_ENERGY], r[_loop.R_L_LO], r[_loop.R_T_ST], r[_loop.R_T_FL],
+                                  r[_loop.R_WORK], StepStatus(int(r[_loop.R_STATUS]))))
+        return self.result()
 
     def _record(self, index, apex, t_st, t_fl, work, status=None):
         self.rows.append(_row(index, apex["x"], apex["y"], apex["vx"], apex["energy"], apex["l_lo"],

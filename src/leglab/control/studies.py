@@ -72,10 +72,10 @@ def largest_step(hopper=None, direction="down", *, at=5.0, until_x=10.0, start=S
     hopper = closest_seed_hopper() if hopper is None else hopper
     sign = -1.0 if direction == "down" else 1.0
 
-    def survives(height):
+    def survives(height, trajectory=False):  # (the bisection on the compiled loop)
         terrain = Terrain.steps([at], [sign * height])
-        r = run(hopper.replace(terrain=terrain), *start, steps=10_000, until_x=until_x)
-        return r
+        return run(hopper.replace(terrain=terrain), *start, steps=10_000, until_x=until_x,
+                   trajectory=trajectory)
 
     lo, hi = 0.0, min(limit, 0.9 * hopper.touchdown_length)
     if not survives(lo).survived:
@@ -85,7 +85,7 @@ def largest_step(hopper=None, direction="down", *, at=5.0, until_x=10.0, start=S
     while hi - lo > resolution and lo < hi:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if survives(mid).survived else (lo, mid)
-    result = survives(lo)
+    result = survives(lo, trajectory=True)
     return {"height": sign * lo, "recovery_steps": _recovered(result, at), "run": result}
 
 
@@ -94,7 +94,12 @@ def minimal_speed(hopper=None, speeds=None, *, steps=40, apex_height=START[0]):
     ``speeds`` (default 0.3-1.5 m/s in 0.05 m/s)."""
     hopper = closest_seed_hopper() if hopper is None else hopper
     speeds = np.arange(0.3, 1.501, 0.05) if speeds is None else np.asarray(speeds, dtype=float)
-    ok = [run(hopper, apex_height, float(v), steps=steps).survived for v in speeds]
+    from .hopper import _compiled_controller, run_batch
+
+    if _compiled_controller(hopper.controller):  # all start speeds in one batch on the threads
+        ok = run_batch(hopper, apex_height, speeds, steps=steps).final_status.values == 0
+    else:
+        ok = [run(hopper, apex_height, float(v), steps=steps).survived for v in speeds]
     return float(speeds[int(np.argmax(ok))]) if any(ok) else math.nan
 
 
@@ -139,11 +144,15 @@ def tolerated_sensing_error(hopper=None, steps=60, start=START, resolution=0.002
     hopper = closest_seed_hopper() if hopper is None else hopper
     check_positive("resolution", resolution)
     lo, hi = 0.0, limit
-    if run(hopper, *start, steps=steps, sensing_error=hi, seed=seed).survived:
+
+    def survives(error):
+        return run(hopper, *start, steps=steps, sensing_error=error, seed=seed, trajectory=False).survived
+
+    if survives(hi):
         return hi
     while hi - lo > resolution:
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if run(hopper, *start, steps=steps, sensing_error=mid, seed=seed).survived else (lo, mid)
+        lo, hi = (mid, hi) if survives(mid) else (lo, mid)
     return lo
 
 
@@ -181,7 +190,9 @@ def seed_claims(hopper=None, *, steps=200, start=START):
         last = tr.where((tr.phase == 1) & (tr.step == s.sizes["step"] - 1), drop=True)
         hip = np.abs(last.spring_force + last.damper_force)
         out["hip_force_ratio"] = float(hip.max() / np.abs(last.leg_force).max())
-    out["step_sequence"] = bool(step_study(hopper, start=start).survived)
+    terrain = Terrain.steps([5.0, 10.0], [-0.015, 0.015])
+    out["step_sequence"] = bool(run(hopper.replace(terrain=terrain), *start, steps=10_000, until_x=15.0,
+                                    trajectory=False).survived)
     for direction in ("down", "up"):
         try:
             out[f"step_{direction}"] = float(largest_step(hopper, direction, start=start)["height"])

@@ -1,0 +1,287 @@
+"""The controlled hopper's closed loop, compiled: apex, energy controller, flight and stance,
+step after step, and whole batches of hoppers on the threads.
+
+:func:`closed_loop` is :func:`leglab.control.run`'s step loop (``_Simulation``) for the
+built-in controllers (:class:`~leglab.control.PID`, :class:`~leglab.control.FixedLiftoff`),
+operation for operation, so both give the same numbers (a test compares them); the Python
+loop remains for controllers written in Python and for sampled trajectories.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .._jit import ALLOCATING, KERNEL, BatchKernel
+from ..engine import stance as st
+from ..engine._layout import L_LO as P_L_LO
+from ..engine._layout import OUT_FLIGHT_TIME, OUT_STANCE_TIME, OUT_WIDTH
+from ..engine.step import step_kernel
+from ..engine.status import StepStatus
+from . import _kernels as k
+from . import _layout as H
+from ._dynamics import flight_length, terrain_height
+
+# the run's settings, a float row
+C_PID = 0  # 1: PID on the apex energy, 0: a fixed lift-off length
+C_FIXED = 1  # the fixed lift-off length (m)
+C_KP, C_KI, C_KD = 2, 3, 4
+C_LOWER, C_UPPER = 5, 6  # the PID's clamp (m)
+C_SETPOINT = 7  # the PID's set point (J)
+C_SWING = 8  # swing fraction
+C_PREDICT_MODEL = 9  # 1: the passive runner predicts the phase durations
+C_MOTOR_MODEL = 10  # 1: the stance motor replays the passive runner's stance from each apex
+C_REPLAY_LAST = 11  # 1: the stance motor replays the previous stance
+C_UNTIL_X = 12  # stop once the COM passes this x (inf: never)
+C_KICK_STEP = 13  # the apex at which the kinetic energy changes (-1: none)
+C_KICK_ENERGY = 14  # by this much (J)
+C_GROUND0 = 15  # ground height under the start
+C_DT_STANCE = 16  # the stance's sampling interval for the replay table
+C_T_LIMIT = 17  # phase time limit
+C_T_STANCE = 18  # first predicted stance and flight times
+C_T_FLIGHT = 19
+C_PASSIVE_TD = 20  # the passive runner's touchdown height
+C_FIRST_REPLAY = 21  # 1: set up the first stance's table from the passive runner here
+C_REST_LENGTH = 22
+C_WIDTH = 23
+
+#: a stance is sampled for the stance motor's table up to this long (× sqrt(L0/g)); the
+#: table of a longer one ends there (a stance that long is far outside a running gait)
+REPLAY_SPAN = 10.0
+
+# a step's record
+R_APEX_X, R_APEX_Y, R_SPEED, R_ENERGY, R_L_LO, R_T_ST, R_T_FL, R_WORK, R_STATUS = range(9)
+R_WIDTH = 9
+
+#: the passive runner's steps inside the loop use leglab.step's tolerances
+PASSIVE_RTOL, PASSIVE_ATOL = 1e-10, 1e-12
+
+OK = int(StepStatus.OK)
+LIFTOFF_DOWNWARD = int(StepStatus.LIFTOFF_DOWNWARD)
+FELL_OVERRAN = int(StepStatus.FELL_OVERRAN)
+FELL_SLOWED = int(StepStatus.FELL_SLOWED)
+NO_LIFTOFF = int(StepStatus.NO_LIFTOFF)
+REVERSED = int(StepStatus.REVERSED)
+OVERCOMPRESSED = int(StepStatus.OVERCOMPRESSED)
+INTEGRATION_FAILED = int(StepStatus.INTEGRATION_FAILED)
+KICK_TOO_LARGE = -2  # (the energy kick removes more than the kinetic energy: an error)
+
+
+@njit(**KERNEL)
+def replay_capacity(rest_length, gravity, dt_stance):
+    """Samples the stance motor's table holds (and a stance's sampling buffer)."""
+    return int(REPLAY_SPAN * math.sqrt(rest_length / gravity) / dt_stance) + 3
+
+
+@njit(**KERNEL)
+def set_replay(p, aux, t, states, n):
+    """The stance motor's table in ``aux`` from ``n`` stance samples (x, z, vx, vz relative to
+    the foot, from column 0 of ``states``) at times ``t``: times, leg angles and rates."""
+    o = int(p[H.REPLAY_AT])
+    p[H.REPLAY_DT] = t[1] - t[0] if n > 2 else t[n - 1] - t[0]  # (the sampling interval)
+    for i in range(n):
+        x, z, vx, vz = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
+        aux[o + i] = t[i]
+        aux[o + n + i] = math.atan2(z, -x)
+        aux[o + 2 * n + i] = (z * vx - x * vz) / (x * x + z * z)
+    p[H.REPLAY_N] = n
+
+
+@njit(**KERNEL)
+def replay_passive(p, aux, passive, paux, apex_height, speed, l_lo, rtol, atol, dt, buf_t, buf_y,
+                   out, ws):
+    """The stance motor's table from the passive runner's stance from this apex with lift-off
+    length ``l_lo`` (unchanged where the runner has no such stance)."""
+    passive[P_L_LO] = l_lo
+    status, n = step_kernel(passive, paux, apex_height, speed, rtol, atol, out, dt, buf_t, buf_y, ws)
+    if n >= 2 and (status == OK or status == LIFTOFF_DOWNWARD):
+        set_replay(p, aux, buf_t, buf_y, n)
+
+
+@njit(**KERNEL)
+def stance_status(outcome, x_rel):
+    """The step status of a stance that ended with ``outcome`` other than lift-off."""
+    if outcome == k.GROUND:
+        return FELL_SLOWED if x_rel < 0.0 else FELL_OVERRAN
+    if outcome == k.REVERSAL:
+        return REVERSED
+    if outcome == k.LEG_LIMIT:
+        return OVERCOMPRESSED
+    if outcome == k.TIMEOUT:
+        return NO_LIFTOFF
+    return INTEGRATION_FAILED
+
+
+@njit(**KERNEL)
+def _record(records, i, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, work, status):
+    records[i, R_APEX_X] = apex_x
+    records[i, R_APEX_Y] = apex_y
+    records[i, R_SPEED] = vx
+    records[i, R_ENERGY] = energy
+    records[i, R_L_LO] = l_lo
+    records[i, R_T_ST] = t_st
+    records[i, R_T_FL] = t_fl
+    records[i, R_WORK] = work
+    records[i, R_STATUS] = status
+
+
+@njit(**ALLOCATING)
+def closed_loop(p, aux, passive, paux, c, x, z, vx, steps, seen, rtol, atol, records):
+    """``steps`` steps of the hopper from the apex (x, z, vx); a record per step into
+    ``records``.  Returns ``(records written, final status)``.
+
+    ``p`` (the hopper's row) and ``aux`` (its leg table, terrain and the stance motor's table,
+    set up for the first stance) are updated in place; ``passive``/``paux`` are the passive
+    runner's; ``seen[i]`` is the factor on the apex speed the controller sees at step i.
+    """
+    ws = k.workspace()
+    pws = st.workspace()
+    out = np.empty(OUT_WIDTH)
+    dt_stance = c[C_DT_STANCE]
+    t_limit = c[C_T_LIMIT]
+    cap = replay_capacity(c[C_REST_LENGTH], p[H.G], dt_stance)
+    buf_t = np.empty(cap)
+    buf_y = np.empty((cap, H.STATE_SIZE))
+    pbuf = np.empty((cap, 4))
+    y0 = np.empty(H.STATE_SIZE)
+    g = p[H.G]
+    m = p[H.MASS]
+    t_stance = c[C_T_STANCE]
+    t_flight = c[C_T_FLIGHT]
+    ground0 = c[C_GROUND0]
+    vz = 0.0
+    theta = p[H.ALPHA]
+    theta_rate = 0.0
+    from_apex = True
+    integral = 0.0
+    previous = 0.0
+    have_previous = False
+    status = OK
+    n = 0
+    if c[C_FIRST_REPLAY] != 0.0 and z - ground0 >= c[C_PASSIVE_TD]:
+        replay_passive(p, aux, passive, paux, z - ground0, vx, p[H.L_TD], rtol, atol, dt_stance,
+                       buf_t, pbuf, out, pws)
+    for index in range(steps):
+        if x >= c[C_UNTIL_X]:
+            break
+        if vz < 0.0:
+            status = LIFTOFF_DOWNWARD
+            break
+        if index == c[C_KICK_STEP]:
+            vx2 = vx * vx + 2 * c[C_KICK_ENERGY] / m
+            if vx2 <= 0.0:
+                return n, KICK_TOO_LARGE
+            vx = math.sqrt(vx2)
+        # apex: the controller's lift-off length, the predictions
+        t_apex = max(vz, 0.0) / g
+        apex_x = x + vx * t_apex
+        apex_y = z + vz * t_apex - 0.5 * g * t_apex ** 2
+        energy = m * (0.5 * vx ** 2 + g * apex_y)
+        if c[C_PID] != 0.0:
+            v_seen = vx * seen[index]
+            e = c[C_SETPOINT] - m * (0.5 * v_seen ** 2 + g * apex_y)
+            integral += e
+            de = e - previous if have_previous else 0.0
+            previous = e
+            have_previous = True
+            u = p[H.L_TD] + c[C_KP] * e + c[C_KI] * integral + c[C_KD] * de
+            l_lo = min(max(u, c[C_LOWER]), c[C_UPPER])
+        else:
+            l_lo = c[C_FIXED]
+        if c[C_PREDICT_MODEL] != 0.0 and apex_y - ground0 >= c[C_PASSIVE_TD]:
+            passive[P_L_LO] = l_lo
+            code, _ = step_kernel(passive, paux, apex_y - ground0, vx, PASSIVE_RTOL, PASSIVE_ATOL,
+                                  out, 0.0, buf_t, pbuf, pws)
+            if code == OK:
+                t_stance = out[OUT_STANCE_TIME]
+                t_flight = out[OUT_FLIGHT_TIME]
+        if c[C_MOTOR_MODEL] != 0.0 and apex_y - ground0 >= c[C_PASSIVE_TD]:
+            replay_passive(p, aux, passive, paux, apex_y - ground0, vx, l_lo, rtol, atol, dt_stance,
+                           buf_t, pbuf, out, pws)
+        # flight
+        p[H.PHASE] = H.FLIGHT
+        p[H.X0] = x
+        p[H.Z0] = z
+        p[H.VX0] = vx
+        p[H.VZ0] = vz
+        p[H.L_LO] = l_lo
+        p[H.T_SWING] = 0.0 if from_apex else c[C_SWING] * t_flight
+        p[H.T_STANCE] = t_stance
+        y0[0] = theta
+        y0[1] = theta_rate
+        y0[2] = 0.0
+        y0[3] = 0.0
+        y0[4] = 0.0
+        outcome, t_fl, _ = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, 0.0, buf_t, buf_y, ws)
+        if outcome != k.TOUCHDOWN:
+            status = FELL_OVERRAN if outcome == k.GROUND else NO_LIFTOFF
+            _record(records, n, apex_x, apex_y, vx, energy, l_lo, math.nan, t_fl, math.nan, status)
+            n += 1
+            break
+        theta_td = k.flight_leg_angle(p, aux, t_fl, ws.y_end[0])
+        length_td = flight_length(p, t_fl)
+        xc = x + vx * t_fl
+        zc = z + vz * t_fl - 0.5 * g * t_fl ** 2
+        vzc = vz - g * t_fl
+        foot_x = xc + length_td * math.cos(theta_td)
+        foot_z = terrain_height(p, aux, foot_x)
+        # stance
+        p[H.PHASE] = H.STANCE
+        p[H.X_FOOT] = foot_x
+        p[H.Z_FOOT] = foot_z
+        p[H.THETA_TD] = theta_td
+        y0[0] = xc - foot_x
+        y0[1] = zc - foot_z
+        y0[2] = vx
+        y0[3] = vzc
+        y0[4] = 0.0
+        sample = dt_stance if c[C_REPLAY_LAST] != 0.0 else 0.0
+        outcome, t_st, n_samples = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, sample, buf_t,
+                                                     buf_y, ws)
+        ys = ws.y_end
+        if outcome != k.LIFTOFF:
+            status = stance_status(outcome, ys[0])
+            _record(records, n, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, math.nan, status)
+            n += 1
+            break
+        _record(records, n, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, ys[4], OK)
+        n += 1
+        if c[C_REPLAY_LAST] != 0.0:
+            set_replay(p, aux, buf_t, buf_y, n_samples)
+        if c[C_PREDICT_MODEL] == 0.0:
+            t_stance = t_st
+            if not from_apex:
+                t_flight = t_fl
+        # lift-off: the next flight, the leg leaving at its kinematic angle and rate
+        length2 = ys[0] * ys[0] + ys[1] * ys[1]
+        x = foot_x + ys[0]
+        z = foot_z + ys[1]
+        vx = ys[2]
+        vz = ys[3]
+        theta = math.atan2(ys[1], -ys[0])
+        theta_rate = (ys[1] * ys[2] - ys[0] * ys[3]) / length2
+        from_apex = False
+    return n, status
+
+
+def _batch(P, AUX, PASSIVE, PAUX, C, X, Z, VX, steps, SEEN, rtol, atol, RECORDS, COUNT, STATUS,
+           chunk, n_chunks):
+    """:func:`closed_loop` for the points ``chunk, chunk + n_chunks, ...`` of a batch, each on
+    its own copies of its rows; ``AUX[i]`` holds the leg's and the terrain's tables, and the
+    stance motor's table is made here, after them (at ``P[i, REPLAY_AT]``)."""
+    for i in range(chunk, X.shape[0], n_chunks):
+        p = P[i].copy()
+        cap = replay_capacity(C[i, C_REST_LENGTH], p[H.G], C[i, C_DT_STANCE])
+        at = int(p[H.REPLAY_AT])
+        aux = np.zeros(at + 3 * cap)
+        aux[:at] = AUX[i, :at]
+        passive = PASSIVE[i].copy()
+        n, status = closed_loop(p, aux, passive, PAUX[i], C[i], X[i], Z[i], VX[i], steps, SEEN[i],
+                                rtol, atol, RECORDS[i])
+        COUNT[i] = n
+        STATUS[i] = status
+
+
+batch_kernel = BatchKernel(_batch, "batches of controlled hoppers")
