@@ -77,6 +77,16 @@ def _richardson(out, hy, hv, J):
 
 
 @njit(**KERNEL)
+def trial_point(y, v, dy, dv, conservative, energy, m, g):
+    """The Newton step's trial apex: (y + dy, v + dv), or on the energy level (v from y)."""
+    y_new = y + dy
+    if conservative:
+        v2 = 2.0 * (energy / m - g * y_new)
+        return y_new, math.sqrt(v2) if v2 > 0.0 else math.nan
+    return y_new, v + dv
+
+
+@njit(**KERNEL)
 def newton_direction(J, r0, r1, conservative, g, v):
     """The Newton step for the residual (r0, r1) with the period map's Jacobian J: along
     the energy level for a conservative runner (v follows y, dv/dy = -g / v)."""
@@ -141,12 +151,7 @@ def newton_gait_tangent(row, aux, y, v, period, conservative, rtol, atol, max_it
         trial_rtol = rtol if norm <= COARSE_ABOVE else coarse
         scale, moved = 1.0, False
         for _ in range(30):  # halved until the map is defined there and the residual shrinks
-            y_new = y + scale * s0
-            if conservative:
-                v2 = 2.0 * (energy / m - g * y_new)
-                v_new = math.sqrt(v2) if v2 > 0.0 else math.nan
-            else:
-                v_new = v + scale * s1
+            y_new, v_new = trial_point(y, v, scale * s0, scale * s1, conservative, energy, m, g)
             if math.isfinite(y_new) and math.isfinite(v_new) and y_new > y_td and v_new > 0.0:
                 norm_new, _ = _residual(row, aux, y_new, v_new, period, trial_rtol, atol, out,
                                         J_trial, J_step, ws, tw)
@@ -224,12 +229,7 @@ def newton_gait(row, aux, y, v, period, conservative, kind, step, rtol, atol, ma
         s0, s1 = newton_direction(J, r0, r1, conservative, g, v)
         scale, moved = 1.0, False
         for _ in range(30):  # halved until the map is defined there and the residual shrinks
-            y_new = y + scale * s0
-            if conservative:
-                v2 = 2.0 * (energy / m - g * y_new)
-                v_new = math.sqrt(v2) if v2 > 0.0 else math.nan
-            else:
-                v_new = v + scale * s1
+            y_new, v_new = trial_point(y, v, scale * s0, scale * s1, conservative, energy, m, g)
             if math.isfinite(y_new) and math.isfinite(v_new) and y_new >= y_td and v_new > 0.0:
                 ys[0], vs[0] = y_new, v_new
                 _LANES(rows[:1], aux, ys[:1], vs[:1], period, rtol, atol, out[:1], count[:1],
