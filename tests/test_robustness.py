@@ -235,9 +235,9 @@ def test_recovery_steps_follow_the_nontrivial_multiplier(gait):
     """A small push: the deviation from the gait the runner settles on shrinks by |λ| per
     step (λ the non-trivial multiplier, from the eigen-decomposition of the linearised map),
     so the settling step is the first k with |c_k| λ^k within the tolerance, to one step."""
-    from leglab.stability.gaits import _jacobian
+    from leglab.stability.gaits import _difference_jacobian
 
-    J, _ = _jacobian(SLIP, gait.apex_height, gait.speed, 1)
+    J, _ = _difference_jacobian(SLIP, gait.apex_height, gait.speed, 1)
     w, V = np.linalg.eig(J)
     k1 = int(np.argmin(np.abs(w - 1.0)))
     lam = float(np.real(w[1 - k1]))

@@ -18,7 +18,8 @@ from .._jit import ALLOCATING, KERNEL, BatchKernel
 from ..engine import stance as st
 from ..engine._layout import L_LO as P_L_LO
 from ..engine._layout import OUT_FLIGHT_TIME, OUT_STANCE_TIME, OUT_WIDTH
-from ..engine.step import step_kernel
+from ..engine.step import (FELL_OVERRAN, FELL_SLOWED, INTEGRATION_FAILED, LIFTOFF_DOWNWARD, NO_LIFTOFF,
+                           OK, REVERSED, step_kernel)
 from ..engine.status import StepStatus
 from . import _kernels as k
 from . import _layout as H
@@ -58,14 +59,7 @@ R_WIDTH = 9
 #: the passive runner's steps inside the loop use leglab.step's tolerances
 PASSIVE_RTOL, PASSIVE_ATOL = 1e-10, 1e-12
 
-OK = int(StepStatus.OK)
-LIFTOFF_DOWNWARD = int(StepStatus.LIFTOFF_DOWNWARD)
-FELL_OVERRAN = int(StepStatus.FELL_OVERRAN)
-FELL_SLOWED = int(StepStatus.FELL_SLOWED)
-NO_LIFTOFF = int(StepStatus.NO_LIFTOFF)
-REVERSED = int(StepStatus.REVERSED)
 OVERCOMPRESSED = int(StepStatus.OVERCOMPRESSED)
-INTEGRATION_FAILED = int(StepStatus.INTEGRATION_FAILED)
 KICK_TOO_LARGE = -2  # (the energy kick removes more than the kinetic energy: an error)
 
 

@@ -367,11 +367,10 @@ class _Simulation:
             raise ValueError(f"hopper must be a leglab.ControlledHopper; got {hopper!r}")
         L0, g, m = hopper.leg.rest_length, hopper.gravity, hopper.mass
         check_positive("speed", speed, "m/s")
-        self.ground0 = ground0 = None  # (set once the row and its terrain table are packed)
-        ground0 = float(hopper.terrain.height(x0))
-        if not apex_height - ground0 >= hopper.touchdown_length * math.sin(hopper.angle_of_attack):
+        under = float(hopper.terrain.height(x0))  # (checked before anything is packed)
+        if not apex_height - under >= hopper.touchdown_length * math.sin(hopper.angle_of_attack):
             raise ValueError(f"apex_height must be >= the touchdown height above the ground "
-                             f"({ground0 + hopper.touchdown_length * math.sin(hopper.angle_of_attack):.6g}"
+                             f"({under + hopper.touchdown_length * math.sin(hopper.angle_of_attack):.6g}"
                              f" m); got {apex_height:.6g} m")
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
             raise ValueError(f"steps must be an integer >= 1; got {steps!r}")

@@ -149,14 +149,14 @@ def period_map_jacobians(rows, aux, y, v, period, rtol=FIXED_POINT_RTOL):
     status = np.zeros(n, np.int8)
     with np.errstate(invalid="ignore"):
         ok = (y >= rows[:, L_TD] * np.sin(rows[:, ANGLE])) & (v > 0)
-    if ok.all():
+    if ok.any():
+        sel = np.flatnonzero(ok)
+        o, Jk = out[sel], J[sel]
+        c, s = count[sel], status[sel]
         with compile_notice(apex_jacobians, "periodic gaits"):
-            apex_jacobians(np.ascontiguousarray(rows), aux, y, v, int(period), rtol,
-                           FIXED_POINT_ATOL, out, J, count, status)
-    elif ok.any():
-        py, pv, Jk = period_map_jacobians(rows[ok], aux, y[ok], v[ok], period, rtol[ok])
-        out[ok, OUT_APEX], out[ok, OUT_SPEED], J[ok] = py, pv, Jk
-        count[ok] = np.where(np.isfinite(py), period, 0)
+            apex_jacobians(np.ascontiguousarray(rows[sel]), aux, y[sel], v[sel], int(period),
+                           rtol[sel], FIXED_POINT_ATOL, o, Jk, c, s)
+        out[sel], J[sel], count[sel] = o, Jk, c
     done = count == period
     py = np.where(done, out[:, OUT_APEX], np.nan)
     pv = np.where(done, out[:, OUT_SPEED], np.nan)
@@ -204,7 +204,7 @@ def richardson(py, pv, hy, hv):
     return (4.0 * d1 - d0) / 3.0, float(np.max(np.abs(d1 - d0)) / 3.0)
 
 
-def _jacobian(model, y, v, period):
+def _difference_jacobian(model, y, v, period):
     """Jacobian of P^period at (y, v) by Richardson-extrapolated central differences;
     (J, error estimate), NaN where a perturbed step falls."""
     points = difference_points(model, y, v)
@@ -369,7 +369,7 @@ def _solve_python(model, y, v, period, conservative, max_iterations):
         if np.max(np.abs(r)) <= RESIDUAL_TOL:
             status = "converged"
             break
-        J, _ = _jacobian(model, y, v, period)
+        J, _ = _difference_jacobian(model, y, v, period)
         if not np.all(np.isfinite(J)):
             status = "fell"
             break
@@ -389,7 +389,7 @@ def _solve_python(model, y, v, period, conservative, max_iterations):
     residual = float(np.max(np.abs([py[0] - y, pv[0] - v]))) if np.isfinite(py[0]) else np.inf
     if status == "not_converged" and residual <= RESIDUAL_TOL:
         status = "converged"
-    J, err = _jacobian(model, y, v, period) if np.isfinite(residual) else (np.full((2, 2), np.nan), np.inf)
+    J, err = _difference_jacobian(model, y, v, period) if np.isfinite(residual) else (np.full((2, 2), np.nan), np.inf)
     return y, v, J, err, residual, iterations, status
 
 
