@@ -25,7 +25,7 @@ ENGINE_SOURCES = ("engine", "legs", "control", "stability", "_jit.py", "_cache.p
 #: there keeps the cache
 PURE_PYTHON = ("stability/gaits.py", "stability/continuation.py", "stability/fixed_points.py",
                "control/hopper.py", "control/studies.py", "control/controllers.py",
-               "control/terrain.py")
+               "control/terrain.py", "control/gait.py")
 
 
 def engine_stamp() -> str:

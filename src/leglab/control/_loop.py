@@ -41,12 +41,17 @@ C_KICK_ENERGY = 14  # by this much (J)
 C_GROUND0 = 15  # ground height under the start
 C_DT_STANCE = 16  # the stance's sampling interval for the replay table
 C_T_LIMIT = 17  # phase time limit
-C_T_STANCE = 18  # first predicted stance and flight times
-C_T_FLIGHT = 19
-C_PASSIVE_TD = 20  # the passive runner's touchdown height
-C_FIRST_REPLAY = 21  # 1: set up the first stance's table from the passive runner here
-C_REST_LENGTH = 22
-C_WIDTH = 23
+C_PASSIVE_TD = 18  # the passive runner's touchdown height
+C_FIRST_REPLAY = 19  # 1: set up the first stance's table from the passive runner here
+C_REST_LENGTH = 20
+C_WIDTH = 21
+
+# the loop's state at the start of a step (an apex, or a lift-off), a float row updated in
+# place after every step: the COM, the leg's angle and rate, 1 while the flight starts from an
+# apex, the PID's memory, the predicted stance and flight times
+S_X, S_Z, S_VX, S_VZ, S_THETA, S_THETA_RATE, S_FROM_APEX = range(7)
+S_INTEGRAL, S_PREVIOUS, S_HAVE_PREVIOUS, S_T_STANCE, S_T_FLIGHT = range(7, 12)
+S_WIDTH = 12
 
 #: a stance is sampled for the stance motor's table up to this long (× sqrt(L0/g)); the
 #: table of a longer one ends there (a stance that long is far outside a running gait)
@@ -122,13 +127,14 @@ def _record(records, i, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, work, stat
 
 
 @njit(**ALLOCATING)
-def closed_loop(p, aux, passive, paux, c, x, z, vx, steps, seen, rtol, atol, records):
-    """``steps`` steps of the hopper from the apex (x, z, vx); a record per step into
-    ``records``.  Returns ``(records written, final status)``.
+def closed_loop(p, aux, passive, paux, c, state, steps, seen, rtol, atol, records):
+    """``steps`` steps of the hopper from ``state`` (``S_*``: an apex, or a lift-off); a record
+    per step into ``records``.  Returns ``(records written, final status)``.
 
-    ``p`` (the hopper's row) and ``aux`` (its leg table, terrain and the stance motor's table,
-    set up for the first stance) are updated in place; ``passive``/``paux`` are the passive
-    runner's; ``seen[i]`` is the factor on the apex speed the controller sees at step i.
+    ``p`` (the hopper's row), ``aux`` (its leg table, terrain and the stance motor's table,
+    set up for the first stance) and ``state`` (after each successful step: the next step's
+    start) are updated in place; ``passive``/``paux`` are the passive runner's; ``seen[i]`` is
+    the factor on the apex speed the controller sees at step i.
     """
     ws = k.workspace()
     pws = st.workspace()
@@ -142,19 +148,16 @@ def closed_loop(p, aux, passive, paux, c, x, z, vx, steps, seen, rtol, atol, rec
     y0 = np.empty(H.STATE_SIZE)
     g = p[H.G]
     m = p[H.MASS]
-    t_stance = c[C_T_STANCE]
-    t_flight = c[C_T_FLIGHT]
     ground0 = c[C_GROUND0]
-    vz = 0.0
-    theta = p[H.ALPHA]
-    theta_rate = 0.0
-    from_apex = True
-    integral = 0.0
-    previous = 0.0
-    have_previous = False
+    x, z, vx, vz = state[S_X], state[S_Z], state[S_VX], state[S_VZ]
+    theta, theta_rate = state[S_THETA], state[S_THETA_RATE]
+    from_apex = state[S_FROM_APEX] != 0.0
+    integral, previous = state[S_INTEGRAL], state[S_PREVIOUS]
+    have_previous = state[S_HAVE_PREVIOUS] != 0.0
+    t_stance, t_flight = state[S_T_STANCE], state[S_T_FLIGHT]
     status = OK
     n = 0
-    if c[C_FIRST_REPLAY] != 0.0 and z - ground0 >= c[C_PASSIVE_TD]:
+    if c[C_FIRST_REPLAY] != 0.0 and from_apex and z - ground0 >= c[C_PASSIVE_TD]:
         replay_passive(p, aux, passive, paux, z - ground0, vx, p[H.L_TD], rtol, atol, dt_stance,
                        buf_t, pbuf, out, pws)
     for index in range(steps):
@@ -257,22 +260,27 @@ def closed_loop(p, aux, passive, paux, c, x, z, vx, steps, seen, rtol, atol, rec
         theta = math.atan2(ys[1], -ys[0])
         theta_rate = (ys[1] * ys[2] - ys[0] * ys[3]) / length2
         from_apex = False
+        state[S_X], state[S_Z], state[S_VX], state[S_VZ] = x, z, vx, vz
+        state[S_THETA], state[S_THETA_RATE], state[S_FROM_APEX] = theta, theta_rate, 0.0
+        state[S_INTEGRAL], state[S_PREVIOUS] = integral, previous
+        state[S_HAVE_PREVIOUS] = 1.0 if have_previous else 0.0
+        state[S_T_STANCE], state[S_T_FLIGHT] = t_stance, t_flight
     return n, status
 
 
-def _batch(P, AUX, PASSIVE, PAUX, C, X, Z, VX, steps, SEEN, rtol, atol, RECORDS, COUNT, STATUS,
+def _batch(P, AUX, PASSIVE, PAUX, C, S, steps, SEEN, rtol, atol, RECORDS, COUNT, STATUS,
            chunk, n_chunks):
     """:func:`closed_loop` for the points ``chunk, chunk + n_chunks, ...`` of a batch, each on
     its own copies of its rows; ``AUX[i]`` holds the leg's and the terrain's tables, and the
     stance motor's table is made here, after them (at ``P[i, REPLAY_AT]``)."""
-    for i in range(chunk, X.shape[0], n_chunks):
+    for i in range(chunk, S.shape[0], n_chunks):
         p = P[i].copy()
         cap = replay_capacity(C[i, C_REST_LENGTH], p[H.G], C[i, C_DT_STANCE])
         at = int(p[H.REPLAY_AT])
         aux = np.zeros(at + 3 * cap)
         aux[:at] = AUX[i, :at]
         passive = PASSIVE[i].copy()
-        n, status = closed_loop(p, aux, passive, PAUX[i], C[i], X[i], Z[i], VX[i], steps, SEEN[i],
+        n, status = closed_loop(p, aux, passive, PAUX[i], C[i], S[i].copy(), steps, SEEN[i],
                                 rtol, atol, RECORDS[i])
         COUNT[i] = n
         STATUS[i] = status

@@ -23,7 +23,7 @@ from . import _loop
 from .controllers import PID, FixedLiftoff
 from .terrain import Terrain
 
-__all__ = ["ControlledHopper", "HopperRun", "run", "run_batch", "DAMPERS", "STANCE_MOTORS"]
+__all__ = ["ControlledHopper", "HopperRun", "HopperState", "run", "run_batch", "DAMPERS", "STANCE_MOTORS"]
 
 PREDICTORS = ("last", "model")
 DAMPERS = ("relative", "leg")
@@ -196,14 +196,59 @@ class HopperRun:
         return animate(self, path, **kwargs)
 
 
+@dataclass(frozen=True)
+class HopperState:
+    """What the closed loop's next step depends on, at a lift-off (the start of a flight).
+
+    A step of the controlled hopper starts from more than its COM: the leg swings from its
+    lift-off angle and rate, the swing is timed by the durations predicted from the last step,
+    the PID remembers its sum and last error, and the replaying stance motor plays back the
+    last stance.  :func:`leglab.find_gait` returns a gait's state; :func:`run` starts from
+    one with ``start=``.
+
+    Parameters
+    ----------
+    x, z, vx, vz : float
+        The COM at lift-off (m, m/s); ``z`` is measured from the level 0.
+    leg_angle, leg_rate : float
+        The leg's angle (rad, from the ground as in the hopper's equations) and its rate (rad/s).
+    stance_time, flight_time : float
+        The phase durations predicted for the coming step (s).
+    integral, previous : float
+        The PID's sum of errors and its last error (J); ``previous=None`` before the first apex.
+    replay : (times, angles, rates), optional
+        The stance motor's table (s, rad, rad/s): the samples of the last stance, the first at
+        touchdown, then every ``times[1]`` s, the last at the lift-off; ``None`` unless the
+        stance motor replays.
+    """
+
+    x: float
+    z: float
+    vx: float
+    vz: float
+    leg_angle: float
+    leg_rate: float
+    stance_time: float
+    flight_time: float
+    integral: float = 0.0
+    previous: float | None = None
+    replay: tuple | None = None
+
+    def apex(self, gravity=9.81):
+        """The coming flight's apex ``(x, height, speed)`` (closed form)."""
+        t = max(self.vz, 0.0) / gravity
+        return self.x + self.vx * t, self.z + self.vz * t - 0.5 * gravity * t * t, self.vx
+
+
 _OUTCOME_STATUS = {k.GROUND: None, k.REVERSAL: StepStatus.REVERSED, k.LEG_LIMIT: StepStatus.OVERCOMPRESSED,
                    k.TIMEOUT: StepStatus.NO_LIFTOFF, k.STEP_FAILED: StepStatus.INTEGRATION_FAILED}
 
 
-def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: int = 20,
-        until_x: float | None = None, x0: float = 0.0, dt: float | None = None,
+def run(hopper: ControlledHopper, apex_height: float | None = None, speed: float | None = None, *,
+        steps: int = 20, until_x: float | None = None, x0: float = 0.0, dt: float | None = None,
         sensing_error: float = 0.0, seed: int = 0, energy_kick: tuple[int, float] | None = None,
-        rtol: float = 1e-10, atol: float = 1e-12, trajectory: bool = True) -> HopperRun:
+        rtol: float = 1e-10, atol: float = 1e-12, trajectory: bool = True,
+        start: HopperState | None = None) -> HopperRun:
     """Run the hopper from an apex for ``steps`` steps (or until the COM passes ``until_x``).
 
     Each step is an apex (the controller sets the lift-off length), a flight and a
@@ -225,16 +270,34 @@ def run(hopper: ControlledHopper, apex_height: float, speed: float, *, steps: in
         (:class:`PID`, :class:`FixedLiftoff`) runs its whole closed loop compiled
         (``leglab.control._loop``), with the same numbers; a controller written in Python
         always takes the Python step loop.
+    start : HopperState, optional
+        Start from this lift-off (a gait's :attr:`~leglab.HopperGait.state`, say) instead of
+        an apex: give either ``start`` or ``apex_height`` and ``speed``.  A PID's memory is
+        set from it, so this takes the built-in controllers only.
 
     Returns
     -------
     HopperRun
     """
+    if start is not None:
+        if apex_height is not None or speed is not None:
+            raise ValueError("give either start or apex_height and speed, not both")
+        if not isinstance(start, HopperState):
+            raise ValueError(f"start must be a leglab.control.HopperState; got {start!r}")
+        if not _compiled_controller(hopper.controller):
+            raise ValueError(f"start= needs a built-in controller (PID, FixedLiftoff); got {hopper.controller!r}")
+        x0, apex_height, speed = start.apex(hopper.gravity)
+    elif apex_height is None or speed is None:
+        raise ValueError("run needs the start apex: apex_height and speed (or start=)")
     sim = _Simulation(hopper, apex_height, speed, steps, x0, dt, sensing_error, rtol, atol)
     seen = sim.seen_factors(steps, seed)
+    if start is not None:
+        sim.start_from(start)
     if not trajectory and _compiled_controller(hopper.controller):
         return sim.compiled(steps, until_x, energy_kick, seen)
-    state = _FlightStart(x0, apex_height, speed, 0.0, hopper.angle_of_attack, 0.0, from_apex=True)
+    state = _FlightStart(x0, apex_height, speed, 0.0, hopper.angle_of_attack, 0.0, from_apex=True) \
+        if start is None else _FlightStart(start.x, start.z, start.vx, start.vz, start.leg_angle,
+                                           start.leg_rate)
     for index in range(steps):
         if until_x is not None and state.x >= until_x:
             break
@@ -315,7 +378,8 @@ def run_batch(hoppers, apex_height, speed, *, steps: int = 20, until_x: float | 
     records = np.full((n, steps, _loop.R_WIDTH), np.nan)
     count = np.zeros(n, np.int64)
     status = np.zeros(n, np.int64)
-    _loop.batch_kernel(n, P, AUX, PASSIVE, PAUX, settings, np.zeros(n), y, v, int(steps), seen,
+    states = np.stack([s.state_row() for s in sims])
+    _loop.batch_kernel(n, P, AUX, PASSIVE, PAUX, settings, states, int(steps), seen,
                        float(rtol), float(atol), records, count, status)
     st = records[..., _loop.R_STATUS]
     st = np.where(np.isnan(st), int(StepStatus.NOT_RUN), st).astype(np.int8)
@@ -574,19 +638,58 @@ class _Simulation:
         c[_loop.C_GROUND0] = self.ground0
         c[_loop.C_DT_STANCE] = self.dt_stance
         c[_loop.C_T_LIMIT] = self.t_limit
-        c[_loop.C_T_STANCE], c[_loop.C_T_FLIGHT] = self.t_stance, self.t_flight
         c[_loop.C_PASSIVE_TD] = self.passive.touchdown_height
         c[_loop.C_REST_LENGTH] = hopper.leg.rest_length
         return c
 
+    def start_from(self, state):
+        """Start from a lift-off (:class:`HopperState`) instead of the apex: the PID's memory,
+        the predicted durations and the stance motor's table from it."""
+        self.lift_off = state
+        self.t_stance, self.t_flight = float(state.stance_time), float(state.flight_time)
+        ctl = self.hopper.controller
+        if isinstance(ctl, PID):
+            ctl._integral = float(state.integral)
+            ctl._previous = None if state.previous is None else float(state.previous)
+        if self.hopper.stance_motor == "replay":
+            if state.replay is None:
+                raise ValueError("start has no replay table, and this hopper's stance motor replays")
+            times, angles, rates = (np.asarray(a, float) for a in state.replay)
+            n = times.size
+            room = (self.aux.size - int(self.p[H.REPLAY_AT])) // 3
+            if not 2 <= n <= room or angles.size != n or rates.size != n:
+                raise ValueError(f"start.replay must hold 2 to {room} samples of times, angles and rates "
+                                 f"alike; got {times.size}, {angles.size}, {rates.size}")
+            o = int(self.p[H.REPLAY_AT])
+            self.aux[o:o + n], self.aux[o + n:o + 2 * n], self.aux[o + 2 * n:o + 3 * n] = times, angles, rates
+            self.p[H.REPLAY_N] = n
+            self.p[H.REPLAY_DT] = times[1] - times[0] if n > 2 else times[-1] - times[0]
+
+    def state_row(self):
+        """The compiled loop's start state (``_loop.S_*``): the start apex, or a lift-off."""
+        s = np.zeros(_loop.S_WIDTH)
+        start = getattr(self, "lift_off", None)
+        if start is None:
+            x0, y0, v0 = self.start
+            s[_loop.S_X], s[_loop.S_Z], s[_loop.S_VX] = x0, y0, v0
+            s[_loop.S_THETA], s[_loop.S_FROM_APEX] = self.hopper.angle_of_attack, 1.0
+        else:
+            s[_loop.S_X], s[_loop.S_Z], s[_loop.S_VX], s[_loop.S_VZ] = start.x, start.z, start.vx, start.vz
+            s[_loop.S_THETA], s[_loop.S_THETA_RATE] = start.leg_angle, start.leg_rate
+            s[_loop.S_INTEGRAL] = start.integral
+            if start.previous is not None:
+                s[_loop.S_PREVIOUS], s[_loop.S_HAVE_PREVIOUS] = start.previous, 1.0
+        s[_loop.S_T_STANCE], s[_loop.S_T_FLIGHT] = self.t_stance, self.t_flight
+        return s
+
     def compiled(self, steps, until_x, energy_kick, seen):
         """The whole run in the compiled loop: the per-step table, no trajectory."""
         records = np.full((steps, _loop.R_WIDTH), np.nan)
-        x0, y0, v0 = self.start
+        self.final_state = state = self.state_row()
         with compile_notice(_loop.closed_loop, "the controlled hopper's closed loop"):
             n, status = _loop.closed_loop(self.p, self.aux, self.passive_row, self.passive.aux,
-                                          self.settings(until_x, energy_kick), float(x0), float(y0),
-                                          float(v0), int(steps), seen, self.rtol, self.atol, records)
+                                          self.settings(until_x, energy_kick), state, int(steps), seen,
+                                          self.rtol, self.atol, records)
         if status == _loop.KICK_TOO_LARGE:
             raise ValueError(f"energy_kick removes more than the kinetic energy at step {energy_kick[0]}")
         self.status = StepStatus(status)

@@ -11,7 +11,7 @@ from ..legs import Pantograph
 from .hopper import ControlledHopper, run
 from .terrain import Terrain
 
-__all__ = ["seed_hopper", "closest_seed_hopper", "seed_claims", "readings", "step_study", "largest_step", "minimal_speed", "disturbance_recovery",
+__all__ = ["seed_hopper", "closest_seed_hopper", "seed_claims", "readings", "seed_gaits", "step_study", "largest_step", "minimal_speed", "disturbance_recovery",
            "sensing_error_curve", "tolerated_sensing_error"]
 
 #: Start apex of the seed's step study (Table 3.3): y0 = 0.155 m, vx0 = 1 m/s.
@@ -225,3 +225,62 @@ def readings(hopper=None, *, stance_motors=None, dampers=None, steps=200, start=
                                                             for m in motors]))
     return xr.Dataset(data, coords={"stance_motor": motors, "damper": damps},
                       attrs={"model": repr(hopper), "seed_claims": repr(SEED_CLAIMS)})
+
+
+def seed_gaits(hopper=None, *, guesses: int = 10, heights=(0.1475, 0.19), stance_motors=None,
+               dampers=None):
+    """Does the hopper have a periodic gait at the energy of the seed's start apex, under
+    each reading of the stance motor and the damper?  Newton (:func:`leglab.find_gait`)
+    from ``guesses`` apexes along that energy, heights evenly in ``heights`` (m).
+
+    Returns an ``xarray.Dataset`` over (``stance_motor``, ``damper``, ``guess``): the
+    guess's ``guess_height`` and ``guess_speed``, the ``status`` found (``converged``,
+    ``not_converged``, ``fell``, or ``falls_at_once`` where the first step from the guess
+    falls), the gait's ``apex_height``, ``speed`` and ``spectral_radius`` (NaN without one).
+    ``stance_motors`` and ``dampers`` default to all readings.
+    """
+    import dataclasses
+
+    import xarray as xr
+
+    from .controllers import PID
+    from .gait import find_hopper_gait
+    from .hopper import DAMPERS, STANCE_MOTORS
+
+    hopper = seed_hopper() if hopper is None else hopper
+    motors = tuple(STANCE_MOTORS if stance_motors is None else stance_motors)
+    dampers = tuple(DAMPERS if dampers is None else dampers)
+    for name, chosen, valid in (("stance_motors", motors, STANCE_MOTORS), ("dampers", dampers, DAMPERS)):
+        bad = [c for c in chosen if c not in valid]
+        if bad or not chosen:
+            raise ValueError(f"{name} must be some of {', '.join(map(repr, valid))}; got {list(chosen)!r}")
+    energy = float(hopper.energy(*START))
+    if isinstance(hopper.controller, PID):
+        hopper = hopper.replace(controller=dataclasses.replace(hopper.controller, setpoint=energy))
+    ys = np.linspace(*heights, guesses)
+    vs = np.sqrt(np.maximum(2 * (energy / hopper.mass - hopper.gravity * ys), 0.0))
+    shape = (len(motors), len(dampers), guesses)
+    status = np.full(shape, "", dtype=object)
+    found = {k: np.full(shape, np.nan) for k in ("apex_height", "speed", "spectral_radius")}
+    for i, motor in enumerate(motors):
+        for j, damper in enumerate(dampers):
+            h = hopper.replace(stance_motor=motor, damper=damper)
+            for k, (y, v) in enumerate(zip(ys, vs)):
+                if not v > 0:
+                    status[i, j, k] = "falls_at_once"
+                    continue
+                try:
+                    g = find_hopper_gait(h, float(y), float(v))
+                except ValueError:
+                    status[i, j, k] = "falls_at_once"
+                    continue
+                status[i, j, k] = g.status
+                if g.converged:
+                    found["apex_height"][i, j, k], found["speed"][i, j, k] = g.apex_height, g.speed
+                    found["spectral_radius"][i, j, k] = g.spectral_radius
+    dims = ("stance_motor", "damper", "guess")
+    data = {"status": (dims, status.astype(str))} | {k: (dims, v) for k, v in found.items()}
+    return xr.Dataset(data, coords={"stance_motor": list(motors), "damper": list(dampers),
+                                    "guess": np.arange(guesses), "guess_height": ("guess", ys),
+                                    "guess_speed": ("guess", vs)},
+                      attrs={"energy": energy, "model": repr(hopper)})

@@ -500,7 +500,10 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
     Parameters
     ----------
     gait : Gait
-        A converged gait of ``model`` (from :func:`leglab.find_gait`).
+        A converged gait of ``model`` (from :func:`leglab.find_gait`).  A controlled
+        hopper's gait (:class:`~leglab.control.HopperGait`) is followed by
+        :func:`leglab.control.gait.continue_hopper_gait`, which this calls, and ``model``
+        is not used (the gait holds its hopper).
     model : SpringMass
         The runner the gait belongs to.
     parameter : str
@@ -540,6 +543,10 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
     >>> [(b.kind, round(float(np.degrees(b.value)), 3)) for b in branch.bifurcations]
     [('period_doubling', 68.854)]
     """
+    from ..control.gait import HopperGait, continue_hopper_gait
+
+    if isinstance(gait, HopperGait):
+        return continue_hopper_gait(gait, parameter, stop, step=step, max_points=max_points)
     start, stop = _check_start(gait, model, parameter, stop)
     for name, value, low in (("max_points", max_points, 2),):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:

@@ -241,9 +241,11 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
 
     Parameters
     ----------
-    model : SpringMass
+    model : SpringMass or ControlledHopper
         Any passive runner: conservative or not (damped legs, pre-compressed landing with
-        any lift-off length, retraction, every leg law).
+        any lift-off length, retraction, every leg law).  A controlled hopper's gaits are
+        those of its closed loop: :func:`leglab.control.gait.find_hopper_gait` (which this
+        calls) returns a :class:`~leglab.control.HopperGait`.
     apex_height, speed : float
         The guess (m, m/s).  For a conservative runner the gait is sought at the guess's
         energy.
@@ -274,8 +276,17 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
     >>> round(gait.apex_height, 4), gait.status, gait.stable
     (0.1473, 'converged', True)
     """
+    from ..control.hopper import ControlledHopper
+
+    if isinstance(model, ControlledHopper):
+        from ..control.gait import find_hopper_gait
+
+        if jacobian != "variational":
+            raise ValueError("a ControlledHopper's gaits take their Jacobian from differences of the "
+                             "closed loop; leave jacobian at its default")
+        return find_hopper_gait(model, apex_height, speed, period=period, max_iterations=max_iterations)
     if not isinstance(model, SpringMass):
-        raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
+        raise ValueError(f"model must be a leglab.SpringMass or a leglab.ControlledHopper; got {model!r}")
     y = float(check_positive("apex_height", apex_height, "m"))
     v = float(check_positive("speed", speed, "m/s"))
     if y < model.touchdown_height:

@@ -1,0 +1,570 @@
+"""Periodic gaits of the controlled hopper: fixed points of its closed loop's step map.
+
+A step of the controlled hopper maps one lift-off to the next.  What the next step depends
+on is more than the COM: the leg's angle and rate at lift-off, the phase durations the swing
+and the stance motor are timed by, the PID's sum and last error, and, with the replaying
+stance motor, the whole leg-angle trajectory of the last stance.  That trajectory enters as
+its samples on the table's own time grid (``k·dt`` from touchdown, the last sample at the
+lift-off time), continued beyond the lift-off along the last rate, as the motor plays it;
+the grid has a fixed number of points, so the state has a fixed size however long the
+stance.  A gait is a fixed point ``P(u) = u`` of this map; its multipliers are the
+eigenvalues of the Jacobian of ``P`` there, all of them, the table's included: those of the
+closed loop.  Coordinates that the next step does not depend on give zero multipliers.
+
+The map is the compiled closed loop itself (``leglab.control._loop.closed_loop``, one step),
+so a gait found here repeats under :func:`leglab.control.run`.  Its Jacobian comes from
+central differences (the hybrid stance with a replayed motor has no variational equations in
+the engine); the step is 1e-6 of each coordinate's scale, and ``multiplier_error`` is the
+largest change of the Jacobian's entries at twice the step.  See docs/model.md §4.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import check_finite, check_positive
+from ..engine.status import StepStatus
+from ..engine.step import OK
+from . import _layout as H
+from . import _loop
+from .controllers import PID
+from .hopper import ControlledHopper, HopperState, _compiled_controller, _Simulation, run
+
+__all__ = ["HopperGait", "find_hopper_gait", "continue_hopper_gait", "HOPPER_PARAMETERS"]
+
+#: step of the central differences along a direction (scaled coordinates)
+DIFFERENCE_STEP = 1e-6
+#: a scaled residual below this (times the loop's rtol) is a converged gait: the map's own
+#: noise is some tens of rtol
+RESIDUAL_TOL = 100.0
+#: a residual that Newton does not reduce further, below this (times rtol), is the map's
+#: noise floor: also converged
+NOISE_TOL = 1e4
+#: the table's grid holds this many more points than the guess's stance needs
+GRID_MARGIN = 1.25
+
+#: the parameters continue_hopper_gait follows: the hopper's fields and the PID's gains
+HOPPER_PARAMETERS = ("angle_of_attack", "rotational_stiffness", "rotational_damping", "swing_fraction",
+                     "touchdown_length", "retraction", "leg_mass", "kp", "ki", "kd", "setpoint")
+_PID_PARAMETERS = ("kp", "ki", "kd", "setpoint")
+
+
+@dataclass(frozen=True)
+class HopperGait:
+    """A periodic gait of the controlled hopper (or why none was found from the guess).
+
+    Attributes
+    ----------
+    hopper : ControlledHopper
+        The hopper, its PID's set point fixed (the guess's energy where it had none).
+    state : HopperState
+        The gait's lift-off: start :func:`leglab.control.run` there with ``start=``.
+    apex_height, speed, energy : float
+        The apex after that lift-off (m, m/s, J).
+    period : int
+        Steps per period.
+    multipliers : ndarray of complex
+        The largest eigenvalues of the closed loop's step map at the gait (``multipliers=``
+        of them, by ARPACK), largest modulus first; the others are smaller than the last.
+    coordinates : tuple of str
+        The state's coordinates (lengths scaled by L0, times by sqrt(L0/g), ...).
+    multiplier_error : float
+        The largest change of the leading half of the multipliers at twice the difference
+        step.
+    residual : float
+        Largest scaled component of ``P(u) - u`` at the result.
+    iterations : int
+        Newton iterations taken.
+    status : str
+        ``"converged"``, ``"not_converged"`` or ``"fell"`` (the map is not defined near the
+        guess: the hopper falls).
+    """
+
+    hopper: ControlledHopper = field(repr=False)
+    state: HopperState | None = field(repr=False)
+    apex_height: float
+    speed: float
+    energy: float
+    period: int
+    multipliers: np.ndarray = field(repr=False)
+    coordinates: tuple = field(repr=False)
+    multiplier_error: float
+    residual: float
+    iterations: int
+    status: str
+    rtol: float = field(default=1e-12, repr=False)
+    atol: float = field(default=1e-14, repr=False)
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    @property
+    def spectral_radius(self) -> float:
+        """Largest multiplier modulus (NaN if not converged)."""
+        return float(np.abs(self.multipliers[0])) if self.multipliers.size else math.nan
+
+    @property
+    def stable(self) -> bool:
+        """All multipliers inside the unit circle (False if not converged)."""
+        return self.converged and self.spectral_radius < 1.0
+
+    def to_dataset(self):
+        """The gait as an ``xarray.Dataset`` (save it with :func:`leglab.save`): the
+        multipliers (real and imaginary parts), the state's coordinates (scaled) and the
+        gait's numbers as attributes."""
+        import xarray as xr
+
+        from .._version import __version__
+
+        m = self.multipliers
+        data = {"multiplier_real": ("multiplier", m.real), "multiplier_imag": ("multiplier", m.imag),
+                "multiplier_modulus": ("multiplier", np.abs(m))}
+        attrs = {"apex_height": self.apex_height, "speed": self.speed, "energy": self.energy,
+                 "period": self.period, "status": self.status, "stable": int(self.stable),
+                 "spectral_radius": self.spectral_radius, "multiplier_error": self.multiplier_error,
+                 "residual": self.residual, "iterations": self.iterations, "model": repr(self.hopper),
+                 "leglab_version": __version__}
+        if self.state is not None:
+            st = self.state
+            attrs |= {"liftoff_" + k: float(getattr(st, k)) for k in
+                      ("z", "vx", "vz", "leg_angle", "leg_rate", "stance_time", "flight_time", "integral")}
+            if st.replay is not None:
+                times, angles, rates = st.replay
+                data |= {"replay_angle": ("replay_time", angles, {"units": "rad"}),
+                         "replay_rate": ("replay_time", rates, {"units": "rad/s"})}
+        ds = xr.Dataset(data, attrs=attrs)
+        if self.state is not None and self.state.replay is not None:
+            ds = ds.assign_coords(replay_time=("replay_time", self.state.replay[0], {"units": "s"}))
+        return ds
+
+    def run(self, steps: int = 20, **kwargs):
+        """Run the hopper from the gait's lift-off (:func:`leglab.control.run`)."""
+        if self.state is None:
+            raise ValueError(f"this gait has no state (status {self.status!r})")
+        kwargs.setdefault("rtol", self.rtol)
+        kwargs.setdefault("atol", self.atol)
+        return run(self.hopper, start=self.state, steps=steps, **kwargs)
+
+
+def _fixed_setpoint(hopper, energy):
+    """The hopper with its PID's set point fixed at ``energy`` where it had none."""
+    ctl = hopper.controller
+    if isinstance(ctl, PID) and ctl.setpoint is None:
+        return hopper.replace(controller=dataclasses.replace(ctl, setpoint=float(energy)))
+    return hopper
+
+
+class _StepMap:
+    """The closed loop's one-step map on a fixed-size state vector (scaled coordinates)."""
+
+    def __init__(self, hopper, sim, rows, grid, period=1):
+        self.hopper, self.sim, self.period = hopper, sim, period
+        self.p, self.aux, self.passive, self.paux, self.c = rows
+        L0, g, m = hopper.leg.rest_length, hopper.gravity, hopper.mass
+        T, V = math.sqrt(L0 / g), math.sqrt(g * L0)
+        names = ["z", "vx", "vz", "leg_angle", "leg_rate", "stance_time", "flight_time"]
+        scales = [L0, V, V, 1.0, 1.0 / T, T, T]
+        ctl = hopper.controller
+        self.pid = isinstance(ctl, PID)
+        self.integral = self.pid and ctl.ki != 0.0  # (with ki = 0 the sum acts on nothing)
+        if self.pid:
+            names += ["integral", "previous"] if self.integral else ["previous"]
+            scales += [m * g * L0] * (2 if self.integral else 1)
+        self.replay = hopper.stance_motor == "replay"
+        self.grid = grid  # points of the table's grid
+        self.dt = sim.dt_stance
+        if self.replay:
+            names += ["replay_end"] + [f"replay_angle_{i}" for i in range(grid)] + \
+                     [f"replay_rate_{i}" for i in range(grid)]
+            scales += [T] + [1.0] * grid + [1.0 / T] * grid
+        self.names, self.scales = tuple(names), np.array(scales)
+        self.ground = float(hopper.terrain.height(0.0))
+        self.seen = np.ones(period)
+        self.records = np.empty((period, _loop.R_WIDTH))
+
+    # the state vector <-> the loop's state row and table
+    def pack(self, s, times, angles, rates):
+        u = [s[_loop.S_Z] - self.ground, s[_loop.S_VX], s[_loop.S_VZ], s[_loop.S_THETA],
+             s[_loop.S_THETA_RATE], s[_loop.S_T_STANCE], s[_loop.S_T_FLIGHT]]
+        if self.pid:
+            u += [s[_loop.S_INTEGRAL], s[_loop.S_PREVIOUS]] if self.integral else [s[_loop.S_PREVIOUS]]
+        if self.replay:
+            n = times.size
+            k = np.arange(self.grid)
+            on = k < n - 1  # the samples before the lift-off lie on the grid, k·dt
+            if (~on).sum() < 1:
+                return None  # (the stance outgrew the grid)
+            a = np.where(on, angles[np.minimum(k, n - 1)], angles[-1] + rates[-1] * (k * self.dt - times[-1]))
+            r = np.where(on, rates[np.minimum(k, n - 1)], rates[-1])
+            u = np.concatenate([u, [times[-1]], a, r])
+        return np.asarray(u, float) / self.scales
+
+    def unpack(self, u):
+        """The loop's state row and the stance motor's table (or None) for a state vector."""
+        v = u * self.scales
+        s = np.zeros(_loop.S_WIDTH)
+        s[_loop.S_Z], s[_loop.S_VX], s[_loop.S_VZ] = v[0] + self.ground, v[1], v[2]
+        s[_loop.S_THETA], s[_loop.S_THETA_RATE] = v[3], v[4]
+        s[_loop.S_T_STANCE], s[_loop.S_T_FLIGHT] = v[5], v[6]
+        i = 7
+        if self.pid:
+            if self.integral:
+                s[_loop.S_INTEGRAL] = v[i]
+                i += 1
+            s[_loop.S_PREVIOUS], s[_loop.S_HAVE_PREVIOUS] = v[i], 1.0
+            i += 1
+        if not self.replay:
+            return s, None
+        t_end = v[i]
+        a, r = v[i + 1:i + 1 + self.grid], v[i + 1 + self.grid:]
+        k = int(np.count_nonzero(np.arange(self.grid) * self.dt < t_end))  # grid samples before it
+        if not 1 <= k < self.grid:
+            return s, "outside"
+        end_angle = a[k] - r[k] * (k * self.dt - t_end)
+        times = np.r_[np.arange(k) * self.dt, t_end]
+        return s, (times, np.r_[a[:k], end_angle], np.r_[r[:k], r[k]])
+
+    def state(self, u) -> HopperState:
+        s, table = self.unpack(u)
+        return HopperState(0.0, s[_loop.S_Z], s[_loop.S_VX], s[_loop.S_VZ], s[_loop.S_THETA],
+                           s[_loop.S_THETA_RATE], s[_loop.S_T_STANCE], s[_loop.S_T_FLIGHT],
+                           s[_loop.S_INTEGRAL], s[_loop.S_PREVIOUS] if self.pid else None,
+                           None if table is None else tuple(np.array(x) for x in table))
+
+    def table(self, p, aux):
+        n, o = int(p[H.REPLAY_N]), int(p[H.REPLAY_AT])
+        return aux[o:o + n].copy(), aux[o + n:o + 2 * n].copy(), aux[o + 2 * n:o + 3 * n].copy()
+
+    def __call__(self, u):
+        """P(u) (``period`` steps), or None where the hopper falls (or the state leaves the
+        grid)."""
+        s, table = self.unpack(u)
+        if isinstance(table, str) or not np.all(np.isfinite(s)):
+            return None
+        p, aux = self.p.copy(), self.aux.copy()
+        if table is not None:
+            times, angles, rates = table
+            n, o = times.size, int(p[H.REPLAY_AT])
+            if 3 * n > aux.size - o:
+                return None
+            aux[o:o + n], aux[o + n:o + 2 * n], aux[o + 2 * n:o + 3 * n] = times, angles, rates
+            p[H.REPLAY_N] = n
+            p[H.REPLAY_DT] = self.dt
+        count, status = _loop.closed_loop(p, aux, self.passive.copy(), self.paux, self.c, s, self.period,
+                                          self.seen, self.sim.rtol, self.sim.atol, self.records)
+        if count != self.period or status != OK:
+            return None
+        return self.pack(s, *self.table(p, aux)) if self.replay else self.pack(s, None, None, None)
+
+    def operator(self, u, base, h=DIFFERENCE_STEP):
+        """The Jacobian of P at u as a linear operator: central differences along each
+        direction, a step of ``h`` (scaled coordinates)."""
+        from scipy.sparse.linalg import LinearOperator
+
+        def matvec(v):
+            v = np.ravel(v)
+            nv = float(np.linalg.norm(v))
+            if nv == 0.0:
+                return np.zeros_like(v)
+            plus, minus = self(u + (h / nv) * v), self(u - (h / nv) * v)
+            if plus is None and minus is None:
+                raise _Fell
+            if plus is None or minus is None:  # (one-sided next to a fall)
+                return (plus - base if minus is None else base - minus) * (nv / h)
+            return (plus - minus) * (nv / (2 * h))
+
+        return LinearOperator((u.size, u.size), matvec=matvec, dtype=float)
+
+
+class _Fell(Exception):
+    """The hopper falls where the step map was evaluated."""
+
+
+def _map_for(hopper, apex_height, speed, start, rtol, atol, grid=None, period=1):
+    """The hopper with a fixed set point, its step map, and the start's state vector (the
+    lift-off after the first step from the apex, or ``start``)."""
+    if start is not None:
+        _, apex_height, speed = start.apex(hopper.gravity)
+    hopper = _fixed_setpoint(hopper, hopper.energy(apex_height, speed))
+    sim = _Simulation(hopper, float(apex_height), float(speed), 1, 0.0, None, 0.0, rtol, atol)
+    c = sim.settings(None, None)
+    if start is None:
+        s = sim.state_row()
+        count, status = _loop.closed_loop(sim.p, sim.aux, sim.passive_row, sim.passive.aux, c, s, 1,
+                                          np.ones(1), rtol, atol, np.empty((1, _loop.R_WIDTH)))
+        if count != 1 or status != OK:
+            return hopper, None, None, StepStatus(status if status >= 0 else int(StepStatus.NOT_RUN))
+    else:
+        sim.start_from(start)
+        s = sim.state_row()
+    rows = (sim.p, sim.aux, sim.passive_row, sim.passive.aux, c)
+    n = int(sim.p[H.REPLAY_N])
+    if grid is None:
+        grid = int(math.ceil(GRID_MARGIN * n)) + 4
+    step_map = _StepMap(hopper, sim, rows, grid, period)
+    table = step_map.table(sim.p, sim.aux) if step_map.replay else (None, None, None)
+    u = step_map.pack(s, *table)
+    return hopper, step_map, u, StepStatus.OK
+
+
+def _newton(step_map, u, max_iterations, rtol):
+    """Newton-Krylov on P(u) - u (SciPy's, with its line search): (u, residual, iterations,
+    status).  The Jacobian-vector products are differences of the map along each Krylov
+    direction, which are smooth where single coordinates of the replayed table are not."""
+    from scipy.optimize import NoConvergence, newton_krylov
+
+    def residual(v):
+        Pv = step_map(v)
+        if Pv is None:
+            raise _Fell
+        return Pv - v
+
+    try:
+        r0 = float(np.max(np.abs(residual(u))))
+    except _Fell:
+        return u, math.inf, 0, "fell"
+    if r0 < RESIDUAL_TOL * rtol:
+        return u, r0, 0, "converged"
+    counter = {"n": 0}
+
+    def count(x, f):
+        counter["n"] += 1
+
+    try:
+        u = newton_krylov(residual, u, f_tol=RESIDUAL_TOL * rtol, maxiter=max_iterations, rdiff=1e-7,
+                          method="gmres", inner_maxiter=100, callback=count)
+        status = "converged"
+    except NoConvergence as e:
+        u, status = np.asarray(e.args[0], float), "not_converged"
+    except (_Fell, ValueError):
+        return u, math.nan, counter["n"], "not_converged"
+    try:
+        r = float(np.max(np.abs(residual(u))))
+    except _Fell:
+        return u, math.nan, counter["n"], "fell"
+    if status == "not_converged" and r < NOISE_TOL * rtol:
+        status = "converged"  # (the map's noise floor)
+    return u, r, counter["n"], status
+
+
+def find_hopper_gait(hopper: ControlledHopper, apex_height: float | None = None,
+                     speed: float | None = None, *, start: HopperState | None = None, period: int = 1,
+                     max_iterations: int = 30, multipliers: int = 12, rtol: float = 1e-12,
+                     atol: float = 1e-14, _grid=None) -> HopperGait:
+    """A periodic gait of the controlled hopper near a guess, by Newton's method on the closed
+    loop's step map (:func:`leglab.find_gait` calls this for a ``ControlledHopper``).
+
+    Parameters
+    ----------
+    hopper : ControlledHopper
+        On flat ground, with a built-in controller (:class:`~leglab.PID` or
+        :class:`~leglab.control.FixedLiftoff`).  A PID without a set point gets the guess's
+        apex energy as its set point (the gait's hopper says so).
+    apex_height, speed : float
+        The guess's apex (m, m/s); Newton starts from the lift-off after the first step
+        from it.  Or:
+    start : HopperState
+        A lift-off to start from (a neighbouring gait's state, say).
+    period : int
+        Steps per period: a fixed point of the ``period``-step map.
+    max_iterations : int
+        Newton iterations before giving up.
+    multipliers : int
+        How many of the largest multipliers to compute.
+    rtol, atol : float
+        The closed loop's tolerances (the map's noise floor is about rtol).
+
+    Returns
+    -------
+    HopperGait
+        A guess from which Newton does not converge returns a gait whose status says so.
+
+    Examples
+    --------
+    >>> import leglab
+    >>> from leglab.control import closest_seed_hopper
+    >>> gait = leglab.find_gait(closest_seed_hopper(), 0.155, 1.0)
+    >>> gait.status, gait.stable, round(gait.apex_height, 4)
+    ('converged', True, 0.1584)
+    """
+    if not isinstance(hopper, ControlledHopper):
+        raise ValueError(f"hopper must be a leglab.ControlledHopper; got {hopper!r}")
+    if not _compiled_controller(hopper.controller):
+        raise ValueError(f"gaits of the controlled hopper need a built-in controller (PID, FixedLiftoff); "
+                         f"got {hopper.controller!r}")
+    if hopper.terrain.largest_rise != 0.0:
+        z = hopper.terrain.z
+        raise ValueError("gaits of the controlled hopper need flat ground; this terrain has steps "
+                         f"(heights {np.min(z):g} to {np.max(z):g} m)")
+    for name, value in (("max_iterations", max_iterations), ("multipliers", multipliers), ("period", period)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1; got {value!r}")
+    if start is None:
+        if apex_height is None or speed is None:
+            raise ValueError("find_gait needs a guess: apex_height and speed (or start=)")
+        apex_height = float(check_finite("apex_height", apex_height))
+        speed = float(check_positive("speed", speed, "m/s"))
+    elif not isinstance(start, HopperState):
+        raise ValueError(f"start must be a leglab.control.HopperState; got {start!r}")
+    hopper, step_map, u, first = _map_for(hopper, apex_height, speed, start, rtol, atol, _grid, int(period))
+    if step_map is None:
+        raise ValueError(f"the hopper's first step from apex_height = {apex_height:.6g} m, speed = "
+                         f"{speed:.6g} m/s falls ({first.name}): no gait can start there")
+    u, residual, iterations, status = _newton(step_map, u, max_iterations, rtol)
+    return _gait(hopper, step_map, u, residual, iterations, status, multipliers, rtol, atol)
+
+
+def _leading(step_map, u, k, h):
+    """The ``k`` largest multipliers (ARPACK on the difference operator), largest first."""
+    from scipy.sparse.linalg import ArpackNoConvergence, eigs
+
+    base = step_map(u)
+    k = min(k, u.size - 2)
+    try:
+        lam = eigs(step_map.operator(u, base, h), k=k, which="LM", tol=1e-8, maxiter=50 * u.size,
+                   v0=np.ones(u.size), return_eigenvectors=False)
+    except ArpackNoConvergence as e:
+        lam = e.eigenvalues
+    lam = np.asarray(lam, complex)
+    return lam[np.lexsort((-lam.imag, -np.abs(lam)))]
+
+
+def _gait(hopper, step_map, u, residual, iterations, status, k, rtol, atol):
+    error = math.nan
+    multipliers = np.zeros(0, complex)
+    if status == "converged":
+        try:
+            multipliers = _leading(step_map, u, k, DIFFERENCE_STEP)
+            other = _leading(step_map, u, k, 2 * DIFFERENCE_STEP)  # (the error estimate)
+            if multipliers.size and other.size:
+                error = float(max(np.min(np.abs(other - m)) for m in multipliers[:max(1, k // 2)]))
+        except _Fell:
+            status = "fell"
+    if status == "converged":
+        state = step_map.state(u)
+        x, y, v = state.apex(hopper.gravity)
+        energy = float(hopper.energy(y, v))
+    else:
+        multipliers, state, y, v, energy = np.zeros(0, complex), None, math.nan, math.nan, math.nan
+    return HopperGait(hopper, state, float(y), float(v), energy, step_map.period, multipliers,
+                      step_map.names, error, float(residual), int(iterations), status, rtol, atol)
+
+
+def _with_parameter(hopper, name, value):
+    if name in _PID_PARAMETERS:
+        if not isinstance(hopper.controller, PID):
+            raise ValueError(f"parameter {name!r} is the PID's; this hopper's controller is "
+                             f"{hopper.controller!r}")
+        return hopper.replace(controller=dataclasses.replace(hopper.controller, **{name: value}))
+    return hopper.replace(**{name: value})
+
+
+def _parameter(hopper, name):
+    return getattr(hopper.controller, name) if name in _PID_PARAMETERS else getattr(hopper, name)
+
+
+def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step: float = 0.05,
+                         max_points: int = 200, min_step: float = 1e-3, max_iterations: int = 15):
+    """Follow a hopper gait along one parameter, from the gait's value to ``stop``.
+
+    Natural-parameter continuation: each point's Newton starts from the last gait's state;
+    where it fails the step is halved, and the branch ends where the step falls below
+    ``min_step`` of the first (the gait ceases to exist, folds back or the hopper falls).
+    Where the largest multiplier crosses the unit circle the crossing is located by linear
+    interpolation of ``|λ|max - 1`` between the two points around it.
+
+    Parameters
+    ----------
+    gait : HopperGait
+        A converged gait (:func:`leglab.find_gait` of a ``ControlledHopper``).
+    parameter : str
+        One of ``HOPPER_PARAMETERS``: the hopper's ``angle_of_attack`` (rad),
+        ``rotational_stiffness``, ``rotational_damping``, ``swing_fraction``,
+        ``touchdown_length``, ``retraction``, ``leg_mass``, or the PID's ``kp``, ``ki``, ``kd``
+        and ``setpoint`` (J: the gait's energy, where ``ki`` is not 0).
+    stop : float
+        The value to continue to (SI units, radians).
+    step : float
+        First step, as a fraction of ``|stop - start|`` (grown by 1.5 after each success, up
+        to that, and halved after each failure).
+    max_points : int
+        Points on the branch at most.
+    min_step : float
+        The branch ends where the step falls below this fraction of the first.
+
+    Returns
+    -------
+    xarray.Dataset
+        Along ``point``: the parameter, ``apex_height``, ``speed``, ``energy``,
+        ``spectral_radius``, ``stable``, ``residual``; attributes ``parameter``, ``end``
+        (``"reached"``, ``"ended"``, ``"max_points"`` or ``"interrupted"``) and ``crossings``
+        (parameter values where the spectral radius crosses 1).  Stopped with Ctrl-C, it returns what it has.
+    """
+    import xarray as xr
+
+    if not isinstance(gait, HopperGait) or not gait.converged:
+        raise ValueError(f"gait must be a converged HopperGait; got {gait!r}")
+    if parameter not in HOPPER_PARAMETERS:
+        raise ValueError(f"parameter must be one of {', '.join(map(repr, HOPPER_PARAMETERS))}; "
+                         f"got {parameter!r}")
+    stop = float(check_finite("stop", stop))
+    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 2:
+        raise ValueError(f"max_points must be an integer >= 2; got {max_points!r}")
+    step = float(check_finite("step", step))
+    if not 0 < step <= 1:
+        raise ValueError(f"step must be in (0, 1] (a fraction of |stop - start|); got {step:.6g}")
+    start = float(_parameter(gait.hopper, parameter))
+    _with_parameter(gait.hopper, parameter, stop)  # (a stop outside the valid range is refused now)
+    first = step * (stop - start)
+    if first == 0.0:
+        raise ValueError(f"stop equals the gait's {parameter} ({start:g})")
+    found = [(start, gait)]
+    value, step, end = start, first, "reached"
+    try:
+        while (stop - value) * first > 1e-12 * abs(first) and len(found) < max_points:
+            trial = value + step if (stop - value - step) * first > 0 else stop
+            try:
+                hopper = _with_parameter(found[-1][1].hopper, parameter, trial)
+                last = found[-1][1]
+                g = find_hopper_gait(hopper, start=last.state, period=last.period,
+                                     max_iterations=max_iterations,
+                                     multipliers=max(len(last.multipliers), 1), rtol=last.rtol,
+                                     atol=last.atol)
+            except ValueError:
+                g = None
+            if g is not None and g.converged:
+                found.append((trial, g))
+                value = trial
+                step = min(abs(step) * 1.5, abs(first)) * np.sign(first)
+            else:
+                step /= 2
+                if abs(step) < min_step * abs(first):
+                    end = "ended"
+                    break
+        if end == "reached" and (stop - value) * first > 1e-12 * abs(first):
+            end = "max_points"
+    except KeyboardInterrupt:
+        from ..sweep.maps import InterruptedSweepWarning
+
+        end = "interrupted"
+        warnings.warn(f"continuation interrupted after {len(found)} points: returning the branch so far",
+                      InterruptedSweepWarning, stacklevel=2)
+    values = np.array([v for v, _ in found])
+    rho = np.array([g.spectral_radius for _, g in found])
+    crossings = [float(values[i] + (values[i + 1] - values[i]) * (1 - rho[i]) / (rho[i + 1] - rho[i]))
+                 for i in range(len(found) - 1) if (rho[i] - 1) * (rho[i + 1] - 1) < 0]
+    data = {"apex_height": ("point", [g.apex_height for _, g in found], {"units": "m"}),
+            "speed": ("point", [g.speed for _, g in found], {"units": "m/s"}),
+            "energy": ("point", [g.energy for _, g in found], {"units": "J"}),
+            "spectral_radius": ("point", rho),
+            "stable": ("point", [g.stable for _, g in found]),
+            "residual": ("point", [g.residual for _, g in found])}
+    return xr.Dataset(data, coords={"point": np.arange(len(found)), parameter: ("point", values)},
+                      attrs={"parameter": parameter, "end": end, "crossings": crossings,
+                             "model": repr(gait.hopper)})
