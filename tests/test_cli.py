@@ -131,6 +131,34 @@ def test_hopper_commands(tmp_path):
     assert code != 0 and "stance_motor must be one of 'replay', 'sweep', 'model', 'off'; got 'hold'" in out
 
 
+def test_hopper_map_command(tmp_path):
+    import leglab
+
+    code, out = run("hopper", "map", "--sweep", "angle_of_attack_deg=73:75:3", "--sweep",
+                    "rotational_stiffness=0.5:1:2", "--max-steps", "20", "--out", str(tmp_path))
+    assert code == 0, out
+    ds = leglab.load(tmp_path / "hopper_map.nc")
+    assert ds.steps.shape == (3, 2) and int(ds.steps.sel(rotational_stiffness=1.0)[1]) == 20
+    assert (tmp_path / "hopper_map.png").exists() and "steps_to_fall map" in out
+    code, out = run("hopper", "map", "--sweep", "angle_of_attack=1.2:1.3:2")
+    assert code != 0 and "write angle_of_attack_deg" in out
+
+
+def test_hopper_gait_command(tmp_path):
+    import leglab
+
+    code, out = run("hopper", "gait", "--out", str(tmp_path))
+    assert code == 0, out
+    assert "period-1 gait: apex 0.158365 m, 0.96643 m/s, energy 1.010275 J" in out and "stable)" in out
+    ds = leglab.load(tmp_path / "hopper_gait.nc")
+    assert ds.attrs["status"] == "converged" and float(ds.multiplier_modulus[0]) < 1
+    assert ds.replay_angle.size == ds.replay_time.size > 100
+    code, out = run("hopper", "--seed-table", "gait", "--out", str(tmp_path))
+    assert code == 0 and "no gait from this guess" in out
+    code, out = run("hopper", "gait", "--period", "0")
+    assert code != 0 and "period must be an integer >= 1; got 0" in out
+
+
 def test_gait_of_a_damped_runner(tmp_path):
     import leglab
 

@@ -922,6 +922,83 @@ def hopper_readings(ctx: typer.Context, out: Out = Path("out")):
     typer.echo(f"wrote {out / 'readings.nc'}")
 
 
+@hopper_app.command("gait")
+def hopper_gait(ctx: typer.Context,
+                apex_height: Annotated[float, typer.Option(help="Guess: apex height [m].")] = 0.155,
+                speed: Annotated[float, typer.Option(help="Guess: apex speed [m/s].")] = 1.0,
+                setpoint: Annotated[Optional[float], typer.Option(help="The PID's energy set point [J] (default: the guess's energy).")] = None,
+                period: Annotated[int, typer.Option(help="Steps per period.")] = 1,
+                out: Out = Path("out")):
+    """A periodic gait of the closed loop near a guess (Newton on everything the next step
+    depends on, the replayed stance included) and its largest multipliers: hopper_gait.nc."""
+    import dataclasses
+
+    from .control import PID
+    from .control.gait import find_hopper_gait
+    from .io import save
+
+    hopper = ctx.obj
+    try:
+        if setpoint is not None:
+            if not isinstance(hopper.controller, PID):
+                raise ValueError("--setpoint needs the PID controller")
+            hopper = hopper.replace(controller=dataclasses.replace(hopper.controller, setpoint=setpoint))
+        gait = find_hopper_gait(hopper, apex_height, speed, period=period)
+    except ValueError as err:
+        _fail(err)
+    if not gait.converged:
+        typer.echo(f"no gait from this guess ({gait.status} after {gait.iterations} iterations, "
+                   f"residual {gait.residual:.2g})")
+    else:
+        mult = ", ".join(f"{m.real:+.4f}{m.imag:+.4f}j" for m in gait.multipliers[:6])
+        typer.echo(f"period-{gait.period} gait: apex {gait.apex_height:.6f} m, {gait.speed:.5f} m/s, "
+                   f"energy {gait.energy:.6f} J; largest multipliers {mult} (|λ|max "
+                   f"{gait.spectral_radius:.4f}: {'stable' if gait.stable else 'unstable'})")
+    out.mkdir(parents=True, exist_ok=True)
+    save(gait.to_dataset(), out / "hopper_gait.nc")
+    typer.echo(f"wrote {out / 'hopper_gait.nc'}")
+
+
+@hopper_app.command("map")
+def hopper_map_command(
+    ctx: typer.Context,
+    sweep: Annotated[list[str], typer.Option(help="Axis 'name=start:stop:num' (angle_of_attack_deg, rotational_stiffness, swing_fraction, kp, ...); 1-3 times.")],
+    method: Annotated[str, typer.Option(help="steps_to_fall, energy_drift, step_study, largest_step or minimal_speed.")] = "steps_to_fall",
+    max_steps: Annotated[int, typer.Option(help="Step cap for steps_to_fall and energy_drift.")] = 50,
+    out: Out = Path("out"), scheduler: Scheduler = None,
+):
+    """A map of the controlled hopper over its own parameters, on the compiled closed loop:
+    hopper_map.nc and hopper_map.png."""
+    import matplotlib
+
+    from .experiments import to_si
+    from .io import save
+    from .sweep import stability_map
+    from .sweep.backends import connected
+
+    t0 = time.perf_counter()
+    try:
+        axes = to_si(dict(_parse_axis(s) for s in sweep), "--sweep")
+        with connected(scheduler) as client:
+            ds = stability_map(ctx.obj, axes, method=method, max_steps=max_steps, client=client)
+    except ValueError as err:
+        _fail(err)
+    out.mkdir(parents=True, exist_ok=True)
+    save(ds, out / "hopper_map.nc")
+    matplotlib.use("Agg")
+    from .plot import hopper_map
+
+    if len(ds.dims) <= 2:
+        ax = hopper_map(ds)
+        ax.figure.tight_layout()
+        ax.figure.savefig(out / "hopper_map.png", dpi=110)
+    main = [v for v in ds.data_vars if v != "status"][0]
+    finite = ds[main].where(ds[main] == ds[main])
+    typer.echo(f"{method} map of {ds.attrs['swept']}: {ds.sizes} in {time.perf_counter() - t0:.1f} s; "
+               f"{main} from {float(finite.min()):.4g} to {float(finite.max()):.4g}")
+    typer.echo(f"wrote {out / 'hopper_map.nc'}")
+
+
 @hopper_app.command("step-study")
 def hopper_step_study(ctx: typer.Context, down: Annotated[float, typer.Option(help="Step down at x = 5 m [m].")] = -0.015,
                       up: Annotated[float, typer.Option(help="Step up at x = 10 m [m].")] = 0.015,
