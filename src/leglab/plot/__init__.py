@@ -14,9 +14,10 @@ from .legs import force_length as force_length
 from .robustness import basin_map as basin_map
 from .robustness import first_passage as first_passage
 from .robustness import mfpt_map as mfpt_map
+from .maps import hopper_map as hopper_map
 from .maps import poincare as poincare
 from .maps import stable_region as stable_region
 from .maps import steps_map as steps_map
 
-__all__ = ["basin_map", "bifurcation_diagram", "boundary_overlay", "com_path", "design_comparison", "design_objective", "first_passage", "force_length", "hopper_overview",
+__all__ = ["basin_map", "bifurcation_diagram", "boundary_overlay", "com_path", "design_comparison", "design_objective", "first_passage", "force_length", "hopper_map", "hopper_overview",
            "hopper_stance_forces", "mfpt_map", "multipliers", "swing_commands", "poincare", "stable_region", "stance_forces", "steps_map"]

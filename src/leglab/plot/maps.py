@@ -23,7 +23,23 @@ _DISPLAY = {
     "rest_length": ("L0 [m]", 1.0),
     "damping": ("d [N·s/m]", 1.0),
     "retraction_speed": ("ω_R [deg/s]", 180 / np.pi),
+    "rotational_stiffness": ("k_rot [N·m/rad]", 1.0),
+    "rotational_damping": ("d_rot [N·m·s/rad]", 1.0),
+    "swing_fraction": ("swing fraction", 1.0),
+    "retraction": ("L_ret [m]", 1.0),
+    "leg_mass": ("m_leg [kg]", 1.0),
+    "kp": ("Kp [m/J]", 1.0),
+    "ki": ("Ki [m/J]", 1.0),
+    "kd": ("Kd [m/J]", 1.0),
+    "setpoint": ("E_set [J]", 1.0),
 }
+
+#: a hopper map's variable shown by each method, its label, scale and colour map
+_HOPPER_SHOWN = {"steps_to_fall": ("steps", "steps", 1.0, "gray_r"),
+                 "energy_drift": ("energy_drift", "energy drift [mJ]", 1e3, "RdBu_r"),
+                 "step_study": ("passed", "step study passed (1: yes)", 1.0, "gray_r"),
+                 "largest_step": ("step_down", "largest step down [cm]", 100.0, "viridis"),
+                 "minimal_speed": ("minimal_speed", "slowest start speed [m/s]", 1.0, "viridis_r")}
 
 
 def _axes_of(ds):
@@ -139,4 +155,37 @@ def poincare(result, ax=None):
     ax.set_xlabel("y_apex,i [m]")
     ax.set_ylabel("y_apex,i+1 [m]")
     ax.legend(fontsize="small", loc="upper left")
+    return ax
+
+
+def hopper_map(ds, variable=None, ax=None, title=None):
+    """A controlled hopper's map (:func:`leglab.stability_map` of a ``ControlledHopper``):
+    its method's quantity (or ``variable``) over the grid, the angle of attack on x in
+    degrees; a 1-D sweep gives the quantity against the parameter.  Returns the axes."""
+    method = ds.attrs.get("method", "steps_to_fall")
+    name, label, scale, cmap = _HOPPER_SHOWN.get(method, ("steps", "steps", 1.0, "gray_r"))
+    if variable is not None:
+        if variable not in ds:
+            raise ValueError(f"variable must be one of {', '.join(ds.data_vars)}; got {variable!r}")
+        name, label, scale = variable, variable, 1.0
+    if name == "steps" and variable is None:
+        return steps_map(ds, ax=ax, title=title)
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 4))
+    values = ds[name].astype(float) * scale
+    if len(ds.dims) == 1:
+        return _line(ds, values.values, label, ax, title)
+    xname, yname = _axes_of(ds)
+    x, xl = _grid(ds, xname)
+    y, yl = _grid(ds, yname)
+    z = values.transpose(yname, xname).values
+    if cmap == "RdBu_r":
+        top = float(np.nanmax(np.abs(z))) if np.isfinite(z).any() else 1.0
+        mesh = ax.pcolormesh(x, y, z, cmap=cmap, vmin=-top, vmax=top, shading="nearest")
+    else:
+        mesh = ax.pcolormesh(x, y, z, cmap=cmap, shading="nearest")
+    ax.figure.colorbar(mesh, ax=ax, label=label)
+    ax.set_xlabel(xl)
+    ax.set_ylabel(yl)
+    _title(ds, ax, title)
     return ax

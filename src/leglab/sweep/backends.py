@@ -16,10 +16,15 @@ import numpy as np
 
 #: points in the first block of a sweep (all blocks with a Dask client), by method
 FIRST_BLOCK = {"steps_to_fall": 4096, "apex_map": 128, "basin": 1024, "rough_ground": 4,
-               "tolerance": 16}
+               "tolerance": 16, "hopper": 32}
 #: the largest block, by method
 MAX_BLOCK = {"steps_to_fall": 65536, "apex_map": 4096, "basin": 16384, "rough_ground": 256,
-             "tolerance": 1024}
+             "tolerance": 1024, "hopper": 256}
+
+
+def _kind(grid):
+    """The block sizes' key: the method, or the grid's own kind (a hopper map's)."""
+    return getattr(grid, "block_kind", grid.method)
 #: the time (s) a block aims at, after the first
 BLOCK_SECONDS = 0.25
 
@@ -37,9 +42,9 @@ class LocalBackend:
         self.block_size = block_size
 
     def blocks(self, grid, todo, run_block, options) -> Iterator[tuple[np.ndarray, dict]]:
-        method = grid.method
+        method, kind = grid.method, _kind(grid)
         adaptive = self.block_size is None
-        size = FIRST_BLOCK[method] if adaptive else self.block_size
+        size = FIRST_BLOCK[kind] if adaptive else self.block_size
         start = 0
         while start < todo.size:
             flat = todo[start:start + size]
@@ -48,8 +53,8 @@ class LocalBackend:
             yield flat, run_block(method, *grid.rows(flat), grid.aux, options)
             if adaptive:
                 rate = flat.size / max(time.perf_counter() - t_block, 1e-6)
-                size = int(min(max(rate * BLOCK_SECONDS, FIRST_BLOCK[method]), 8 * size,
-                               MAX_BLOCK[method]))
+                size = int(min(max(rate * BLOCK_SECONDS, FIRST_BLOCK[kind]), 8 * size,
+                               MAX_BLOCK[kind]))
 
 
 class DaskBackend:
@@ -64,10 +69,10 @@ class DaskBackend:
     def blocks(self, grid, todo, run_block, options) -> Iterator[tuple[np.ndarray, dict]]:
         from dask.distributed import as_completed
 
-        size = self.block_size or FIRST_BLOCK[grid.method]
+        size = self.block_size or FIRST_BLOCK[_kind(grid)]
         # a key of its own (hash=False): equal tables of consecutive sweeps would share one,
         # which the end of the first releases under the second's tasks
-        aux = self.client.scatter(grid.aux, broadcast=True, hash=False)
+        aux = None if grid.aux is None else self.client.scatter(grid.aux, broadcast=True, hash=False)
         futures = {}
         for flat in (todo[i:i + size] for i in range(0, todo.size, size)):
             rows, y0, v0, energy = grid.rows(flat)

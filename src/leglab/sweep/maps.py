@@ -258,8 +258,9 @@ def _run_block(method, rows, y0, v0, energy, aux, options):
             "multiplier_error": out[:, _fp.FP_MULTIPLIER_ERROR]}
 
 
-def _dataset(grid, result, attrs):
-    data = {name: (tuple(grid.axes), arr, _VAR_ATTRS[name]) for name, arr in result.items()}
+def _dataset(grid, result, attrs, variables=None):
+    variables = _VAR_ATTRS if variables is None else variables
+    data = {name: (tuple(grid.axes), arr, variables[name]) for name, arr in result.items()}
     return xr.Dataset(data, coords=grid.coords(), attrs=attrs)
 
 
@@ -280,13 +281,25 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                   checkpoint_every: float = 30.0, block_size: int | None = None, client=None,
                   memory_limit: int | None = None, settle_tol: float = 1e-3,
                   sigma: float | None = None, trials: int = 200, seed: int = 0,
-                  tolerances: dict | None = None) -> xr.Dataset:
+                  tolerances: dict | None = None, study: dict | None = None) -> xr.Dataset:
     """Stability over a grid of one to three model parameters, the rest fixed.
 
     Parameters
     ----------
-    model : SpringMass
-        The runner; swept parameters replace its values point by point.
+    model : SpringMass or ControlledHopper
+        The runner; swept parameters replace its values point by point.  A controlled
+        hopper's map sweeps its own parameters (``angle_of_attack``,
+        ``rotational_stiffness``, ``rotational_damping``, ``swing_fraction``,
+        ``touchdown_length``, ``retraction``, ``leg_mass``, ``mass``, the PID's ``kp``,
+        ``ki``, ``kd``, ``setpoint``, and the start's ``apex_height`` and ``speed``) on the
+        compiled closed loop (:func:`leglab.control.run_batch`), with the methods
+        ``steps_to_fall`` (steps survived of ``max_steps``), ``energy_drift`` (the apex energy
+        after ``max_steps`` steps minus the start's), ``step_study`` (the seed's −1.5 cm /
+        +1.5 cm steps at 5 and 10 m, passed or not), ``largest_step`` (the largest single
+        steps down and up survived, by bisection) and ``minimal_speed`` (the slowest start
+        speed that runs 40 steps); their settings in ``study`` (see
+        :data:`leglab.sweep.hopper_maps.STUDY_DEFAULTS`), the start apex by default the
+        seed's (0.155 m, 1 m/s).
     sweep : dict
         ``{name: 1-D increasing values}``, SI units and radians; names from
         :data:`leglab.sweep.PARAMETERS` (``angle_of_attack``, ``k10``, ``stiffness``,
@@ -339,6 +352,9 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         ``tolerance``: half-widths of the uniform spread around each design, relative for
         ``k10`` and ``mass`` (0.1: ± 10 %), absolute for ``angle_of_attack`` (rad),
         ``apex_height`` (m) and ``speed`` (m/s).
+    study : dict
+        A controlled hopper's method settings, e.g. ``{"down": -0.02, "up": 0.01}`` for
+        ``step_study``, ``{"resolution": 5e-4}`` for ``largest_step``.
 
     Returns
     -------
@@ -356,18 +372,34 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     >>> ds["steps"].values.tolist()
     [15, 25, 1]
     """
-    grid = _Grid(model, sweep, method, apex_height, speed, energy)
-    options = _options(method, max_steps, samples, xtol, rtol, atol)
-    options |= _robust_options(method, settle_tol, sigma, trials, seed, max_steps, tolerances)
-    _check_memory(grid, memory_limit)
+    from ..control.hopper import ControlledHopper
+
+    if isinstance(model, ControlledHopper):
+        from . import hopper_maps as hm
+
+        grid = hm.HopperGrid(model, sweep, method, apex_height, speed)
+        options = hm.options(method, max_steps, study, rtol, atol)
+        _check_memory(grid, memory_limit)
+        spec = hm.spec(grid, options)
+        attrs = hm.attrs(grid, options) | {"spec": spec}
+        result, run_block, done_variable = hm.empty_result(grid), hm.run_block, "status"
+        variables = hm._VAR_ATTRS
+    else:
+        if study is not None:
+            raise ValueError("study applies to a ControlledHopper's map")
+        grid = _Grid(model, sweep, method, apex_height, speed, energy)
+        options = _options(method, max_steps, samples, xtol, rtol, atol)
+        options |= _robust_options(method, settle_tol, sigma, trials, seed, max_steps, tolerances)
+        _check_memory(grid, memory_limit)
+        spec = _spec(grid, options)
+        attrs = _attrs(grid, options, spec)
+        result, run_block, done_variable = _empty_result(grid, method), _run_block, _DONE_VARIABLE[method]
+        variables = _VAR_ATTRS
     backend = backend_for(client, block_size)
-    spec = _spec(grid, options)
-    attrs = _attrs(grid, options, spec)
-    result = _empty_result(grid, method)
     done = np.zeros(grid.size, bool)
     store = Checkpoint(checkpoint, spec, checkpoint_every) if checkpoint is not None else None
     if store is not None:
-        resumed = store.resume(result, _DONE_VARIABLE[method])
+        resumed = store.resume(result, done_variable)
         if resumed is not None:
             done = resumed
     todo = np.flatnonzero(~done)
@@ -376,9 +408,10 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     def dataset():
         attrs.update(complete=int(done.all()), points_done=int(done.sum()), points=grid.size,
                      elapsed_s=time.perf_counter() - started)
-        return _dataset(grid, result, attrs)
+        return _dataset(grid, result, attrs, variables)
 
-    show = progress if progress is not None else (todo.size > FIRST_BLOCK[method] and os.isatty(2))
+    first_block = FIRST_BLOCK[getattr(grid, "block_kind", method)]
+    show = progress if progress is not None else (todo.size > first_block and os.isatty(2))
     interrupted = False
     from rich.progress import Progress
 
@@ -386,7 +419,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         task = bar.add_task(f"{method} map, {grid.size:,} points", total=grid.size,
                             completed=int(done.sum()))
         try:
-            for flat, block in backend.blocks(grid, todo, _run_block, options):
+            for flat, block in backend.blocks(grid, todo, run_block, options):
                 idx = np.unravel_index(flat, grid.shape)
                 for name, values in block.items():
                     result[name][idx] = values
@@ -469,7 +502,7 @@ def _robust_options(method, settle_tol, sigma, trials, seed, max_steps, toleranc
 
 
 def _check_memory(grid, memory_limit):
-    needed = grid.size * _BYTES_PER_POINT[grid.method]
+    needed = grid.size * getattr(grid, "bytes_per_point", _BYTES_PER_POINT.get(grid.method))
     budget = _memory_budget() if memory_limit is None else memory_limit
     if needed > budget:
         raise ValueError(
