@@ -144,6 +144,18 @@ def test_hopper_map_command(tmp_path):
     assert code != 0 and "write angle_of_attack_deg" in out
 
 
+def test_hopper_design_search_command(tmp_path):
+    import leglab
+
+    code, out = run("hopper", "design-search", "--designs", "4", "--rounds", "1", "--out", str(tmp_path))
+    assert code == 0, out
+    ds = leglab.load(tmp_path / "hopper_design_search.nc")
+    assert ds.sizes["design"] == 4 and f"best meets {int(ds.claims_met.max())} of 6 claims" in out
+    assert (tmp_path / "hopper_design_search.png").exists()
+    code, out = run("hopper", "design-search", "--designs", "1")
+    assert code != 0 and "designs must be an integer >= 2; got 1" in out
+
+
 def test_hopper_gait_command(tmp_path):
     import leglab
 

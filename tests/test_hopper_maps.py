@@ -101,3 +101,51 @@ def test_terrain_of_the_base_hopper_is_kept_for_steps_to_fall():
     ds = leglab.stability_map(hilly, {"angle_of_attack": ALPHAS[1:2]}, max_steps=15)
     r = run(hilly, 0.155, 1.0, steps=15, trajectory=False)
     assert int(ds.steps[0]) == int((r.steps.status.values == 0).sum())
+
+
+def test_design_search_measures_each_design_as_the_studies_do():
+    from leglab.control.studies import DESIGN_CLAIMS, design_search
+
+    ds = design_search(designs=4, rounds=1, seed=3)
+    assert ds.sizes["design"] == 4 and set(f"meets_{c}" for c, _ in DESIGN_CLAIMS) <= set(ds.data_vars)
+    names = ["angle_of_attack", "touchdown_length", "rotational_stiffness", "rotational_damping",
+             "swing_fraction", "kp", "ki", "kd"]
+    for i in (0, 3):
+        d = ds.isel(design=i)
+        pid = PID(kp=float(d.kp), ki=float(d.ki), kd=float(d.kd))
+        h = HOPPER.replace(controller=pid, **{n: float(d[n]) for n in names[:5]})
+        steady = run(h, 0.155, 1.0, steps=200, trajectory=False)
+        ok = int((steady.steps.status.values == 0).sum())
+        assert int(d.steps) == ok
+        if ok == 200:
+            assert float(d.energy_spread) == pytest.approx(np.ptp(steady.steps.energy.values[-50:]), abs=1e-15)
+        assert int(d.step_sequence) == int(studies.step_study(h).survived)
+        want = studies.minimal_speed(h)
+        assert (math.isnan(want) and math.isnan(float(d.minimal_speed))) or float(d.minimal_speed) == pytest.approx(want)
+        sensed = run(h, 0.155, 1.0, steps=60, sensing_error=0.01, seed=3, trajectory=False).survived
+        assert int(d.sensing_error) == int(sensed)
+    # claims_met counts the claims; the best has the most
+    meets = np.stack([ds[f"meets_{c}"].values for c, _ in DESIGN_CLAIMS]).sum(axis=0)
+    assert ds.claims_met.values.tolist() == meets.tolist()
+    assert int(ds.claims_met[ds.attrs["best"]]) == int(ds.claims_met.max())
+
+
+def test_pareto_front_is_the_undominated_set():
+    from leglab.control.studies import _pareto
+
+    step = np.array([1.0, 2.0, 2.0, 3.0, np.nan, 0.5])
+    speed = np.array([0.8, 0.9, 1.0, 1.2, 0.5, 0.7])
+    assert _pareto(step, speed).tolist() == [True, True, False, True, False, True]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(bounds={"stiffness": (1.0, 2.0)}), "'stiffness' is not a hopper design parameter"),
+    (dict(bounds={"kp": (0.1, 0.05)}), r"bounds\['kp'\] must be \(low, high\) with low < high"),
+    (dict(bounds={"swing_fraction": (0.5, 1.2)}), r"swing_fraction must be in \(0, 1\]"),
+    (dict(designs=1), "designs must be an integer >= 2"),
+])
+def test_design_search_bad_input(kwargs, match):
+    from leglab.control.studies import design_search
+
+    with pytest.raises(ValueError, match=match):
+        design_search(**kwargs)

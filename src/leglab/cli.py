@@ -999,6 +999,51 @@ def hopper_map_command(
     typer.echo(f"wrote {out / 'hopper_map.nc'}")
 
 
+@hopper_app.command("design-search")
+def hopper_design_search(
+    ctx: typer.Context,
+    designs: Annotated[int, typer.Option(help="Designs per round (a Sobol sequence).")] = 64,
+    rounds: Annotated[int, typer.Option(help="Rounds; each after the first searches a box half as wide around the best.")] = 2,
+    seed: Annotated[int, typer.Option(help="Seed of the sequence.")] = 0,
+    out: Out = Path("out"),
+):
+    """Search α0, L_td, k_rot, d_rot, the swing fraction and the PID's gains for a hopper
+    that meets the seed's chapter-3 claims together: hopper_design_search.nc and .png."""
+    import math
+
+    import matplotlib
+
+    from .control import studies
+    from .io import save
+
+    t0 = time.perf_counter()
+    try:
+        ds = studies.design_search(ctx.obj, designs=designs, rounds=rounds, seed=seed)
+    except ValueError as err:
+        _fail(err)
+    out.mkdir(parents=True, exist_ok=True)
+    save(ds, out / "hopper_design_search.nc")
+    matplotlib.use("Agg")
+    from .plot import design_front
+
+    ax = design_front(ds)
+    ax.figure.tight_layout()
+    ax.figure.savefig(out / "hopper_design_search.png", dpi=110)
+    b = ds.isel(design=ds.attrs["best"])
+    met = [name for name, _ in studies.DESIGN_CLAIMS if int(b[f"meets_{name}"])]
+    missed = [name for name, _ in studies.DESIGN_CLAIMS if not int(b[f"meets_{name}"])]
+    typer.echo(f"{ds.sizes['design']} designs in {time.perf_counter() - t0:.1f} s; best meets "
+               f"{int(b.claims_met)} of {len(studies.DESIGN_CLAIMS)} claims"
+               + (f" (misses {', '.join(missed)})" if missed else "") + ":")
+    typer.echo(f"  α0 {math.degrees(float(b.angle_of_attack)):.2f}°, L_td {float(b.touchdown_length):.4f} m, "
+               f"k_rot {float(b.rotational_stiffness):.3f} N·m/rad, d_rot {float(b.rotational_damping):.4f} N·m·s/rad, "
+               f"swing {float(b.swing_fraction):.3f}, Kp {float(b.kp):.4f}, Ki {float(b.ki):.4f}, Kd {float(b.kd):.4f}")
+    typer.echo(f"  energy spread {1e3 * float(b.energy_spread):.4f} mJ, steps {100 * float(b.step_down):+.2f} / "
+               f"{100 * float(b.step_up):+.2f} cm, slowest start {float(b.minimal_speed):.2f} m/s, "
+               f"±1 % sensing {'ran' if int(b.sensing_error) else 'fell'}; met: {', '.join(met) or 'none'}")
+    typer.echo(f"wrote {out / 'hopper_design_search.nc'}")
+
+
 @hopper_app.command("step-study")
 def hopper_step_study(ctx: typer.Context, down: Annotated[float, typer.Option(help="Step down at x = 5 m [m].")] = -0.015,
                       up: Annotated[float, typer.Option(help="Step up at x = 10 m [m].")] = 0.015,

@@ -7,6 +7,7 @@ from .designs import design_objective as design_objective
 from .gaits import bifurcation_diagram as bifurcation_diagram
 from .gaits import boundary_overlay as boundary_overlay
 from .gaits import multipliers as multipliers
+from .hopper import design_front as design_front
 from .hopper import hopper_overview as hopper_overview
 from .hopper import hopper_stance_forces as hopper_stance_forces
 from .hopper import swing_commands as swing_commands
@@ -19,5 +20,5 @@ from .maps import poincare as poincare
 from .maps import stable_region as stable_region
 from .maps import steps_map as steps_map
 
-__all__ = ["basin_map", "bifurcation_diagram", "boundary_overlay", "com_path", "design_comparison", "design_objective", "first_passage", "force_length", "hopper_map", "hopper_overview",
+__all__ = ["basin_map", "bifurcation_diagram", "boundary_overlay", "com_path", "design_comparison", "design_front", "design_objective", "first_passage", "force_length", "hopper_map", "hopper_overview",
            "hopper_stance_forces", "mfpt_map", "multipliers", "swing_commands", "poincare", "stable_region", "stance_forces", "steps_map"]

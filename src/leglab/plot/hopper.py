@@ -62,3 +62,29 @@ def hopper_stance_forces(result, step=1, ax=None):
     ax.legend(fontsize="small")
     ax.grid(True, alpha=0.3)
     return ax.figure
+
+
+def design_front(ds, ax=None, title=None):
+    """:func:`leglab.control.studies.design_search`'s designs: the largest step down against
+    the slowest start speed, coloured by the seed's claims met, the trade-off front joined,
+    the best design ringed and the seed's claim (3 cm, 0.7 m/s) starred.  Returns the axes."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5.5, 4))
+    speed = ds.minimal_speed.values
+    step = -100 * ds.step_down.values
+    ok = np.isfinite(speed) & np.isfinite(step)
+    points = ax.scatter(speed[ok], step[ok], c=ds.claims_met.values[ok], cmap="viridis", vmin=0,
+                        vmax=6, s=18, zorder=2)
+    ax.figure.colorbar(points, ax=ax, label="seed claims met (of 6)")
+    front = np.flatnonzero(ds.pareto.values == 1)
+    front = front[np.argsort(speed[front])]
+    ax.plot(speed[front], step[front], "k-", lw=1, label="trade-off front", zorder=1)
+    best = int(ds.attrs["best"])
+    ax.plot(speed[best], step[best], "o", ms=11, mfc="none", mec="r", label="best", zorder=3)
+    ax.plot(0.7, 3.0, "*", ms=13, color="orange", mec="k", label="seed claim", zorder=3)
+    ax.set_xlabel("slowest start speed [m/s]")
+    ax.set_ylabel("largest step down [cm]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small", loc="best")
+    ax.set_title(title if title is not None else f"{ds.sizes['design']} designs", fontsize="small")
+    return ax
