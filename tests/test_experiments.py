@@ -14,7 +14,8 @@ from leglab.experiments import build_model, list_experiments, load_experiment, r
 @pytest.mark.parametrize("name", list_experiments())
 def test_builtin_experiments_load_and_name_their_figure(name):
     exp = load_experiment(name)
-    assert exp.figure and (exp.expand() and exp.expand(demo=True) or exp.branches or exp.boundaries)
+    assert exp.figure and (exp.expand() and exp.expand(demo=True) or exp.branches or exp.boundaries
+                           or exp.hopper_figures)
 
 
 def test_appendix_a_covers_the_seed_grid():
@@ -103,3 +104,29 @@ def test_retraction_widens_the_basin_and_speeds_recovery(tmp_path):
     assert rec["0.0"]["stable_points"] < rec["50.0"]["stable_points"]
     assert rec["50.0"]["mean_settle_steps"] < rec["25.0"]["mean_settle_steps"]
     assert (tmp_path / "seyfarth2003" / "basin_retraction_speed_deg50.0.png").exists()
+
+
+def test_seed_chapter3_regenerates_the_hopper_figures(tmp_path):
+    """The built-in chapter-3 experiment, coarse: each figure and reading leaves its PNG and
+    NetCDF, and its numbers are those of the studies it runs."""
+    import leglab
+    from leglab.control import studies
+
+    exp = load_experiment("seed_chapter3")
+    summaries = run_experiment(exp, tmp_path, demo=True, echo=lambda *a: None)
+    by_name = {s["map"]: s for s in summaries}
+    folder = tmp_path / "seed_chapter3"
+    for name in ("step_study_replay_relative", "step_study_sweep_relative", "stance_forces_replay_relative"):
+        assert (folder / f"{name}.png").exists() and (folder / f"{name}_steps.nc").exists()
+    study = studies.step_study(studies.closest_seed_hopper())
+    assert by_name["step_study_replay_relative"]["steps"] == int((study.steps.status.values == 0).sum())
+    saved = leglab.load(folder / "step_study_replay_relative_steps.nc")
+    np.testing.assert_array_equal(saved.apex_height.values, study.steps.apex_height.values)
+    assert by_name["stance_forces_replay_relative"]["hip_force_ratio"] < 0.03  # seed Fig. 3.7
+    # seed Fig. 3.6: 1.0686 N at β = 122° for +3 % on β (our leg: 1.06 N, 10.8 %)
+    sensing = by_name["sensing_replay_relative"]
+    assert sensing["beta_at_max"] == pytest.approx(122, abs=1) and sensing["max_force_error"] == pytest.approx(1.06, abs=0.01)
+    with pytest.raises(ValueError, match="kind must be one of"):
+        bad = tmp_path / "bad.toml"
+        bad.write_text('title = "x"\nfigure = "y"\n[hopper]\n[[hopper_figures]]\nname = "a"\nkind = "fig"\n')
+        load_experiment(bad)

@@ -152,6 +152,8 @@ class Experiment:
     branches: list = field(default_factory=list)
     boundaries: list = field(default_factory=list)
     published_table: list = field(default_factory=list)  # [[published]]: the report's table
+    hopper: dict = field(default_factory=dict)  # [hopper] and [[hopper_figures]]: experiments/hopper.py
+    hopper_figures: list = field(default_factory=list)
 
     def expand(self, demo: bool = False, scale: float = 1.0) -> list[MapSpec]:
         """All maps, with ``vary`` combinations expanded and axes at ``scale`` resolution."""
@@ -221,25 +223,31 @@ def load_experiment(name_or_path) -> Experiment:
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"experiment {name!r}: invalid TOML: {err}") from None
     unknown = set(data) - {"title", "figure", "description", "model", "maps", "branches",
-                           "boundaries", "published_min_speed", "published"}
+                           "boundaries", "published_min_speed", "published", "hopper", "hopper_figures"}
     if unknown:
         raise ValueError(f"experiment {name!r}: unknown top-level keys {sorted(unknown)}")
-    if "model" not in data or not any(k in data for k in ("maps", "branches", "boundaries")):
+    hopper_only = "hopper_figures" in data and not any(k in data for k in ("model", "maps", "branches",
+                                                                          "boundaries"))
+    if not hopper_only and ("model" not in data or not any(k in data for k in ("maps", "branches",
+                                                                              "boundaries"))):
         raise ValueError(f"experiment {name!r}: needs a [model] table and [[maps]], [[branches]] "
-                         "or [[boundaries]] entries")
+                         "or [[boundaries]] entries (or a [hopper] table and [[hopper_figures]])")
     exp = Experiment(name, data.get("title", name), data.get("figure", ""), data.get("description", ""),
-                     data["model"], data.get("maps", []),
+                     data.get("model", {}), data.get("maps", []),
                      {"min_speed": data.get("published_min_speed", {})}, path,
                      data.get("branches", []), data.get("boundaries", []),
-                     data.get("published", []))
+                     data.get("published", []), data.get("hopper", {}), data.get("hopper_figures", []))
     for entry in exp.published_table:
         missing = {"quantity", "published", "map", "measure"} - set(entry)
         if missing:
             raise ValueError(f"experiment {name!r}: a [[published]] entry needs {sorted(missing)}")
-    build_model(exp.model, f"{name}.model")  # validate early
+    if exp.model:
+        build_model(exp.model, f"{name}.model")  # validate early
     from .gaits import check_entries
+    from .hopper import check_hopper_entries
 
     check_entries(exp)
+    check_hopper_entries(exp)
     for spec in exp.expand(scale=0.05):
         _split_fixed(exp, spec)
     return exp
@@ -350,9 +358,11 @@ def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool
         summaries.append(summary)
         echo(_format_summary(summary))
     from .gaits import run_boundaries, run_branches
+    from .hopper import run_hopper_figures
 
     summaries += run_branches(exp, out, echo)
     summaries += run_boundaries(exp, out, maps, echo)
+    summaries += run_hopper_figures(exp, out, echo, demo=demo)
     return summaries
 
 
