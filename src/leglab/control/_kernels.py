@@ -137,14 +137,155 @@ def _copy(src, dst):
 
 
 @njit(**KERNEL)
+def free_swing(p, t0, theta0, rate0, t):
+    """The leg after its swing, in closed form: ``(θ, dθ/dt)`` at ``t`` from ``(θ0, θ̇0)`` at
+    ``t0``.  The motor holds α0 and the leg its touchdown length, so ``I θ̈ = k_rot (α0 - θ) -
+    d_rot θ̇`` (both damper readings: the motor's rate is zero) with ``I = m_leg L_td²/3``: a
+    damped oscillator, ``u = θ - α0``, ``u'' + 2β u' + ω0² u = 0``.  With ``w = ω0² - β²``,
+    ``c`` and ``s`` solve ``c' = -w s``, ``s' = c`` from (1, 0): cos and sin/√w (under-damped),
+    1 and t (critical), cosh and sinh/√-w (over-damped); then ``u = e^{-βτ}(u0 c + (v0 + β u0) s)``,
+    ``u' = e^{-βτ}(v0 c - (β v0 + ω0² u0) s)``."""
+    inertia = p[H.LEG_MASS] * p[H.L_TD] * p[H.L_TD] / 3.0
+    beta = 0.5 * p[H.D_ROT] / inertia
+    w0 = p[H.K_ROT] / inertia
+    w = w0 - beta * beta
+    tau = t - t0
+    if w > 0.0:
+        r = math.sqrt(w)
+        c = math.cos(r * tau)
+        sn = math.sin(r * tau) / r
+    elif w < 0.0:
+        r = math.sqrt(-w)
+        c = math.cosh(r * tau)
+        sn = math.sinh(r * tau) / r
+    else:
+        c = 1.0
+        sn = tau
+    u0 = theta0 - p[H.ALPHA]
+    e = math.exp(-beta * tau)
+    return (p[H.ALPHA] + e * (u0 * c + (rate0 + beta * u0) * sn),
+            e * (rate0 * c - (beta * rate0 + w0 * u0) * sn))
+
+
+@njit(**KERNEL)
+def _free_event(p, aux, t0, theta0, rate0, t, which, g):
+    theta, rate = free_swing(p, t0, theta0, rate0, t)
+    events(p, aux, t, theta, rate, 0.0, 0.0, g)
+    return g[which]
+
+
+@njit(**KERNEL)
+def _free_flight(p, aux, t0, y0, t_max, sample_dt, buf_t, buf_y, n_samples, ws):
+    """The flight from the swing's end ``t0`` (state ``y0``) to its event, in closed form
+    (:func:`free_swing`): the events are checked every 1/20 of the oscillator's period (or
+    of sqrt(L_td/g) if shorter) and located by the Illinois method on the closed form."""
+    g_old, g_new, g_tmp, y_event = ws.g_old, ws.g_new, ws.g_tmp, ws.y_end
+    theta0, rate0 = y0[0], y0[1]
+    inertia = p[H.LEG_MASS] * p[H.L_TD] * p[H.L_TD] / 3.0
+    scale = math.sqrt(p[H.L_TD] / p[H.G])
+    if p[H.K_ROT] > 0.0:
+        scale = min(scale, 2.0 * math.pi * math.sqrt(inertia / p[H.K_ROT]))
+    dt = scale / 20.0
+    cap = buf_t.shape[0]
+    for k in range(N):
+        y_event[k] = y0[k]
+    if t0 >= t_max:
+        return TIMEOUT, t0, n_samples
+    events(p, aux, t0, theta0, rate0, 0.0, 0.0, g_old)
+    armed = g_old[0] > 0.0
+    ta = t0
+    while ta < t_max:
+        tb = min(ta + dt, t_max)
+        theta_b, rate_b = free_swing(p, t0, theta0, rate0, tb)
+        events(p, aux, tb, theta_b, rate_b, 0.0, 0.0, g_new)
+        first = -1
+        t_first = tb
+        for which in range(2):
+            crossed = falls_through(g_old[which], g_new[which]) and (armed or which == 1)
+            if crossed:
+                a, b, ga, gb = ta, tb, g_old[which], g_new[which]
+                root = tb
+                if gb != 0.0:
+                    side = 0
+                    for _ in range(200):
+                        c = illinois_guess(a, b, ga, gb)
+                        gc = _free_event(p, aux, t0, theta0, rate0, c, which, g_tmp)
+                        if gc == 0.0:
+                            b = c
+                            break
+                        a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, gc)
+                        if b - a < 4e-16 * max(b, 1e-300):
+                            break
+                    root = b
+                if root < t_first or first < 0:
+                    t_first = root
+                    first = which
+        t_end = t_first if first >= 0 else tb
+        if sample_dt > 0.0:
+            t_next = n_samples * sample_dt
+            while t_next < t_end and n_samples < cap - 1:
+                theta, rate = free_swing(p, t0, theta0, rate0, t_next)
+                buf_t[n_samples] = t_next
+                buf_y[n_samples, 0] = theta
+                buf_y[n_samples, 1] = rate
+                for k in range(2, N):
+                    buf_y[n_samples, k] = 0.0
+                n_samples += 1
+                t_next = n_samples * sample_dt
+        if first >= 0 or tb >= t_max:
+            theta, rate = free_swing(p, t0, theta0, rate0, t_end)
+            y_event[0] = theta
+            y_event[1] = rate
+            for k in range(2, N):
+                y_event[k] = 0.0
+            if first < 0:
+                return TIMEOUT, t_end, n_samples
+            if sample_dt > 0.0 and n_samples < cap:
+                buf_t[n_samples] = t_end
+                for k in range(N):
+                    buf_y[n_samples, k] = y_event[k]
+                n_samples += 1
+            return (TOUCHDOWN if first == 0 else GROUND), t_end, n_samples
+        for k in range(N_EVENTS):
+            g_old[k] = g_new[k]
+        if not armed:
+            armed = g_old[0] > 0.0
+        ta = tb
+    return TIMEOUT, ta, n_samples
+
+
+@njit(**KERNEL)
 def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     """Integrate a flight (``p[PHASE] = 0``) or a stance from ``y0``.
 
     Returns ``(outcome, t_end, n_samples)``, the state at the end in the
     workspace's ``y_end``; with ``sample_dt > 0`` the
     state is written every ``sample_dt`` into ``buf_t``/``buf_y`` (start and
-    event included).
+    event included).  A flight's leg after its swing follows the closed form of
+    :func:`free_swing`; the swing itself, and every stance, are integrated by DOP853.
     """
+    if p[H.PHASE] == H.FLIGHT and p[H.IDEAL_SWING] == 0.0:
+        t_swing = min(max(p[H.T_SWING], 0.0), t_max)
+        n_samples = 0
+        if t_swing > 0.0:
+            outcome, t_end, n_samples = _integrate_phase(p, aux, y0, t_swing, rtol, atol, sample_dt,
+                                                         buf_t, buf_y, ws)
+            if outcome != TIMEOUT or t_swing >= t_max:
+                return outcome, t_end, n_samples
+            _copy(ws.y_end, ws.y)
+            return _free_flight(p, aux, t_end, ws.y, t_max, sample_dt, buf_t, buf_y, n_samples, ws)
+        if sample_dt > 0.0 and buf_t.shape[0] > 0:
+            buf_t[0] = 0.0
+            for k in range(N):
+                buf_y[0, k] = y0[k]
+            n_samples = 1
+        return _free_flight(p, aux, 0.0, y0, t_max, sample_dt, buf_t, buf_y, n_samples, ws)
+    return _integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws)
+
+
+@njit(**KERNEL)
+def _integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
+    """DOP853 with the phase's events from ``y0`` up to ``t_max`` (see integrate_phase)."""
     K, F, y, y_new, y_event = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
     g_old, g_new, g_tmp = ws.g_old, ws.g_new, ws.g_tmp
     flight = p[H.PHASE] == H.FLIGHT
