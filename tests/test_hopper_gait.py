@@ -7,7 +7,7 @@ import pytest
 
 import leglab
 from leglab.control import PID, ControlledHopper, FixedLiftoff, HopperGait, Terrain, closest_seed_hopper, run
-from leglab.control.gait import continue_hopper_gait
+from leglab.control.gait import continue_hopper_gait, find_hopper_gait
 
 LEG = leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
 
@@ -93,6 +93,19 @@ def test_continuation_follows_the_gait_and_each_point_is_a_gait(closest_gait):
     assert last.apex_height == pytest.approx(float(branch.apex_height[-1]), abs=1e-8)
 
 
+def test_continuation_stays_on_its_branch_up_to_the_fold(closest_gait):
+    """Up in d_rot the stable gait meets an unstable one at a fold near 0.01244 N·m·s/rad
+    (|λ|max → 1 there); a step that lands Newton on the other gait is refused, so the branch
+    stays stable and smooth until it ends at the fold."""
+    branch = leglab.continue_gait(closest_gait, closest_gait.hopper, "rotational_damping", 0.014,
+                                  step=0.25)
+    assert branch.attrs["end"] == "ended"
+    d, y = branch.rotational_damping.values, branch.apex_height.values
+    assert 0.0124 < d[-1] < 0.01245
+    assert branch.stable.values.all() and branch.spectral_radius.values[-1] > 0.98
+    assert np.all(np.diff(y) > 0)  # (the other gait lies 3 mm higher at d_rot 0.012)
+
+
 def test_the_guess_energy_is_the_gaits_set_point(closest_gait):
     pid = closest_gait.hopper.controller
     assert isinstance(pid, PID)
@@ -115,6 +128,8 @@ class _Python:
      r"need a built-in controller \(PID, FixedLiftoff\)"),
     (lambda: leglab.find_gait(closest_seed_hopper(), 0.155, 1.0, period=0), "period must be an integer >= 1"),
     (lambda: leglab.find_gait(closest_seed_hopper(), 0.155, -1.0), "speed must be > 0"),
+    (lambda: find_hopper_gait(closest_seed_hopper(), 0.155, 1.0, rtol=1e-10),
+     r"rtol must be in \[1e-14, 1e-11\]; got 1e-10 \(the gait's Newton needs the closed loop this tight\)"),
     (lambda: run(closest_seed_hopper(), 0.155, 1.0, start=object()), "give either start or apex_height"),
     (lambda: run(closest_seed_hopper(), start=object()), "start must be a leglab.control.HopperState"),
     (lambda: run(closest_seed_hopper()), "run needs the start apex"),

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import check_finite, check_positive
+from .._validate import check_finite, check_interval, check_positive
 from ..engine.status import StepStatus
 from ..engine.step import OK
 from . import _layout as H
@@ -378,7 +378,9 @@ def find_hopper_gait(hopper: ControlledHopper, apex_height: float | None = None,
     multipliers : int
         How many of the largest multipliers to compute.
     rtol, atol : float
-        The closed loop's tolerances (the map's noise floor is about rtol).
+        The closed loop's tolerances, at most 1e-11: the map's noise (some tens of rtol)
+        must stay below what Newton-Krylov's differences resolve (at rtol 1e-10 it does
+        not converge).
 
     Returns
     -------
@@ -402,6 +404,9 @@ def find_hopper_gait(hopper: ControlledHopper, apex_height: float | None = None,
         z = hopper.terrain.z
         raise ValueError("gaits of the controlled hopper need flat ground; this terrain has steps "
                          f"(heights {np.min(z):g} to {np.max(z):g} m)")
+    check_interval("rtol", rtol, 1e-14, 1e-11, closed="both",
+                   hint="the gait's Newton needs the closed loop this tight")
+    check_interval("atol", atol, 1e-16, 1e-11, closed="both")
     for name, value in (("max_iterations", max_iterations), ("multipliers", multipliers), ("period", period)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValueError(f"{name} must be an integer >= 1; got {value!r}")
@@ -469,13 +474,38 @@ def _parameter(hopper, name):
     return getattr(hopper.controller, name) if name in _PID_PARAMETERS else getattr(hopper, name)
 
 
+#: a continued point may lie off the line through the last two by at most this fraction of
+#: the distance it moved (plus BRANCH_SLACK in scaled units): farther, it is another gait
+BRANCH_TOLERANCE = 0.5
+BRANCH_SLACK = 1e-6
+
+
+def _on_branch(found, value, gait):
+    """Whether ``gait`` at ``value`` continues the branch ``found`` (secant check on the apex
+    in units of L0 and sqrt(g L0)): Newton from the last gait may land on a neighbouring one,
+    near a fold above all, and the step is then halved instead."""
+    if len(found) < 2:
+        return True
+    (v0, g0), (v1, g1) = found[-2], found[-1]
+    h = gait.hopper
+    scale = np.array([h.leg.rest_length, math.sqrt(h.gravity * h.leg.rest_length)])
+    a0 = np.array([g0.apex_height, g0.speed]) / scale
+    a1 = np.array([g1.apex_height, g1.speed]) / scale
+    a = np.array([gait.apex_height, gait.speed]) / scale
+    predicted = a1 + (a1 - a0) * (value - v1) / (v1 - v0)
+    moved = np.linalg.norm(a1 - a0) * abs((value - v1) / (v1 - v0))
+    return bool(np.linalg.norm(a - predicted) <= BRANCH_TOLERANCE * moved + BRANCH_SLACK)
+
+
 def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step: float = 0.05,
                          max_points: int = 200, min_step: float = 1e-3, max_iterations: int = 15):
     """Follow a hopper gait along one parameter, from the gait's value to ``stop``.
 
     Natural-parameter continuation: each point's Newton starts from the last gait's state;
-    where it fails the step is halved, and the branch ends where the step falls below
-    ``min_step`` of the first (the gait ceases to exist, folds back or the hopper falls).
+    where it fails, or lands off the branch (farther from the secant through the last two
+    points than half the distance moved: another gait), the step is halved, and the branch
+    ends where the step falls below ``min_step`` of the first (the gait ceases to exist,
+    folds back or the hopper falls).
     Where the largest multiplier crosses the unit circle the crossing is located by linear
     interpolation of ``|λ|max - 1`` between the two points around it.
 
@@ -538,7 +568,7 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
                                      atol=last.atol)
             except ValueError:
                 g = None
-            if g is not None and g.converged:
+            if g is not None and g.converged and _on_branch(found, trial, g):
                 found.append((trial, g))
                 value = trial
                 step = min(abs(step) * 1.5, abs(first)) * np.sign(first)
