@@ -226,3 +226,24 @@ def test_batch_refuses_a_python_controller_and_a_kick_too_large():
         run_batch([closest_seed_hopper(controller=Mine())], 0.155, 1.0)
     with pytest.raises(ValueError, match="energy_kick removes more than the kinetic energy at step 2"):
         run(closest_seed_hopper(), 0.155, 1.0, steps=5, energy_kick=(2, -1.0), trajectory=False)
+
+
+def test_a_flight_that_shrinks_to_nothing_is_a_fall_of_its_own():
+    """A design found by the design search bounces on its leg after a 4 cm step down, each
+    flight and stance about 0.7 of the last (a Zeno sequence: without an end it ran on in
+    flights of 1e-100 s).  The run ends as NO_FLIGHT once a flight is under 1e-3
+    sqrt(L_td/g), in the Python and the compiled loop alike."""
+    pid = PID(kp=0.051499119186773905, ki=0.008521631453186273, kd=0.09738524965941907)
+    hopper = closest_seed_hopper(angle_of_attack=1.3235772098207097, touchdown_length=0.14807697801589967,
+                                 rotational_stiffness=1.8361213514581323,
+                                 rotational_damping=0.010674459361471236,
+                                 swing_fraction=0.7453665539622307, controller=pid,
+                                 terrain=Terrain.steps([5.0], [-0.04]))
+    python = run(hopper, 0.155, 1.0, steps=400, until_x=10.0)
+    compiled = run(hopper, 0.155, 1.0, steps=400, until_x=10.0, trajectory=False)
+    assert python.status is compiled.status is leglab.StepStatus.NO_FLIGHT
+    s = python.steps
+    flights = s.flight_time.values
+    assert flights[-1] < 1e-3 * math.sqrt(hopper.touchdown_length / 9.81) < flights[-2]
+    assert np.all(flights[-8:-1] < flights[-9:-2])  # shrinking step after step
+    np.testing.assert_array_equal(s.apex_height.values, compiled.steps.apex_height.values)

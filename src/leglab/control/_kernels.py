@@ -34,6 +34,10 @@ TIMEOUT = 5
 STEP_FAILED = 6
 N_EVENTS = 4
 N = H.STATE_SIZE
+#: touchdown counts once the foot has cleared the ground by this much (× L_td): a foot that
+#: leaves the ground only to rounding (a lift-off at the touchdown length with the foot moving
+#: down) would otherwise touch down at once, step after step, in flights of no duration
+CLEARANCE = 1e-6
 
 
 @njit(**KERNEL)
@@ -192,7 +196,8 @@ def _free_flight(p, aux, t0, y0, t_max, sample_dt, buf_t, buf_y, n_samples, ws):
     if t0 >= t_max:
         return TIMEOUT, t0, n_samples
     events(p, aux, t0, theta0, rate0, 0.0, 0.0, g_old)
-    armed = g_old[0] > 0.0
+    clear = CLEARANCE * p[H.L_TD]
+    armed = g_old[0] > clear
     ta = t0
     while ta < t_max:
         tb = min(ta + dt, t_max)
@@ -249,7 +254,7 @@ def _free_flight(p, aux, t0, y0, t_max, sample_dt, buf_t, buf_y, n_samples, ws):
         for k in range(N_EVENTS):
             g_old[k] = g_new[k]
         if not armed:
-            armed = g_old[0] > 0.0
+            armed = g_old[0] > clear
         ta = tb
     return TIMEOUT, ta, n_samples
 
@@ -309,7 +314,8 @@ def _integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws)
     h = min(initial_final(y, d, f1, h0, d1, rtol, atol), t_max)
     events(p, aux, t, y[0], y[1], y[2], y[3], g_old)
     # flight: touchdown counts once the foot has left the ground; stance: lift-off once compressed
-    armed = g_old[0] > 0.0 if flight else g_old[0] < 0.0
+    clear = CLEARANCE * p[H.L_TD]
+    armed = g_old[0] > clear if flight else g_old[0] < 0.0
     t_break = breakpoint(p, aux)
     more = True
     while more:
@@ -383,6 +389,6 @@ def _integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws)
         for k in range(N_EVENTS):
             g_old[k] = g_new[k]
         if not armed:  # flight: once the foot is off the ground; stance: as the passive stance
-            armed = g_old[0] > 0.0 if flight else armed_after(armed, g_old[0])
+            armed = g_old[0] > clear if flight else armed_after(armed, g_old[0])
     _copy(y, y_event)
     return TIMEOUT, t, n_samples

@@ -65,6 +65,10 @@ R_WIDTH = 9
 PASSIVE_RTOL, PASSIVE_ATOL = 1e-10, 1e-12
 
 OVERCOMPRESSED = int(StepStatus.OVERCOMPRESSED)
+NO_FLIGHT = int(StepStatus.NO_FLIGHT)
+#: a flight shorter than this (× sqrt(L_td/g)) ends the run as NO_FLIGHT: the hopper is
+#: bouncing on its leg in ever shorter steps (a Zeno sequence), not running
+MIN_FLIGHT = 1e-3
 KICK_TOO_LARGE = -2  # (the energy kick removes more than the kinetic energy: an error)
 
 
@@ -97,6 +101,12 @@ def replay_passive(p, aux, passive, paux, apex_height, speed, l_lo, rtol, atol, 
     status, n = step_kernel(passive, paux, apex_height, speed, rtol, atol, out, dt, buf_t, buf_y, ws)
     if n >= 2 and (status == OK or status == LIFTOFF_DOWNWARD):
         set_replay(p, aux, buf_t, buf_y, n)
+
+
+@njit(**KERNEL)
+def too_short(p, t_flight):
+    """Whether a flight is too short to count (:data:`MIN_FLIGHT`)."""
+    return t_flight < MIN_FLIGHT * math.sqrt(p[H.L_TD] / p[H.G])
 
 
 @njit(**KERNEL)
@@ -212,8 +222,9 @@ def closed_loop(p, aux, passive, paux, c, state, steps, seen, rtol, atol, record
         y0[3] = 0.0
         y0[4] = 0.0
         outcome, t_fl, _ = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, 0.0, buf_t, buf_y, ws)
-        if outcome != k.TOUCHDOWN:
-            status = FELL_OVERRAN if outcome == k.GROUND else NO_LIFTOFF
+        if outcome != k.TOUCHDOWN or too_short(p, t_fl):
+            status = NO_FLIGHT if outcome == k.TOUCHDOWN else FELL_OVERRAN if outcome == k.GROUND \
+                else NO_LIFTOFF
             _record(records, n, apex_x, apex_y, vx, energy, l_lo, math.nan, t_fl, math.nan, status)
             n += 1
             break

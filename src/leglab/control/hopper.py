@@ -552,8 +552,9 @@ class _Simulation:
                                  vx=np.full(n, vx), vy=vz - g * tt, leg_length=lens, leg_angle=th,
                                  motor_angle=cmd, leg_force=zero, spring_force=zero, damper_force=zero,
                                  phase=np.zeros(n, int), step=np.full(n, index)))
-        if outcome != k.TOUCHDOWN:
-            self.status = StepStatus.FELL_OVERRAN if outcome == k.GROUND else StepStatus.NO_LIFTOFF
+        if outcome != k.TOUCHDOWN or _loop.too_short(p, t_fl):
+            self.status = StepStatus.NO_FLIGHT if outcome == k.TOUCHDOWN else \
+                StepStatus.FELL_OVERRAN if outcome == k.GROUND else StepStatus.NO_LIFTOFF
             self._record(index, apex, math.nan, t_fl, math.nan)
             return None
         theta_td = float(k.flight_leg_angle(p, self.aux, t_fl, yf[0]))

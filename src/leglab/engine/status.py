@@ -28,6 +28,7 @@ class StepStatus(enum.IntEnum):
     LEG_LIMIT = 8
     LEG_PAST_VERTICAL = 9
     OVERCOMPRESSED = 10
+    NO_FLIGHT = 11
 
     def __str__(self) -> str:
         return self.name
@@ -56,6 +57,8 @@ _MESSAGES = {
     StepStatus.LEG_PAST_VERTICAL: "the retracting leg swept past the vertical before touchdown",
     StepStatus.OVERCOMPRESSED: "fell: the controlled hopper's leg compressed below its compression "
                                "limit (min_length)",
+    StepStatus.NO_FLIGHT: "fell: the controlled hopper's flight shrank to nothing (under 1e-3 "
+                          "sqrt(L_td/g)): it bounces on its leg, ever shorter, instead of running",
 }
 
 
