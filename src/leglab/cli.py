@@ -295,8 +295,7 @@ def gait_command(
     except ValueError as err:
         _fail(err)
     if not gait.converged:
-        typer.echo(f"no gait from this guess ({gait.status} after {gait.iterations} iterations, "
-                   f"residual {gait.residual:.2g})")
+        _no_gait(gait)
     else:
         mult = ", ".join(f"{m.real:+.6f}{m.imag:+.6f}j" + (" (trivial)" if t else "")
                          for m, t in zip(gait.multipliers, gait.trivial))
@@ -313,6 +312,12 @@ def gait_command(
                "iterations": gait.iterations, "model": repr(model), "leglab_version": __version__})
     save(ds, out / "gait.nc")
     typer.echo(f"wrote {out / 'gait.nc'}")
+
+
+def _no_gait(gait):
+    """Say that Newton found no gait from the guess (a passive runner's or a hopper's)."""
+    typer.echo(f"no gait from this guess ({gait.status} after {gait.iterations} iterations, "
+               f"residual {gait.residual:.2g})")
 
 
 #: the shared model flags of the gait and robustness commands (besides --leg and --damping)
@@ -947,8 +952,7 @@ def hopper_gait(ctx: typer.Context,
     except ValueError as err:
         _fail(err)
     if not gait.converged:
-        typer.echo(f"no gait from this guess ({gait.status} after {gait.iterations} iterations, "
-                   f"residual {gait.residual:.2g})")
+        _no_gait(gait)
     else:
         mult = ", ".join(f"{m.real:+.4f}{m.imag:+.4f}j" for m in gait.multipliers[:6])
         typer.echo(f"period-{gait.period} gait: apex {gait.apex_height:.6f} m, {gait.speed:.5f} m/s, "
