@@ -169,7 +169,9 @@ def hopper_map(ds, variable=None, ax=None, title=None):
             raise ValueError(f"variable must be one of {', '.join(ds.data_vars)}; got {variable!r}")
         name, label, scale = variable, variable, 1.0
     if name == "steps" and variable is None:
-        return steps_map(ds, ax=ax, title=title)
+        ax = steps_map(ds, ax=ax, title=title)
+        ax.figure.tight_layout()
+        return ax
     if ax is None:
         _, ax = plt.subplots(figsize=(5, 4))
     values = ds[name].astype(float) * scale
@@ -188,4 +190,5 @@ def hopper_map(ds, variable=None, ax=None, title=None):
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
     _title(ds, ax, title)
+    ax.figure.tight_layout()
     return ax
