@@ -8,14 +8,17 @@ its samples on the table's own time grid (``k·dt`` from touchdown, the last sam
 lift-off time), continued beyond the lift-off along the last rate, as the motor plays it;
 the grid has a fixed number of points, so the state has a fixed size however long the
 stance.  A gait is a fixed point ``P(u) = u`` of this map; its multipliers are the
-eigenvalues of the Jacobian of ``P`` there, all of them, the table's included: those of the
+eigenvalues of the Jacobian of ``P`` there, the table's directions included: those of the
 closed loop.  Coordinates that the next step does not depend on give zero multipliers.
 
 The map is the compiled closed loop itself (``leglab.control._loop.closed_loop``, one step),
-so a gait found here repeats under :func:`leglab.control.run`.  Its Jacobian comes from
-central differences (the hybrid stance with a replayed motor has no variational equations in
-the engine); the step is 1e-6 of each coordinate's scale, and ``multiplier_error`` is the
-largest change of the Jacobian's entries at twice the step.  See docs/model.md §4.
+so a gait found here repeats under :func:`leglab.control.run`.  The Jacobian is never formed:
+Newton-Krylov (``scipy.optimize.newton_krylov``) needs only its products with the Krylov
+directions, differences of the map along each, which are smooth where a single table sample's
+effect on the next step (about 1e-8) is below the map's noise; the largest multipliers come
+from ARPACK (``scipy.sparse.linalg.eigs``) on central differences along its Arnoldi
+directions, and ``multiplier_error`` from repeating that at twice the step.  See
+docs/model.md §4.
 """
 
 from __future__ import annotations

@@ -362,13 +362,13 @@ def run_batch(hoppers, apex_height, speed, *, steps: int = 20, until_x: float | 
     n = len(sims)
     settings = np.stack([s.settings(until_x, None) for s in sims])
     settings[:, _loop.C_FIRST_REPLAY] = [float(s.hopper.stance_motor == "replay") for s in sims]
-    seen = np.stack([s.seen_factors(steps, seed + k) for k, s in enumerate(sims)])
+    seen = np.stack([s.seen_factors(steps, seed + i) for i, s in enumerate(sims)])
 
     def stacked(arrays):
         width = max(a.size for a in arrays)
         out = np.zeros((len(arrays), width))
-        for k, a in enumerate(arrays):
-            out[k, :a.size] = a
+        for i, a in enumerate(arrays):
+            out[i, :a.size] = a
         return out
 
     P = np.stack([s.p for s in sims])
