@@ -46,10 +46,37 @@ def test_multipliers_rule_how_fast_a_disturbance_dies(closest_gait):
     assert rate == pytest.approx(rho, abs=0.01)
 
 
+def test_the_two_step_map_of_the_gait_has_its_multipliers_squared(closest_gait):
+    """A period-1 gait is a fixed point of the two-step map too, whose multipliers are the
+    squares of the one-step map's (an independent ARPACK run on a different map): measured
+    2.4e-3 apart for the leading pair, against estimated errors of 7e-4 and 1e-3."""
+    twice = find_hopper_gait(closest_gait.hopper, start=closest_gait.state, period=2)
+    assert twice.converged and twice.period == 2
+    assert twice.apex_height == pytest.approx(closest_gait.apex_height, abs=1e-9)
+    squared = closest_gait.multipliers[:6] ** 2
+    for m in twice.multipliers[:4]:
+        assert np.min(np.abs(squared - m)) < 5e-3
+
+
 def dataclass_replace(obj, **changes):
     import dataclasses
 
     return dataclasses.replace(obj, **changes)
+
+
+def test_every_reading_with_the_relative_damper_has_a_gait_that_repeats():
+    """Newton converges from the seed's start for each stance motor and controller of the
+    closest configuration (the replaying motor, the sweep, the model, the motor off, a fixed
+    lift-off, a PID without its integral, an ideal swing), and each gait repeats."""
+    from leglab.control import closest_seed_hopper as closest
+
+    for hopper in (closest(stance_motor="sweep"), closest(stance_motor="model"), closest(stance_motor="off"),
+                   closest(controller=FixedLiftoff()), closest(controller=PID(ki=0.0)),
+                   closest(ideal_swing=True)):
+        gait = leglab.find_gait(hopper, 0.155, 1.0)
+        assert gait.converged, hopper
+        steps = gait.run(steps=2, trajectory=False).steps
+        assert np.max(np.abs(steps.apex_height.values - gait.apex_height)) < 1e-9
 
 
 def test_passive_hopper_has_the_passive_runners_gait_and_multiplier():

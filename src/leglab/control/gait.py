@@ -48,6 +48,9 @@ RESIDUAL_TOL = 100.0
 #: a residual that Newton does not reduce further, below this (times rtol), is the map's
 #: noise floor: also converged
 NOISE_TOL = 1e4
+#: the residual (scaled) of a trial state from which the hopper falls: Newton's line search
+#: backs off from it
+FALL_RESIDUAL = 1e3
 #: the table's grid holds this many more points than the guess's stance needs
 GRID_MARGIN = 1.25
 
@@ -317,43 +320,98 @@ def _map_for(hopper, apex_height, speed, start, rtol, atol, grid=None, period=1)
 
 
 def _newton(step_map, u, max_iterations, rtol):
-    """Newton-Krylov on P(u) - u (SciPy's, with its line search): (u, residual, iterations,
-    status).  The Jacobian-vector products are differences of the map along each Krylov
-    direction, which are smooth where single coordinates of the replayed table are not."""
+    """Newton-Krylov on P(u) - u: (u, residual, iterations, status).
+
+    First SciPy's ``newton_krylov`` (GMRES inside, its line search), which converges from
+    most guesses; where it does not (its line search, finding no decrease, takes the full step,
+    which may land where the hopper falls), :func:`_damped_newton` from the same guess.
+    """
     from scipy.optimize import NoConvergence, newton_krylov
 
-    def residual(v):
-        Pv = step_map(v)
-        if Pv is None:
-            raise _Fell
-        return Pv - v
-
-    try:
-        r0 = float(np.max(np.abs(residual(u))))
-    except _Fell:
+    first = step_map(u)
+    if first is None:
         return u, math.inf, 0, "fell"
-    if r0 < RESIDUAL_TOL * rtol:
+    tol = RESIDUAL_TOL * rtol
+    r0 = float(np.max(np.abs(first - u)))
+    if r0 < tol:
         return u, r0, 0, "converged"
     counter = {"n": 0}
 
     def count(x, f):
         counter["n"] += 1
 
+    def residual(v):
+        return _or_fall(_minus(step_map(v), v), v.size)
+
     try:
-        u = newton_krylov(residual, u, f_tol=RESIDUAL_TOL * rtol, maxiter=max_iterations, rdiff=1e-7,
-                          method="gmres", inner_maxiter=100, callback=count)
-        status = "converged"
+        x = newton_krylov(residual, u, f_tol=tol, maxiter=max_iterations, rdiff=1e-7, method="gmres",
+                          inner_maxiter=100, callback=count)
     except NoConvergence as e:
-        u, status = np.asarray(e.args[0], float), "not_converged"
-    except (_Fell, ValueError):
-        return u, math.nan, counter["n"], "not_converged"
-    try:
-        r = float(np.max(np.abs(residual(u))))
-    except _Fell:
-        return u, math.nan, counter["n"], "fell"
-    if status == "not_converged" and r < NOISE_TOL * rtol:
-        status = "converged"  # (the map's noise floor)
-    return u, r, counter["n"], status
+        x = np.asarray(e.args[0], float)
+    except ValueError:  # (a Krylov solve that returned nothing)
+        x = None
+    if x is not None:
+        last = step_map(x)
+        if last is not None:
+            r = float(np.max(np.abs(last - x)))
+            if r < NOISE_TOL * rtol:
+                return x, r, counter["n"], "converged"
+    return _damped_newton(step_map, u, max_iterations, rtol)
+
+
+def _minus(Pv, v):
+    return None if Pv is None else Pv - v
+
+
+def _damped_newton(step_map, u, max_iterations, rtol):
+    """Newton-Krylov on P(u) - u with a halving step: (u, residual, iterations, status).
+
+    The linear solves are SciPy's (``scipy.optimize.KrylovJacobian``: GMRES on differences of
+    the map along each Krylov direction, which are smooth where single coordinates of the
+    replayed table are not); the step is halved until the residual's norm falls (at most 14
+    times), and a trial step from which the hopper falls counts as no decrease.
+    """
+    from scipy.optimize import KrylovJacobian
+
+    def residual(v):
+        Pv = step_map(v)
+        return None if Pv is None else Pv - v
+
+    F = residual(u)
+    if F is None:
+        return u, math.inf, 0, "fell"
+    tol = RESIDUAL_TOL * rtol
+    for it in range(max_iterations + 1):
+        r = float(np.max(np.abs(F)))
+        if r < tol:
+            return u, r, it, "converged"
+        if it == max_iterations:
+            break
+        J = KrylovJacobian(rdiff=1e-7, method="gmres", inner_maxiter=100)
+        J.setup(u, F, lambda v: _or_fall(residual(v), v.size))
+        try:
+            delta = -J.solve(F, tol=0.1 * float(np.linalg.norm(F)))
+        except (ValueError, np.linalg.LinAlgError):
+            break
+        norm = float(np.linalg.norm(F))
+        lam = 1.0
+        while lam > 1e-4:
+            trial = u + lam * delta
+            Ft = residual(trial)
+            if Ft is not None and float(np.linalg.norm(Ft)) < (1 - 1e-4 * lam) * norm:
+                break
+            lam *= 0.5
+        else:
+            break
+        u, F = trial, Ft
+    r = float(np.max(np.abs(F)))
+    return u, r, it, "converged" if r < NOISE_TOL * rtol else "not_converged"
+
+
+def _or_fall(F, size):
+    """A residual for the Krylov differences: where a perturbed state falls, a large one (the
+    direction's products are then meaningless, and the line search backs off)."""
+    return np.full(size, FALL_RESIDUAL) if F is None else F
 
 
 def find_hopper_gait(hopper: ControlledHopper, apex_height: float | None = None,
