@@ -104,9 +104,12 @@ def replay_passive(p, aux, passive, paux, apex_height, speed, l_lo, rtol, atol, 
 
 
 @njit(**KERNEL)
-def too_short(p, t_flight):
-    """Whether a flight is too short to count (:data:`MIN_FLIGHT`)."""
-    return t_flight < MIN_FLIGHT * math.sqrt(p[H.L_TD] / p[H.G])
+def flight_status(p, outcome, t_flight):
+    """OK for a flight that ended in a touchdown that counts; else the step's status: the
+    ground, no touchdown in time, or a flight too short to count (:data:`MIN_FLIGHT`)."""
+    if outcome == k.TOUCHDOWN:
+        return NO_FLIGHT if t_flight < MIN_FLIGHT * math.sqrt(p[H.L_TD] / p[H.G]) else OK
+    return FELL_OVERRAN if outcome == k.GROUND else NO_LIFTOFF
 
 
 @njit(**KERNEL)
@@ -222,9 +225,9 @@ def closed_loop(p, aux, passive, paux, c, state, steps, seen, rtol, atol, record
         y0[3] = 0.0
         y0[4] = 0.0
         outcome, t_fl, _ = k.integrate_phase(p, aux, y0, t_limit, rtol, atol, 0.0, buf_t, buf_y, ws)
-        if outcome != k.TOUCHDOWN or too_short(p, t_fl):
-            status = NO_FLIGHT if outcome == k.TOUCHDOWN else FELL_OVERRAN if outcome == k.GROUND \
-                else NO_LIFTOFF
+        fl_status = flight_status(p, outcome, t_fl)
+        if fl_status != OK:
+            status = fl_status
             _record(records, n, apex_x, apex_y, vx, energy, l_lo, math.nan, t_fl, math.nan, status)
             n += 1
             break

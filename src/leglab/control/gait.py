@@ -36,7 +36,8 @@ from ..engine.step import OK
 from . import _layout as H
 from . import _loop
 from .controllers import PID
-from .hopper import ControlledHopper, HopperState, _compiled_controller, _Simulation, run
+from .hopper import (PID_FIELDS, ControlledHopper, HopperState, _compiled_controller, _Simulation,
+                     replay_table, run, value_of, with_values, write_replay_table)
 
 __all__ = ["HopperGait", "find_hopper_gait", "continue_hopper_gait", "HOPPER_PARAMETERS"]
 
@@ -56,8 +57,7 @@ GRID_MARGIN = 1.25
 
 #: the parameters continue_hopper_gait follows: the hopper's fields and the PID's gains
 HOPPER_PARAMETERS = ("angle_of_attack", "rotational_stiffness", "rotational_damping", "swing_fraction",
-                     "touchdown_length", "retraction", "leg_mass", "kp", "ki", "kd", "setpoint")
-_PID_PARAMETERS = ("kp", "ki", "kd", "setpoint")
+                     "touchdown_length", "retraction", "leg_mass") + PID_FIELDS
 
 
 @dataclass(frozen=True)
@@ -243,10 +243,6 @@ class _StepMap:
                            s[_loop.S_INTEGRAL], s[_loop.S_PREVIOUS] if self.pid else None,
                            None if table is None else tuple(np.array(x) for x in table))
 
-    def table(self, p, aux):
-        n, o = int(p[H.REPLAY_N]), int(p[H.REPLAY_AT])
-        return aux[o:o + n].copy(), aux[o + n:o + 2 * n].copy(), aux[o + 2 * n:o + 3 * n].copy()
-
     def __call__(self, u):
         """P(u) (``period`` steps), or None where the hopper falls (or the state leaves the
         grid)."""
@@ -255,18 +251,19 @@ class _StepMap:
             return None
         p, aux = self.p.copy(), self.aux.copy()
         if table is not None:
-            times, angles, rates = table
-            n, o = times.size, int(p[H.REPLAY_AT])
-            if 3 * n > aux.size - o:
+            if 3 * table[0].size > aux.size - int(p[H.REPLAY_AT]):
                 return None
-            aux[o:o + n], aux[o + n:o + 2 * n], aux[o + 2 * n:o + 3 * n] = times, angles, rates
-            p[H.REPLAY_N] = n
-            p[H.REPLAY_DT] = self.dt
+            write_replay_table(p, aux, *table)
         count, status = _loop.closed_loop(p, aux, self.passive.copy(), self.paux, self.c, s, self.period,
                                           self.seen, self.sim.rtol, self.sim.atol, self.records)
         if count != self.period or status != OK:
             return None
-        return self.pack(s, *self.table(p, aux)) if self.replay else self.pack(s, None, None, None)
+        return self.pack(s, *replay_table(p, aux)) if self.replay else self.pack(s, None, None, None)
+
+    def residual(self, u):
+        """P(u) - u, or None where the hopper falls."""
+        Pu = self(u)
+        return None if Pu is None else Pu - u
 
     def operator(self, u, base, h=DIFFERENCE_STEP):
         """The Jacobian of P at u as a linear operator: central differences along each
@@ -314,7 +311,7 @@ def _map_for(hopper, apex_height, speed, start, rtol, atol, grid=None, period=1)
     if grid is None:
         grid = int(math.ceil(GRID_MARGIN * n)) + 4
     step_map = _StepMap(hopper, sim, rows, grid, period)
-    table = step_map.table(sim.p, sim.aux) if step_map.replay else (None, None, None)
+    table = replay_table(sim.p, sim.aux) if step_map.replay else (None, None, None)
     u = step_map.pack(s, *table)
     return hopper, step_map, u, StepStatus.OK
 
@@ -328,11 +325,11 @@ def _newton(step_map, u, max_iterations, rtol):
     """
     from scipy.optimize import NoConvergence, newton_krylov
 
-    first = step_map(u)
+    first = step_map.residual(u)
     if first is None:
         return u, math.inf, 0, "fell"
     tol = RESIDUAL_TOL * rtol
-    r0 = float(np.max(np.abs(first - u)))
+    r0 = float(np.max(np.abs(first)))
     if r0 < tol:
         return u, r0, 0, "converged"
     counter = {"n": 0}
@@ -340,27 +337,17 @@ def _newton(step_map, u, max_iterations, rtol):
     def count(x, f):
         counter["n"] += 1
 
-    def residual(v):
-        return _or_fall(_minus(step_map(v), v), v.size)
-
     try:
-        x = newton_krylov(residual, u, f_tol=tol, maxiter=max_iterations, rdiff=1e-7, method="gmres",
+        x = newton_krylov(lambda v: _or_fall(step_map.residual(v), v.size), u, f_tol=tol, maxiter=max_iterations, rdiff=1e-7, method="gmres",
                           inner_maxiter=100, callback=count)
     except NoConvergence as e:
         x = np.asarray(e.args[0], float)
     except ValueError:  # (a Krylov solve that returned nothing)
         x = None
-    if x is not None:
-        last = step_map(x)
-        if last is not None:
-            r = float(np.max(np.abs(last - x)))
-            if r < NOISE_TOL * rtol:
-                return x, r, counter["n"], "converged"
+    last = None if x is None else step_map.residual(x)
+    if last is not None and float(np.max(np.abs(last))) < NOISE_TOL * rtol:
+        return x, float(np.max(np.abs(last))), counter["n"], "converged"
     return _damped_newton(step_map, u, max_iterations, rtol)
-
-
-def _minus(Pv, v):
-    return None if Pv is None else Pv - v
 
 
 def _damped_newton(step_map, u, max_iterations, rtol):
@@ -373,10 +360,7 @@ def _damped_newton(step_map, u, max_iterations, rtol):
     """
     from scipy.optimize import KrylovJacobian
 
-    def residual(v):
-        Pv = step_map(v)
-        return None if Pv is None else Pv - v
-
+    residual = step_map.residual
     F = residual(u)
     if F is None:
         return u, math.inf, 0, "fell"
@@ -522,19 +506,6 @@ def _gait(hopper, step_map, u, residual, iterations, status, k, rtol, atol):
                       step_map.names, error, float(residual), int(iterations), status, rtol, atol)
 
 
-def _with_parameter(hopper, name, value):
-    if name in _PID_PARAMETERS:
-        if not isinstance(hopper.controller, PID):
-            raise ValueError(f"parameter {name!r} is the PID's; this hopper's controller is "
-                             f"{hopper.controller!r}")
-        return hopper.replace(controller=dataclasses.replace(hopper.controller, **{name: value}))
-    return hopper.replace(**{name: value})
-
-
-def _parameter(hopper, name):
-    return getattr(hopper.controller, name) if name in _PID_PARAMETERS else getattr(hopper, name)
-
-
 #: a continued point may lie off the line through the last two by at most this fraction of
 #: the distance it moved (plus BRANCH_SLACK in scaled units): farther, it is another gait
 BRANCH_TOLERANCE = 0.5
@@ -610,8 +581,8 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
     step = float(check_finite("step", step))
     if not 0 < step <= 1:
         raise ValueError(f"step must be in (0, 1] (a fraction of |stop - start|); got {step:.6g}")
-    start = float(_parameter(gait.hopper, parameter))
-    _with_parameter(gait.hopper, parameter, stop)  # (a stop outside the valid range is refused now)
+    start = float(value_of(gait.hopper, parameter))
+    with_values(gait.hopper, {parameter: stop})  # (a stop outside the valid range is refused now)
     first = step * (stop - start)
     if first == 0.0:
         raise ValueError(f"stop equals the gait's {parameter} ({start:g})")
@@ -621,7 +592,7 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
         while (stop - value) * first > 1e-12 * abs(first) and len(found) < max_points:
             trial = value + step if (stop - value - step) * first > 0 else stop
             try:
-                hopper = _with_parameter(found[-1][1].hopper, parameter, trial)
+                hopper = with_values(found[-1][1].hopper, {parameter: trial})
                 last = found[-1][1]
                 g = find_hopper_gait(hopper, start=last.state, period=last.period,
                                      max_iterations=max_iterations,

@@ -176,6 +176,43 @@ class ControlledHopper:
         return p
 
 
+#: the PID's fields that studies, gaits and maps vary like the hopper's own
+PID_FIELDS = ("kp", "ki", "kd", "setpoint")
+
+
+def with_values(hopper, values: dict):
+    """The hopper with some of its fields, and of its PID's (:data:`PID_FIELDS`), replaced
+    (validated); ``apex_height`` and ``speed`` (a start, not the hopper's) are skipped."""
+    pid = {k: v for k, v in values.items() if k in PID_FIELDS}
+    own = {k: v for k, v in values.items() if k not in PID_FIELDS and k not in ("apex_height", "speed")}
+    if pid:
+        if not isinstance(hopper.controller, PID):
+            raise ValueError(f"sweeping {', '.join(pid)} needs the PID controller; this hopper's is "
+                             f"{hopper.controller!r}")
+        own["controller"] = dataclasses.replace(hopper.controller, **pid)
+    return hopper.replace(**own) if own else hopper
+
+
+def value_of(hopper, name):
+    """The hopper's value of one of its fields or of its PID's (:data:`PID_FIELDS`)."""
+    return getattr(hopper.controller if name in PID_FIELDS else hopper, name, None)
+
+
+def replay_table(p, aux):
+    """The stance motor's table in ``aux`` (times, angles, rates), copied."""
+    n, o = int(p[H.REPLAY_N]), int(p[H.REPLAY_AT])
+    return aux[o:o + n].copy(), aux[o + n:o + 2 * n].copy(), aux[o + 2 * n:o + 3 * n].copy()
+
+
+def write_replay_table(p, aux, times, angles, rates):
+    """Put a stance motor's table (times, angles, rates: samples every ``times[1]`` s, the last
+    at the stance's end) into ``aux`` and ``p``, as ``_loop.set_replay`` does from a stance."""
+    n, o = times.size, int(p[H.REPLAY_AT])
+    aux[o:o + n], aux[o + n:o + 2 * n], aux[o + 2 * n:o + 3 * n] = times, angles, rates
+    p[H.REPLAY_N] = n
+    p[H.REPLAY_DT] = times[1] - times[0] if n > 2 else times[-1] - times[0]
+
+
 @dataclass
 class HopperRun:
     """A run of the controlled hopper: the per-step table and the sampled trajectory."""
@@ -238,10 +275,6 @@ class HopperState:
         """The coming flight's apex ``(x, height, speed)`` (closed form)."""
         t = max(self.vz, 0.0) / gravity
         return self.x + self.vx * t, self.z + self.vz * t - 0.5 * gravity * t * t, self.vx
-
-
-_OUTCOME_STATUS = {k.GROUND: None, k.REVERSAL: StepStatus.REVERSED, k.LEG_LIMIT: StepStatus.OVERCOMPRESSED,
-                   k.TIMEOUT: StepStatus.NO_LIFTOFF, k.STEP_FAILED: StepStatus.INTEGRATION_FAILED}
 
 
 def run(hopper: ControlledHopper, apex_height: float | None = None, speed: float | None = None, *,
@@ -552,9 +585,9 @@ class _Simulation:
                                  vx=np.full(n, vx), vy=vz - g * tt, leg_length=lens, leg_angle=th,
                                  motor_angle=cmd, leg_force=zero, spring_force=zero, damper_force=zero,
                                  phase=np.zeros(n, int), step=np.full(n, index)))
-        if outcome != k.TOUCHDOWN or _loop.too_short(p, t_fl):
-            self.status = StepStatus.NO_FLIGHT if outcome == k.TOUCHDOWN else \
-                StepStatus.FELL_OVERRAN if outcome == k.GROUND else StepStatus.NO_LIFTOFF
+        code = _loop.flight_status(p, outcome, t_fl)
+        if code != int(StepStatus.OK):
+            self.status = StepStatus(code)
             self._record(index, apex, math.nan, t_fl, math.nan)
             return None
         theta_td = float(k.flight_leg_angle(p, self.aux, t_fl, yf[0]))
@@ -597,10 +630,7 @@ class _Simulation:
         if outcome == k.LIFTOFF and hopper.stance_motor == "replay":  # the next stance replays this
             _loop.set_replay(p, self.aux, self.buf_t, self.buf_y, n)
         if outcome != k.LIFTOFF:
-            code = _OUTCOME_STATUS[outcome]
-            if code is None:
-                code = StepStatus.FELL_SLOWED if ys[0] < 0 else StepStatus.FELL_OVERRAN
-            self.status = code
+            self.status = StepStatus(_loop.stance_status(outcome, float(ys[0])))
             self._record(index, apex, t_st, touchdown["time"], math.nan)
             return None
         self._record(index, apex, t_st, touchdown["time"], float(ys[4]), StepStatus.OK)
@@ -661,10 +691,7 @@ class _Simulation:
             if not 2 <= n <= room or angles.size != n or rates.size != n:
                 raise ValueError(f"start.replay must hold 2 to {room} samples of times, angles and rates "
                                  f"alike; got {times.size}, {angles.size}, {rates.size}")
-            o = int(self.p[H.REPLAY_AT])
-            self.aux[o:o + n], self.aux[o + n:o + 2 * n], self.aux[o + 2 * n:o + 3 * n] = times, angles, rates
-            self.p[H.REPLAY_N] = n
-            self.p[H.REPLAY_DT] = times[1] - times[0] if n > 2 else times[-1] - times[0]
+            write_replay_table(self.p, self.aux, times, angles, rates)
 
     def state_row(self):
         """The compiled loop's start state (``_loop.S_*``): the start apex, or a lift-off."""
@@ -686,7 +713,7 @@ class _Simulation:
     def compiled(self, steps, until_x, energy_kick, seen):
         """The whole run in the compiled loop: the per-step table, no trajectory."""
         records = np.full((steps, _loop.R_WIDTH), np.nan)
-        self.final_state = state = self.state_row()
+        state = self.state_row()
         with compile_notice(_loop.closed_loop, "the controlled hopper's closed loop"):
             n, status = _loop.closed_loop(self.p, self.aux, self.passive_row, self.passive.aux,
                                           self.settings(until_x, energy_kick), state, int(steps), seen,

@@ -340,7 +340,7 @@ def design_search(hopper=None, *, designs: int = 64, rounds: int = 2, bounds: di
     from scipy.stats import qmc
 
     from ..sweep import hopper_maps as hm
-    from .hopper import run_batch
+    from .hopper import run_batch, with_values
 
     hopper = closest_seed_hopper() if hopper is None else hopper
     bounds = dict(DESIGN_BOUNDS if bounds is None else bounds)
@@ -356,8 +356,8 @@ def design_search(hopper=None, *, designs: int = 64, rounds: int = 2, bounds: di
     names = list(bounds)
     lows = np.array([bounds[n][0] for n in names], float)
     highs = np.array([bounds[n][1] for n in names], float)
-    hm.with_values(hopper, dict(zip(names, lows)))  # (both corners validated before any run)
-    hm.with_values(hopper, dict(zip(names, highs)))
+    with_values(hopper, dict(zip(names, lows)))  # (both corners validated before any run)
+    with_values(hopper, dict(zip(names, highs)))
     o = {m: hm.options(m, 1, None, None, None) for m in ("step_study", "largest_step", "minimal_speed")}
     sampler = qmc.Sobol(len(names), scramble=True, seed=seed)
     rows, measured, best = [], [], None
@@ -368,7 +368,7 @@ def design_search(hopper=None, *, designs: int = 64, rounds: int = 2, bounds: di
             half = (highs - lows) / 2 ** (r + 1)
             lo, hi = np.maximum(lows, best - half), np.minimum(highs, best + half)
         points = qmc.scale(sampler.random(designs), lo, hi)
-        hoppers = [hm.with_values(hopper, dict(zip(names, map(float, p)))) for p in points]
+        hoppers = [with_values(hopper, dict(zip(names, map(float, p)))) for p in points]
         n = len(hoppers)
         y0, v0 = np.full(n, float(start[0])), np.full(n, float(start[1]))
         steady = run_batch(hoppers, y0, v0, steps=200)

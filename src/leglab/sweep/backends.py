@@ -14,17 +14,13 @@ from collections.abc import Iterator
 
 import numpy as np
 
-#: points in the first block of a sweep (all blocks with a Dask client), by method
+#: points in the first block of a sweep (all blocks with a Dask client), by the grid's
+#: ``block_kind``: its method, or "hopper" for every method of a hopper's map
 FIRST_BLOCK = {"steps_to_fall": 4096, "apex_map": 128, "basin": 1024, "rough_ground": 4,
                "tolerance": 16, "hopper": 32}
 #: the largest block, by method
 MAX_BLOCK = {"steps_to_fall": 65536, "apex_map": 4096, "basin": 16384, "rough_ground": 256,
              "tolerance": 1024, "hopper": 256}
-
-
-def _kind(grid):
-    """The block sizes' key: the method, or the grid's own kind (a hopper map's)."""
-    return getattr(grid, "block_kind", grid.method)
 #: the time (s) a block aims at, after the first
 BLOCK_SECONDS = 0.25
 
@@ -42,7 +38,7 @@ class LocalBackend:
         self.block_size = block_size
 
     def blocks(self, grid, todo, run_block, options) -> Iterator[tuple[np.ndarray, dict]]:
-        method, kind = grid.method, _kind(grid)
+        method, kind = grid.method, grid.block_kind
         adaptive = self.block_size is None
         size = FIRST_BLOCK[kind] if adaptive else self.block_size
         start = 0
@@ -69,7 +65,7 @@ class DaskBackend:
     def blocks(self, grid, todo, run_block, options) -> Iterator[tuple[np.ndarray, dict]]:
         from dask.distributed import as_completed
 
-        size = self.block_size or FIRST_BLOCK[_kind(grid)]
+        size = self.block_size or FIRST_BLOCK[grid.block_kind]
         # a key of its own (hash=False): equal tables of consecutive sweeps would share one,
         # which the end of the first releases under the second's tasks
         aux = None if grid.aux is None else self.client.scatter(grid.aux, broadcast=True, hash=False)

@@ -9,7 +9,6 @@ one batch per stage for the whole block.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import math
 
@@ -17,13 +16,13 @@ import numpy as np
 
 from .._validate import check_interval
 from ..engine.status import StepStatus
+from ..control.hopper import value_of, with_values
 from .parameters import ensure_array
 
 #: the methods of a hopper map
 HOPPER_METHODS = ("steps_to_fall", "energy_drift", "step_study", "largest_step", "minimal_speed")
 #: the start apex of every method but minimal_speed where not swept: the seed's (Table 3.3)
 START = (0.155, 1.0)
-_PID = ("kp", "ki", "kd", "setpoint")
 #: sweepable names: the hopper's fields, the PID's, and the start apex; their units
 UNITS = {"angle_of_attack": "rad", "rotational_stiffness": "N·m/rad", "rotational_damping": "N·m·s/rad",
          "swing_fraction": "1", "touchdown_length": "m", "retraction": "m", "leg_mass": "kg",
@@ -56,20 +55,6 @@ _VAR_ATTRS = {
     "minimal_speed": {"long_name": "slowest start speed from which the hopper runs the study's steps "
                                    "(NaN: none of the scanned speeds)", "units": "m/s"},
 }
-
-
-def with_values(hopper, values: dict):
-    """The hopper with some fields (and the PID's gains or set point) replaced; validates."""
-    pid = {k: v for k, v in values.items() if k in _PID}
-    own = {k: v for k, v in values.items() if k not in _PID and k not in ("apex_height", "speed")}
-    if pid:
-        from ..control import PID
-
-        if not isinstance(hopper.controller, PID):
-            raise ValueError(f"sweeping {', '.join(pid)} needs the PID controller; this hopper's is "
-                             f"{hopper.controller!r}")
-        own["controller"] = dataclasses.replace(hopper.controller, **pid)
-    return hopper.replace(**own) if own else hopper
 
 
 class HopperGrid:
@@ -278,8 +263,7 @@ def attrs(grid, options):
             if not (grid.method == "minimal_speed" and name == "speed"):
                 out[f"fixed_{name}"] = grid.fixed[name]
             continue
-        source = hopper.controller if name in _PID else hopper
-        value = getattr(source, name, None)
+        value = value_of(hopper, name)
         if value is not None:
             out[f"fixed_{name}"] = float(value)
     return out

@@ -164,6 +164,15 @@ class _Grid:
         return {n: (n, v, {"units": PARAMETERS[n].units, "long_name": PARAMETERS[n].long_name})
                 for n, v in self.axes.items()}
 
+    @property
+    def block_kind(self):
+        """The key of the backends' block sizes: the method."""
+        return self.method
+
+    @property
+    def bytes_per_point(self):
+        return _BYTES_PER_POINT[self.method]
+
 
 def _empty_result(grid, method):
     shape = grid.shape
@@ -410,8 +419,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                      elapsed_s=time.perf_counter() - started)
         return _dataset(grid, result, attrs, variables)
 
-    first_block = FIRST_BLOCK[getattr(grid, "block_kind", method)]
-    show = progress if progress is not None else (todo.size > first_block and os.isatty(2))
+    show = progress if progress is not None else (todo.size > FIRST_BLOCK[grid.block_kind] and os.isatty(2))
     interrupted = False
     from rich.progress import Progress
 
@@ -502,7 +510,7 @@ def _robust_options(method, settle_tol, sigma, trials, seed, max_steps, toleranc
 
 
 def _check_memory(grid, memory_limit):
-    needed = grid.size * getattr(grid, "bytes_per_point", _BYTES_PER_POINT.get(grid.method))
+    needed = grid.size * grid.bytes_per_point
     budget = _memory_budget() if memory_limit is None else memory_limit
     if needed > budget:
         raise ValueError(
