@@ -66,3 +66,37 @@ def test_a_slow_first_call_is_announced_once_on_stderr(capsys, monkeypatch):
     err = capsys.readouterr().err
     assert err.count("leglab: compiling the engine for a test kernel (first run only") == 1
     assert "warm" not in err and "quick" not in err
+
+
+def test_each_engine_version_caches_in_a_folder_of_its_own():
+    """numba unpickles a cache's index before it checks the stamp; an index of another
+    version (types that no longer exist) must not be read: each stamp has its folder."""
+    locator = step_module.step_kernel._cache._impl.locator
+    path = locator.get_cache_path()
+    assert path.endswith(_cache.STAMP_FOLDER)
+    assert _cache.engine_stamp()[:16] in _cache.STAMP_FOLDER
+
+
+def test_making_this_versions_folder_removes_the_others(tmp_path, monkeypatch):
+    base = tmp_path / "cache"
+    old = base / "leglab-0123456789abcdef"
+    old.mkdir(parents=True)
+    (old / "stale.nbi").write_bytes(b"not a pickle of today's types")
+    (base / "flat.nbi").write_bytes(b"an index from before the folders")
+
+    class Base:
+        def get_cache_path(self):
+            return str(base)
+
+        def ensure_cache_path(self):
+            pass
+
+    class Locator(_cache._EngineStamped, Base):
+        pass
+
+    monkeypatch.setattr(_cache, "_MADE", set())
+    locator = Locator()
+    (base / _cache.STAMP_FOLDER).mkdir()
+    locator.ensure_cache_path()
+    assert not old.exists() and not (base / "flat.nbi").exists()
+    assert (base / _cache.STAMP_FOLDER).exists()

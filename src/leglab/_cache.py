@@ -7,12 +7,16 @@ the cache.  The locators below serve leglab's files only and stamp every entry w
 a hash of all the engine's sources: any edit of any of them recompiles every
 kernel, and nothing stale can run.  Where the cache lives follows numba's own
 rules (``NUMBA_CACHE_DIR``, else the package's ``__pycache__``, else the user's
-cache directory).
+cache directory), in a folder named after the hash: numba reads a cache's index
+(pickled types) before its stamp, so an index written by another version of the
+engine, whose types may no longer exist, must never be read.  The folders of
+other versions are removed when this version's is made.
 """
 
 from __future__ import annotations
 
 import hashlib
+import shutil
 from pathlib import Path
 
 import numba
@@ -52,11 +56,31 @@ def _in_package(py_file: str) -> bool:
         return False
 
 
+#: the folder, inside numba's cache folder, of this version's kernels
+STAMP_FOLDER = f"leglab-{_STAMP[:16]}"
+_MADE: set[str] = set()
+
+
 class _EngineStamped:
-    """Mixin for numba's locators: leglab files only, stamped with :func:`engine_stamp`."""
+    """Mixin for numba's locators: leglab files only, stamped with :func:`engine_stamp`,
+    in a folder of their own per stamp."""
 
     def get_source_stamp(self):
         return _STAMP
+
+    def get_cache_path(self):
+        return str(Path(super().get_cache_path()) / STAMP_FOLDER)
+
+    def ensure_cache_path(self):
+        super().ensure_cache_path()
+        path = Path(self.get_cache_path())
+        if str(path) not in _MADE:  # once per folder and process: other versions' out
+            _MADE.add(str(path))
+            for other in path.parent.glob("leglab-*"):
+                if other != path and other.is_dir():
+                    shutil.rmtree(other, ignore_errors=True)
+            for old in (*path.parent.glob("*.nbi"), *path.parent.glob("*.nbc")):
+                old.unlink(missing_ok=True)  # (leglab's before its versions had folders)
 
     @classmethod
     def from_function(cls, py_func, py_file):
