@@ -261,6 +261,7 @@ def test_event_root_on_the_interpolant(which):
     reaching its lift-off length, the COM falling through the ground, and a damped
     leg's axial force falling to zero."""
     from leglab.engine import dop853 as rk
+    from leglab.engine import driver
     from leglab.engine import stance as st
     from leglab.engine._layout import L_LO
 
@@ -300,10 +301,11 @@ def test_event_root_on_the_interpolant(which):
                 return rk.dense_component(F, y_old, s, 1)
         g0, g1 = g(0.0), g(1.0)
         assert g0 * g1 < 0
+        model = st.PassiveStance(row, aux)
         if which == "UNLOADED":
-            s_ours = st._illinois(row, aux, F, y_old, st.UNLOADED, 0.0, 1.0, g0, g1)
+            s_ours = driver.illinois(model, F, y_old, 0.0, 1.0, st.UNLOADED, 0.0, 1.0, g0, g1)
         else:
-            s_ours = st._locate(row, aux, F, y_old, getattr(st, which), g0, g1)
+            s_ours = driver.locate(model, F, y_old, 0.0, 1.0, getattr(st, which), g0, g1)
         s_ref = brentq(g, 0.0, 1.0, xtol=1e-16)
         assert s_ours == pytest.approx(s_ref, abs=1e-14)
         assert abs(g(s_ours)) < 1e-15 * (1.0 if which != "UNLOADED" else 20e3 / 80.0)

@@ -1,8 +1,10 @@
-"""Compiled phase integration of the controlled hopper: DOP853 with events on the interpolant.
+"""The controlled hopper's flight and stance, as models of the integrator driver.
 
-One flight or one stance per call; the step logic (controller, predictions,
-swing planning) lives in :mod:`leglab.control.hopper` so that controllers can
-be plugged in from Python.
+:class:`HopperPhase` ``(p, aux, scratch)`` is one phase of the hopper (``p[PHASE]``:
+flight or stance), time-dependent through its motor's commands, with its own events;
+this module gives the driver (:mod:`leglab.engine.driver`) its model functions, and
+:func:`integrate_phase` integrates one phase.  The step logic (controller, predictions,
+swing planning) lives in :mod:`leglab.control.hopper` and :mod:`leglab.control._loop`.
 """
 
 from __future__ import annotations
@@ -14,12 +16,10 @@ import numpy as np
 from numba import njit
 
 from .._jit import ALLOCATING, KERNEL
-from ..engine.dop853 import (N_DENSE, N_EXT, N_STAGES, initial_final, initial_trial, reject_factor,
-                             step_factor)
-from ..engine.dop853 import dense_component as _component
-from ..engine._roots import illinois_guess, illinois_update
-from ..engine.stance import (after_acceptance, after_rejection, armed_after, falls_through, held,
-                             rises_through)
+from ..engine import driver
+from ..engine.driver import STEP_FAILED as _FAILED
+from ..engine.driver import TIMEOUT as _TIMEOUT
+from ..engine.driver import implements
 from . import _dop853_hopper as rk
 from . import _layout as H
 from ._dynamics import flight_length, hopper_rhs, motor, terrain_height
@@ -73,34 +73,6 @@ def events(p, aux, t, s0, s1, s2, s3, g):
 
 
 @njit(**KERNEL)
-def _event_at(p, aux, F, y_old, t, h, s, which, g):
-    events(p, aux, t + s * h, _component(F, y_old, s, 0), _component(F, y_old, s, 1),
-           _component(F, y_old, s, 2), _component(F, y_old, s, 3), g)
-    return g[which]
-
-
-@njit(**KERNEL)
-def _locate(p, aux, F, y_old, t, h, which, g0, g1, g):
-    """Root of event ``which`` on the interpolant in s ∈ (0, 1], by the Illinois method."""
-    a = 0.0
-    b = 1.0
-    ga = g0
-    gb = g1
-    if gb == 0.0:
-        return 1.0
-    side = 0
-    for _ in range(200):
-        c = illinois_guess(a, b, ga, gb)
-        gc = _event_at(p, aux, F, y_old, t, h, c, which, g)
-        if gc == 0.0:
-            return c
-        a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, gc)
-        if b - a < 4e-16:
-            break
-    return b
-
-
-@njit(**KERNEL)
 def breakpoint(p, aux):
     """Where the phase's commands have a kink (s from the phase's start; -1 for none): the
     swing's end in flight, the sweep's or the replayed table's end in stance.  The
@@ -114,139 +86,125 @@ def breakpoint(p, aux):
     return -1.0
 
 
-class PhaseWorkspace(NamedTuple):
-    """One phase's integrator state (per call; numba passes it as a struct)."""
+class HopperPhase(NamedTuple):
+    """One phase of the hopper: its packed row ``p`` (the phase in ``p[PHASE]``), its tables
+    ``aux`` and a scratch array for the event search (N_EVENTS)."""
 
-    K: np.ndarray  # stages (N_EXT × N)
-    F: np.ndarray  # the last step's interpolant coefficients
-    y: np.ndarray  # state at the start of the current step
-    y_new: np.ndarray  # and at its end
-    y_end: np.ndarray  # state where the phase ended
-    g_old: np.ndarray  # event values at y
-    g_new: np.ndarray  # and at y_new
-    g_tmp: np.ndarray  # scratch for the event search
+    p: np.ndarray
+    aux: np.ndarray
+    scratch: np.ndarray
 
 
 @njit(**ALLOCATING)
 def workspace():
-    """A fresh :class:`PhaseWorkspace`."""
-    return PhaseWorkspace(np.empty((N_EXT, N)), np.empty((N_DENSE, N)), np.empty(N), np.empty(N),
-                          np.empty(N), np.empty(N_EVENTS), np.empty(N_EVENTS), np.empty(N_EVENTS))
+    """A fresh driver workspace for the hopper's phases."""
+    return driver.workspace(N, N_EVENTS)
 
 
-@njit(**KERNEL)
-def _copy(src, dst):
-    for k in range(src.shape[0]):
-        dst[k] = src[k]
+# ---------------------------------------------------------------------------------------
+# The driver's model functions for the hopper's phases
+
+@implements(driver.derivative, HopperPhase)
+def _derivative(model, t, y, K, stage):
+    d = hopper_rhs(model.p, model.aux, t, y[0], y[1], y[2], y[3], y[4])
+    for k in range(N):
+        K[stage, k] = d[k]
+
+
+@implements(driver.rk_step, HopperPhase, inline="always")
+def _rk_step(model, t, y, h, K, y_new):
+    rk.rk_step(model.p, model.aux, t, y, h, K, y_new)
+
+
+@implements(driver.error_norm, HopperPhase, inline="always")
+def _error_norm(model, K, h, y, y_new, rtol, atol):
+    return rk.error_norm(K, h, y, y_new, rtol, atol)
+
+
+@implements(driver.dense_coefficients, HopperPhase)
+def _dense_coefficients(model, t, h, y, y_new, K, F):
+    rk.dense_coefficients(model.p, model.aux, t, h, y, y_new, K, F)
+
+
+@implements(driver.n_events, HopperPhase)
+def _n_events(model):
+    return N_EVENTS
+
+
+@implements(driver.event_order, HopperPhase)
+def _event_order(model, k):
+    return k
+
+
+@implements(driver.event_values, HopperPhase)
+def _event_values(model, t, y, K, stage, g):
+    events(model.p, model.aux, t, y[0], y[1], y[2], y[3], g)
+
+
+@implements(driver.event_at, HopperPhase)
+def _event_at(model, F, y_old, t, h, s, which):
+    g = model.scratch
+    events(model.p, model.aux, t + s * h, driver.dense_component(F, y_old, s, 0),
+           driver.dense_component(F, y_old, s, 1), driver.dense_component(F, y_old, s, 2),
+           driver.dense_component(F, y_old, s, 3), g)
+    return g[which]
+
+
+@implements(driver.event_slope_at, HopperPhase)
+def _event_slope_at(model, F, y_old, t, h, s, which):
+    return math.nan, math.nan  # no slopes: the Illinois method (has_slope)
+
+
+@implements(driver.has_slope, HopperPhase)
+def _has_slope(model, which):
+    return False
+
+
+@implements(driver.zero_is_root, HopperPhase)
+def _zero_is_root(model, which):
+    return True
+
+
+@implements(driver.rises, HopperPhase)
+def _rises(model, which):
+    return which == 0 and model.p[H.PHASE] != H.FLIGHT  # lift-off rises, the rest fall
+
+
+@implements(driver.arm, HopperPhase)
+def _arm(model, armed, g0):
+    """Flight: touchdown counts once the foot has left the ground; stance: lift-off once
+    the leg has compressed."""
+    if armed:
+        return True
+    if model.p[H.PHASE] == H.FLIGHT:
+        return g0 > CLEARANCE * model.p[H.L_TD]
+    return g0 < 0.0
+
+
+@implements(driver.breakpoint_of, HopperPhase)
+def _breakpoint_of(model):
+    return breakpoint(model.p, model.aux)
+
+
+@implements(driver.locate_event, HopperPhase)
+def _locate_event(model, F, y_old, t, h, which, g0, g1, first, s_first):
+    return driver.locate(model, F, y_old, t, h, which, g0, g1), False
 
 
 @njit(**KERNEL)
 def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
-    """Integrate a flight (``p[PHASE] = 0``) or a stance from ``y0``.
+    """Integrate a flight (``p[PHASE] = 0``) or a stance from ``y0``:
+    :func:`leglab.engine.driver.integrate` of the :class:`HopperPhase`.
 
     Returns ``(outcome, t_end, n_samples)``, the state at the end in the
     workspace's ``y_end``; with ``sample_dt > 0`` the
     state is written every ``sample_dt`` into ``buf_t``/``buf_y`` (start and
     event included).
     """
-    K, F, y, y_new, y_event = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
-    g_old, g_new, g_tmp = ws.g_old, ws.g_new, ws.g_tmp
-    flight = p[H.PHASE] == H.FLIGHT
-    for k in range(N):
-        y[k] = y0[k]
-    cap = buf_t.shape[0]
-    n_samples = 0
-    if sample_dt > 0.0 and cap > 0:
-        buf_t[0] = 0.0
-        for k in range(N):
-            buf_y[0, k] = y[k]
-        n_samples = 1
-    t = 0.0
-    d = hopper_rhs(p, aux, t, y[0], y[1], y[2], y[3], y[4])
-    for k in range(N):
-        K[0, k] = d[k]
-    # Hairer's starting step, as the passive stance takes it (its two halves are shared)
-    h0, d1 = initial_trial(y, d, rtol, atol)
-    f1 = hopper_rhs(p, aux, h0, y[0] + h0 * d[0], y[1] + h0 * d[1], y[2] + h0 * d[2],
-                    y[3] + h0 * d[3], y[4] + h0 * d[4])
-    h = min(initial_final(y, d, f1, h0, d1, rtol, atol), t_max)
-    events(p, aux, t, y[0], y[1], y[2], y[3], g_old)
-    # flight: touchdown counts once the foot has left the ground; stance: lift-off once compressed
-    clear = CLEARANCE * p[H.L_TD]
-    armed = g_old[0] > clear if flight else g_old[0] < 0.0
-    t_break = breakpoint(p, aux)
-    more = True
-    while more:
-        rejected = False
-        h_wanted = h
-        cut = t < t_break < t + h
-        if cut:  # land on the commands' kink, then step on from it
-            h = t_break - t
-        while True:  # the step-size decisions are the passive stance's (engine.stance)
-            rk.rk_step(p, aux, t, y, h, K, y_new)
-            err = rk.error_norm(K, h, y, y_new, rtol, atol)
-            if err < 1.0:
-                factor = held(step_factor(err), rejected)
-                break
-            h, failed = after_rejection(h, reject_factor(err), t_max)
-            rejected = True
-            if failed:
-                _copy(y, y_event)
-                return STEP_FAILED, t, n_samples
-        events(p, aux, t + h, y_new[0], y_new[1], y_new[2], y_new[3], g_new)
-        first = -1
-        s_first = 2.0
-        have_dense = False
-        for which in range(N_EVENTS):  # crossing rules shared with the passive stance
-            if which == 0:  # touchdown falls through zero, lift-off rises through it
-                crossed = armed and (falls_through(g_old[0], g_new[0]) if flight
-                                     else rises_through(g_old[0], g_new[0]))
-            else:
-                crossed = falls_through(g_old[which], g_new[which])
-            if crossed:
-                if not have_dense:
-                    rk.dense_coefficients(p, aux, t, h, y, y_new, K, F)
-                    have_dense = True
-                s = _locate(p, aux, F, y, t, h, which, g_old[which], g_new[which], g_tmp)
-                if s < s_first:
-                    s_first = s
-                    first = which
-        if sample_dt > 0.0:
-            if not have_dense:
-                rk.dense_coefficients(p, aux, t, h, y, y_new, K, F)
-                have_dense = True
-            t_end = t + (s_first if first >= 0 else 1.0) * h
-            t_next = n_samples * sample_dt
-            while t_next < t_end and n_samples < cap - 1:
-                for k in range(N):
-                    buf_y[n_samples, k] = _component(F, y, (t_next - t) / h, k)
-                buf_t[n_samples] = t_next
-                n_samples += 1
-                t_next = n_samples * sample_dt
-        if first >= 0:
-            for k in range(N):
-                y_event[k] = _component(F, y, s_first, k)
-            t_event = t + s_first * h
-            if sample_dt > 0.0 and n_samples < cap:
-                buf_t[n_samples] = t_event
-                for k in range(N):
-                    buf_y[n_samples, k] = y_event[k]
-                n_samples += 1
-            if flight:
-                outcome = TOUCHDOWN if first == 0 else GROUND
-            else:
-                outcome = (LIFTOFF, GROUND, REVERSAL, LEG_LIMIT)[first]
-            return outcome, t_event, n_samples
-        t, h, more = after_acceptance(t, h, factor, t_max)
-        if cut and not rejected:  # the step was cut at the kink: on from it at the wanted size
-            t = t_break
-            h = min(max(h, h_wanted), t_max - t)
-        for k in range(N):
-            y[k] = y_new[k]
-            K[0, k] = K[N_STAGES, k]
-        for k in range(N_EVENTS):
-            g_old[k] = g_new[k]
-        if not armed:  # flight: once the foot is off the ground; stance: as the passive stance
-            armed = g_old[0] > clear if flight else armed_after(armed, g_old[0])
-    _copy(y, y_event)
-    return TIMEOUT, t, n_samples
+    code, t_end, n_samples = driver.integrate(HopperPhase(p, aux, ws.scratch), y0, t_max, rtol,
+                                              atol, sample_dt, buf_t, buf_y, ws)
+    if code == _TIMEOUT or code == _FAILED:
+        return code, t_end, n_samples
+    if p[H.PHASE] == H.FLIGHT:
+        return (TOUCHDOWN if code == 0 else GROUND), t_end, n_samples
+    return (LIFTOFF, GROUND, REVERSAL, LEG_LIMIT)[code], t_end, n_samples

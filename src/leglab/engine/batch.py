@@ -10,7 +10,7 @@ all follow the telescopic or all the pantograph law (the laws inlined into the
 stages).  Its points run in ``LANES`` lanes; each pass takes one Runge–Kutta step
 in every lane (``rk_lanes_*``, a loop the compiler vectorises, see
 ``tools/generate_dop853.py``) and then judges each lane in scalar code, as
-:func:`leglab.engine.stance.stance_check` and ``stance_advance`` do.  Only the
+:func:`leglab.engine.driver.check` and ``advance`` do.  Only the
 rare steps that end a stance (an event, a failure, the time limit) go through
 the scalar engine's own functions, on one scalar workspace that the lane's data
 are copied into.  A lane whose point ends takes the next one.  The arithmetic
@@ -27,6 +27,7 @@ from .._jit import KERNEL
 from .._jit import batch_kernel as batch_kernel_of
 from ..legs._laws import PANTOGRAPH, POWER_LAW, TELESCOPIC
 from . import dop853 as rk
+from . import driver
 from . import stance as st
 from ._dop853_unrolled import rk_lanes_pantograph, rk_lanes_power_law, rk_lanes_telescopic
 from ._layout import (LANES, LEG, LIN_H, LIN_K0, LIN_ROW, LIN_Y, LOUT_ERR, LOUT_G, LOUT_GROW,
@@ -75,17 +76,17 @@ def _next_point(i, stride):
 
 @njit(**KERNEL)
 def _lane_take(ws, lane, lin, ls):
-    """Lane ``lane``'s stance, as ``stance_begin`` left it in ``ws``, into the lane arrays."""
+    """Lane ``lane``'s stance, as the driver's ``begin`` left it in ``ws``, into the lane arrays."""
     K, y, g_old, sc = ws.K, ws.y, ws.g_old, ws.scalars
     for k in range(N):
         lin[(LIN_Y + k) * LANES + lane] = y[k]
         lin[(LIN_K0 + k) * LANES + lane] = K[0, k]
     for k in range(st.N_EVENTS):
         ls[lane, LS_G + k] = g_old[k]
-    lin[LIN_H * LANES + lane] = sc[st.S_H]
-    ls[lane, LS_T] = sc[st.S_T]
-    ls[lane, LS_T_MAX] = sc[st.S_T_MAX]
-    ls[lane, LS_ARMED] = sc[st.S_ARMED]
+    lin[LIN_H * LANES + lane] = sc[driver.S_H]
+    ls[lane, LS_T] = sc[driver.S_T]
+    ls[lane, LS_T_MAX] = sc[driver.S_T_MAX]
+    ls[lane, LS_ARMED] = sc[driver.S_ARMED]
     ls[lane, LS_REJECTED] = 0.0
 
 
@@ -103,11 +104,11 @@ def _lane_give(ws, lane, lin, lout, ls):
     for k in range(st.N_EVENTS):
         g_old[k] = ls[lane, LS_G + k]
         g_new[k] = lout[(LOUT_G + k) * LANES + lane]
-    sc[st.S_T] = ls[lane, LS_T]
-    sc[st.S_H] = lin[LIN_H * LANES + lane]
-    sc[st.S_ARMED] = ls[lane, LS_ARMED]
-    sc[st.S_REJECTED] = ls[lane, LS_REJECTED]
-    sc[st.S_T_MAX] = ls[lane, LS_T_MAX]
+    sc[driver.S_T] = ls[lane, LS_T]
+    sc[driver.S_H] = lin[LIN_H * LANES + lane]
+    sc[driver.S_ARMED] = ls[lane, LS_ARMED]
+    sc[driver.S_REJECTED] = ls[lane, LS_REJECTED]
+    sc[driver.S_T_MAX] = ls[lane, LS_T_MAX]
 
 
 @njit(**KERNEL)
@@ -142,13 +143,13 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
 
 @njit(inline="always", **KERNEL)
 def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, results, ws):
-    """Judge the lane's step (``stance_check`` and ``stance_advance`` on the lane
+    """Judge the lane's step (the driver's ``check`` and ``advance`` on the lane
     arrays): -2 while its stance goes on, -1 when the next stance of its point is
     set up, else the point's final status."""
     h = lin[LIN_H * LANES + lane]
     err = lout[LOUT_ERR * LANES + lane]
     if not (err < 1.0):
-        h, failed = st.after_rejection(h, lout[LOUT_SHRINK * LANES + lane], ls[lane, LS_T_MAX])
+        h, failed = driver.after_rejection(h, lout[LOUT_SHRINK * LANES + lane], ls[lane, LS_T_MAX])
         lin[LIN_H * LANES + lane] = h
         ls[lane, LS_REJECTED] = 1.0
         if not failed:
@@ -159,34 +160,34 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
             ws.y_end[k] = ws.y[k]
     else:
         g = LOUT_G * LANES + lane
-        lift, ground, reverse, limit, unload = st.crossed(
-            ls[lane, LS_ARMED] != 0.0, ls[lane, LS_G + st.LIFTOFF], lout[g + st.LIFTOFF * LANES],
-            ls[lane, LS_G + st.GROUND], lout[g + st.GROUND * LANES], ls[lane, LS_G + st.REVERSAL],
-            lout[g + st.REVERSAL * LANES], ls[lane, LS_G + st.LEG_LIMIT], lout[g + st.LEG_LIMIT * LANES],
-            ls[lane, LS_G + st.UNLOADED], lout[g + st.UNLOADED * LANES])
-        if not (lift or ground or reverse or limit or unload):  # accepted, no event: advance
-            factor = st.held(lout[LOUT_GROW * LANES + lane], ls[lane, LS_REJECTED] != 0.0)
-            t, h_next, more = st.after_acceptance(ls[lane, LS_T], h, factor, ls[lane, LS_T_MAX])
+        model = st.PassiveStance(lrows[lane], aux)
+        armed = ls[lane, LS_ARMED] != 0.0
+        crossing = False
+        for which in range(st.N_EVENTS):
+            crossing |= driver.crossed(model, which, armed, ls[lane, LS_G + which],
+                                       lout[g + which * LANES])
+        if not crossing:  # accepted, no event: advance
+            factor = driver.held(lout[LOUT_GROW * LANES + lane], ls[lane, LS_REJECTED] != 0.0)
+            t, h_next, more = driver.after_acceptance(ls[lane, LS_T], h, factor, ls[lane, LS_T_MAX])
             ls[lane, LS_T] = t
             for k in range(N):
                 lin[(LIN_Y + k) * LANES + lane] = lout[(LOUT_Y_NEW + k) * LANES + lane]
                 lin[(LIN_K0 + k) * LANES + lane] = lout[(LOUT_K + N * (rk.N_STAGES - 1) + k) * LANES + lane]
             for k in range(st.N_EVENTS):
                 ls[lane, LS_G + k] = lout[g + k * LANES]
-            ls[lane, LS_ARMED] = 1.0 if st.armed_after(ls[lane, LS_ARMED] != 0.0,
-                                                       ls[lane, LS_G + st.LIFTOFF]) else 0.0
+            ls[lane, LS_ARMED] = 1.0 if driver.arm(model, armed, ls[lane, LS_G + st.LIFTOFF]) else 0.0
             ls[lane, LS_REJECTED] = 0.0
             if more:
                 lin[LIN_H * LANES + lane] = h_next
                 return -2
             code = st.TIMEOUT
             _lane_give(ws, lane, lin, lout, ls)
-            ws.scalars[st.S_T] = t
+            ws.scalars[driver.S_T] = t
             for k in range(N):
                 ws.y_end[k] = ws.y[k]
         else:  # the stance ends in this step: locate the event on the interpolant
             _lane_give(ws, lane, lin, lout, ls)
-            code = st.stance_events(lrows[lane], aux, ws)
+            code = driver.events_in_step(model, ws)
     return lane_stance_over(lrows[lane], aux, rtol, atol, max_steps, ws, points[lane], results[lane], code)
 
 

@@ -23,7 +23,6 @@ from ._dop853_unrolled import error_norm as error_norm
 from ._dop853_unrolled import rk_step as rk_step
 from ._dop853_unrolled import rk_step2 as rk_step2
 from ._stepsize import growth, shrink
-from .dynamics import stance_accel
 
 N_STAGES = 12
 N_EXT = 16
@@ -35,7 +34,8 @@ STATE_SIZE = 4
 @njit(cache=True, error_model="numpy", inline="always")
 def initial_trial(y0, f0, rtol, atol):
     """First half of Hairer's starting step size (SciPy's ``select_initial_step``):
-    the trial step ``h0`` and the scaled slope norm ``d1``, for a state of any size."""
+    the trial step ``h0`` and the scaled slope norm ``d1``, for a state of any size
+    (the driver's ``begin`` takes both halves, with the model's derivative between)."""
     n = len(y0)
     d0 = 0.0
     d1 = 0.0
@@ -62,19 +62,6 @@ def initial_final(y0, f0, f1, h0, d1, rtol, atol):
     else:
         h1 = math.sqrt(math.sqrt(math.sqrt(0.01 / max(d1, d2))))  # (0.01 / max) ** (1 / 8)
     return min(100 * h0, h1)
-
-
-@njit(**KERNEL)
-def initial_step(row, aux, y0, f0, rtol, atol):
-    """Hairer's starting step size for the passive stance (``f0`` = f at ``y0``); the
-    controlled hopper's phases use the same two halves with their own right-hand side."""
-    h0, d1 = initial_trial(y0, f0, rtol, atol)
-    x = y0[0] + h0 * f0[0]
-    z = y0[1] + h0 * f0[1]
-    vx = y0[2] + h0 * f0[2]
-    vz = y0[3] + h0 * f0[3]
-    ax, az = stance_accel(row, 0, aux, x, z, vx, vz)
-    return initial_final(y0, f0, (vx, vz, ax, az), h0, d1, rtol, atol)
 
 
 @njit(**KERNEL)

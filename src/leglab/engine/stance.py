@@ -1,11 +1,12 @@
-"""Stance phase: adaptive DOP853 integration with events located on the interpolant.
+"""The passive stance, as a model of the integrator driver (:mod:`.driver`).
 
-A stance is three calls around each Runge–Kutta step: :func:`stance_begin`
-once, then per step ``rk_step`` and :func:`stance_check`, and
-:func:`stance_advance` after each accepted step without an event.  The
-integrator's state lives in the per-thread workspace of :func:`workspace`
-(:class:`StanceWorkspace`: arrays, and the scalars in its last array), so that a batch kernel can run
-two stances side by side (``rk_step2``) and :func:`integrate_stance` one.
+:class:`PassiveStance` ``(row, aux)`` is the stance of a packed model row: the COM
+relative to the foot, ``(x, z, vx, vz)``, under the leg force and gravity, with five
+events (lift-off length, ground, reversal, leg limit, unloading).  This module gives the
+driver its model functions; the loop, the step-size control and the event search are the
+driver's.  :func:`integrate_stance` integrates one stance; the batch engine's two-lane path
+and the gait analysis's tangent call the driver's ``begin``, ``check`` and ``advance``
+themselves.
 """
 
 from __future__ import annotations
@@ -18,63 +19,42 @@ from numba import njit
 
 from .._jit import ALLOCATING, KERNEL
 from . import dop853 as rk
+from . import driver
 from ..legs._laws import leg_force
 from . import _layout
-from ._roots import illinois_guess, illinois_update
+from .driver import STEP_FAILED, TIMEOUT, implements
+from .dynamics import stance_accel
 from ._layout import GRAVITY, L_LO, LEG, MASS, MIN_LENGTH
 
-# stance outcomes; the first N_EVENTS are also the events' indices
+# stance outcomes: the events' indices, then the driver's
 LIFTOFF = 0  # the leg re-extended to its lift-off length
 GROUND = 1
 REVERSAL = 2
 LEG_LIMIT = 3
 UNLOADED = 4  # the axial leg force fell to zero: the foot leaves the ground (unilateral contact)
-TIMEOUT = 5
-STEP_FAILED = 6
-
-# results of stance_check besides the outcomes above
-ACCEPTED = -1  # no event in the step: advance
-REJECTED = -2  # error too large: the step size is reduced, repeat the step
+assert TIMEOUT == 5 and STEP_FAILED == 6  # (the outcome codes the step results store)
 
 N_EVENTS = _layout.N_EVENTS
+#: the order in which crossed events are located: unloading right after lift-off, since it
+#: counts only before the leg reaches its lift-off length (:func:`_locate_event`)
+ORDER = (LIFTOFF, UNLOADED, GROUND, REVERSAL, LEG_LIMIT)
 #: a leg whose force at its lift-off length is above -TIE times its force at the step's start
 #: unloads there to rounding: the stance ends as a lift-off
 TIE = 1e-9
 STATE_SIZE = rk.STATE_SIZE
 
-# the integrator's scalars, in the workspace's last array
-S_T = 0  # time since touchdown at the start of the current step
-S_H = 1  # size of the current step
-S_ARMED = 2  # 1 once the leg has compressed: lift-off may count
-S_REJECTED = 3  # 1 once the current step has been rejected
-S_T_MAX = 4  # stance time limit
-S_FACTOR = 5  # step-size factor after the accepted step
-S_EVENT = 6  # fraction of the step at the event
-S_DENSE = 7  # 1 when F holds the current step's interpolant
-N_SCALARS = 8
 
+class PassiveStance(NamedTuple):
+    """The passive stance of the packed model ``row`` (its tables in ``aux``)."""
 
-class StanceWorkspace(NamedTuple):
-    """One stance's integrator state (per thread; numba passes it as a struct)."""
-
-    K: np.ndarray  # stages (N_EXT × 4): K[0] = f at the state, K[1..12] the step's
-    F: np.ndarray  # the last step's interpolant coefficients (N_DENSE × 4)
-    y: np.ndarray  # state at the start of the current step
-    y_new: np.ndarray  # state at its end
-    y_end: np.ndarray  # state where the stance ended (an event, a failure, the time limit)
-    g_old: np.ndarray  # event values at y (N_EVENTS)
-    g_new: np.ndarray  # and at y_new
-    y0: np.ndarray  # touchdown state of the stance
-    scalars: np.ndarray  # the integrator's scalars, slots S_*
+    row: np.ndarray
+    aux: np.ndarray
 
 
 @njit(**ALLOCATING)
 def workspace():
-    """A fresh :class:`StanceWorkspace`."""
-    n = STATE_SIZE
-    return StanceWorkspace(np.empty((rk.N_EXT, n)), np.empty((rk.N_DENSE, n)), np.empty(n),
-                           np.empty(n), np.empty(n), np.empty(N_EVENTS), np.empty(N_EVENTS),
-                           np.empty(n), np.zeros(N_SCALARS))
+    """A fresh driver workspace for a passive stance."""
+    return driver.workspace(STATE_SIZE, N_EVENTS)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -117,327 +97,112 @@ def _event_slope_at(row, F, y_old, s, which):
     return rk.dense_component_slope(F, y_old, s, 1 if which == GROUND else 2)
 
 
-@njit(**KERNEL)
-def _locate(row, aux, F, y_old, which, g0, g1):
-    """Root of event ``which`` in s ∈ (0, 1] (g0, g1 bracket it).
+# ---------------------------------------------------------------------------------------
+# The driver's model functions for the passive stance
 
-    Newton's method on the interpolant from the secant's guess, kept inside the
-    bracket: three or four evaluations (each with the slope) where the Illinois
-    method, which takes over whenever a Newton step would leave the bracket or
-    does not settle, needs five to eight, each ending on a hard-to-predict branch.
-    """
-    if g1 == 0.0:
-        return 1.0
-    a = 0.0
-    b = 1.0
-    ga = g0
-    gb = g1
-    c = g0 / (g0 - g1)
-    for _ in range(6):
-        gc, slope = _event_slope_at(row, F, y_old, c, which)
-        if gc == 0.0:
-            return c
-        if (gc > 0.0) == (gb > 0.0):
-            b = c
-            gb = gc
-        else:
-            a = c
-            ga = gc
-        c_new = c - gc / slope
-        if not (a < c_new < b):
-            break
-        if abs(c_new - c) <= 4e-16:
-            return c_new
-        c = c_new
-    return _illinois(row, aux, F, y_old, which, a, b, ga, gb)
+@implements(driver.derivative, PassiveStance)
+def _derivative(model, t, y, K, stage):
+    ax, az = stance_accel(model.row, 0, model.aux, y[0], y[1], y[2], y[3])
+    K[stage, 0] = y[2]
+    K[stage, 1] = y[3]
+    K[stage, 2] = ax
+    K[stage, 3] = az
 
 
-@njit(**KERNEL)
-def _illinois(row, aux, F, y_old, which, a, b, ga, gb):
-    """Root of event ``which`` in the bracket [a, b] by the Illinois method."""
-    side = 0
-    for _ in range(200):
-        c = illinois_guess(a, b, ga, gb)
-        if which == UNLOADED:
-            gc = _unloading_at(row, aux, F, y_old, c)
-        else:
-            gc, _ = _event_slope_at(row, F, y_old, c, which)  # (the slope's arithmetic is dropped)
-        if gc == 0.0 and which != UNLOADED:  # a force may stay zero (a slack table): find its start
-            return c
-        a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, gc)
-        if b - a < 4e-16:
-            break
-    return b
+@implements(driver.rk_step, PassiveStance, inline="always")
+def _rk_step(model, t, y, h, K, y_new):
+    rk.rk_step(model.row, model.aux, 0.0, y, h, K, y_new)  # autonomous
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def falls_through(old, new):
-    """An event value crossed zero downward in the step (from above to at or below)."""
-    return old > 0.0 and new <= 0.0
+@implements(driver.error_norm, PassiveStance, inline="always")
+def _error_norm(model, K, h, y, y_new, rtol, atol):
+    return rk.error_norm(K, h, y, y_new, rtol, atol)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def rises_through(old, new):
-    """An event value crossed zero upward in the step (from below to at or above)."""
-    return old < 0.0 and new >= 0.0
+@implements(driver.dense_coefficients, PassiveStance)
+def _dense_coefficients(model, t, h, y, y_new, K, F):
+    rk.dense_coefficients(model.row, model.aux, h, y, y_new, K, F)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def crossed(armed, lift_old, lift_new, ground_old, ground_new, reverse_old, reverse_new, limit_old,
-            limit_new, load_old, load_new):
-    """Which events a step crossed, from the event values at its ends: lift-off
-    (upward, once ``armed``), ground, reversal, leg limit and unloading (downward)."""
-    return (armed and rises_through(lift_old, lift_new), falls_through(ground_old, ground_new),
-            falls_through(reverse_old, reverse_new), falls_through(limit_old, limit_new),
-            falls_through(load_old, load_new))
+@implements(driver.n_events, PassiveStance)
+def _n_events(model):
+    return N_EVENTS
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def held(factor, rejected):
-    """The step-size factor after an accepted step: no growth right after a rejection."""
-    return 1.0 if rejected and factor > 1.0 else factor
+@implements(driver.event_order, PassiveStance)
+def _event_order(model, k):
+    return ORDER[k]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def underflow(h, t_max):
-    """Whether a rejected step's new size is too small to go on (a failed stance)."""
-    return h < 1e-14 * t_max
+@implements(driver.event_values, PassiveStance)
+def _event_values(model, t, y, K, stage, g):
+    event_values(model.row, y, K[stage, 2], K[stage, 3], g)
 
 
-# The step-size decisions, in one place for the scalar stance (stance_check,
-# stance_advance) and the batch engine's SIMD lanes (batch._lane_judge).
-
-@njit(cache=True, error_model="numpy", inline="always")
-def after_rejection(h, shrink_factor, t_max):
-    """A rejected step: the smaller step size to retry with, and whether it underflowed."""
-    h = h * shrink_factor
-    return h, underflow(h, t_max)
+@implements(driver.event_at, PassiveStance)
+def _event_at(model, F, y_old, t, h, s, which):
+    if which == UNLOADED:
+        return _unloading_at(model.row, model.aux, F, y_old, s)
+    return _event_slope_at(model.row, F, y_old, s, which)[0]  # (the slope's arithmetic is dropped)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def after_acceptance(t, h, factor, t_max):
-    """An accepted step without event from time ``t``: the time at its end, the next
-    step's size (grown by ``factor``, not past the time limit) and whether the stance
-    goes on (False: the time limit is reached)."""
-    t = t + h
-    return t, min(h * factor, t_max - t), t < t_max
+@implements(driver.event_slope_at, PassiveStance)
+def _event_slope(model, F, y_old, t, h, s, which):
+    return _event_slope_at(model.row, F, y_old, s, which)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def armed_after(armed, lift):
-    """Lift-off counts once the leg has been shorter than its lift-off length."""
-    return armed or lift < 0.0
+@implements(driver.has_slope, PassiveStance)
+def _has_slope(model, which):
+    return which != UNLOADED  # the force's slope would need the force law's derivative
 
 
-@njit(**KERNEL)
-def check_events(row, aux, h, y, y_new, K, F, g_old, g_new, armed):
-    """The first event in the accepted step, located on the interpolant.
-
-    Returns ``(which, s, have_dense)``: the event code (-1 for none), its
-    fraction of the step, and whether ``F`` now holds the step's interpolant.
-    Lift-off counts only once ``armed`` (the leg has compressed).  Contact is
-    unilateral: the stance also ends where the axial force reaches zero first
-    (a damped leg stops pushing while it extends, a table may reach zero force
-    short of the rest length); where both happen together (an undamped spring
-    unloads at its rest length) it is a lift-off.
-    """
-    first = -1
-    s_first = 2.0
-    have_dense = False
-    lift, ground, reverse, limit, unload = crossed(
-        armed, g_old[LIFTOFF], g_new[LIFTOFF], g_old[GROUND], g_new[GROUND], g_old[REVERSAL],
-        g_new[REVERSAL], g_old[LEG_LIMIT], g_new[LEG_LIMIT], g_old[UNLOADED], g_new[UNLOADED])
-    if not (lift or ground or reverse or limit or unload):
-        return first, s_first, have_dense
-    rk.dense_coefficients(row, aux, h, y, y_new, K, F)
-    have_dense = True
-    if lift:
-        s_first = _locate(row, aux, F, y, LIFTOFF, g_old[LIFTOFF], g_new[LIFTOFF])
-        first = LIFTOFF
-    if unload:
-        g_end = g_new[UNLOADED]
-        before = True
-        if lift:  # does the leg unload before it reaches its lift-off length?  (If its force
-            # there is zero to rounding, as for an undamped spring at its rest length, no.)
-            g_end = _unloading_at(row, aux, F, y, s_first)
-            before = not g_end > -TIE * g_old[UNLOADED]
-        if before:
-            s_first = _illinois(row, aux, F, y, UNLOADED, 0.0, s_first if lift else 1.0,
-                                g_old[UNLOADED], g_end)
-            first = UNLOADED
-    if ground:
-        s = _locate(row, aux, F, y, GROUND, g_old[GROUND], g_new[GROUND])
-        if s < s_first:
-            s_first = s
-            first = GROUND
-    if reverse:
-        s = _locate(row, aux, F, y, REVERSAL, g_old[REVERSAL], g_new[REVERSAL])
-        if s < s_first:
-            s_first = s
-            first = REVERSAL
-    if limit:
-        s = _locate(row, aux, F, y, LEG_LIMIT, g_old[LEG_LIMIT], g_new[LEG_LIMIT])
-        if s < s_first:
-            s_first = s
-            first = LEG_LIMIT
-    return first, s_first, have_dense
+@implements(driver.zero_is_root, PassiveStance)
+def _zero_is_root(model, which):
+    return which != UNLOADED  # a force may stay zero (a slack table): find where it starts
 
 
-@njit(**KERNEL)
-def stance_begin(row, aux, y0, t_max, rtol, atol, ws):
-    """Set up a stance from the touchdown state ``y0`` (relative to the foot)."""
-    K, y, g_old, sc = ws.K, ws.y, ws.g_old, ws.scalars
-    for k in range(STATE_SIZE):
-        y[k] = y0[k]
-    ax, az = rk.stance_accel(row, 0, aux, y[0], y[1], y[2], y[3])
-    K[0, 0] = y[2]
-    K[0, 1] = y[3]
-    K[0, 2] = ax
-    K[0, 3] = az
-    h = rk.initial_step(row, aux, y, (y[2], y[3], ax, az), rtol, atol)
-    event_values(row, y, ax, az, g_old)
-    sc[S_T] = 0.0
-    sc[S_H] = min(h, t_max)
-    sc[S_ARMED] = 1.0 if g_old[LIFTOFF] < 0.0 else 0.0
-    sc[S_REJECTED] = 0.0
-    sc[S_T_MAX] = t_max
+@implements(driver.rises, PassiveStance)
+def _rises(model, which):
+    return which == LIFTOFF
 
 
-@njit(**KERNEL)
-def stance_check(row, aux, rtol, atol, ws):
-    """Judge the step ``rk_step`` just took (size ``S_H`` from ``y``).
-
-    Returns REJECTED (``S_H`` reduced: take the step again), STEP_FAILED (the
-    step size underflowed; ``y_end`` holds the last state), ACCEPTED (no event:
-    call :func:`stance_advance`) or the first event's outcome, its state in
-    ``y_end`` and its fraction of the step in ``S_EVENT``.
-    """
-    K, y, y_new, y_end = ws.K, ws.y, ws.y_new, ws.y_end
-    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
-    h = sc[S_H]
-    err = rk.error_norm(K, h, y, y_new, rtol, atol)
-    if not (err < 1.0):
-        h, failed = after_rejection(h, rk.reject_factor(err), sc[S_T_MAX])
-        sc[S_H] = h
-        sc[S_REJECTED] = 1.0
-        if failed:
-            for k in range(STATE_SIZE):
-                y_end[k] = y[k]
-            return STEP_FAILED
-        return REJECTED
-    sc[S_FACTOR] = held(rk.step_factor(err), sc[S_REJECTED] != 0.0)
-    event_values(row, y_new, K[rk.N_STAGES, 2], K[rk.N_STAGES, 3], g_new)
-    if not any_crossed(sc[S_ARMED] != 0.0, g_old, g_new):  # most steps: no call
-        sc[S_DENSE] = 0.0
-        return ACCEPTED
-    return stance_events(row, aux, ws)
+@implements(driver.arm, PassiveStance)
+def _arm(model, armed, g0):
+    return armed or g0 < 0.0  # lift-off counts once the leg has been shorter than L_lo
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def any_crossed(armed, g_old, g_new):
-    """Whether the step crossed any event (see :func:`crossed`)."""
-    lift, ground, reverse, limit, unload = crossed(
-        armed, g_old[LIFTOFF], g_new[LIFTOFF], g_old[GROUND], g_new[GROUND], g_old[REVERSAL],
-        g_new[REVERSAL], g_old[LEG_LIMIT], g_new[LEG_LIMIT], g_old[UNLOADED], g_new[UNLOADED])
-    return lift or ground or reverse or limit or unload
+@implements(driver.breakpoint_of, PassiveStance)
+def _breakpoint_of(model):
+    return -1.0
 
 
-@njit(**KERNEL)
-def stance_events(row, aux, ws):
-    """The first event in the accepted step ``S_H`` from ``y`` (-1 for none); after
-    one, its state in ``y_end`` and its fraction of the step in ``S_EVENT``."""
-    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
-    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
-    first, s_first, have_dense = check_events(row, aux, sc[S_H], y, y_new, K, F, g_old, g_new,
-                                              sc[S_ARMED] != 0.0)
-    sc[S_DENSE] = 1.0 if have_dense else 0.0
-    if first >= 0:
-        sc[S_EVENT] = s_first
-        for k in range(STATE_SIZE):
-            y_end[k] = rk.dense_component(F, y, s_first, k)
-    return first
-
-
-@njit(inline="always", **KERNEL)
-def stance_advance(ws):
-    """Move to the end of the accepted step; False (``y_end`` = the state) once the
-    time limit is reached."""
-    K, y, y_new, y_end = ws.K, ws.y, ws.y_new, ws.y_end
-    g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
-    t, h_next, more = after_acceptance(sc[S_T], sc[S_H], sc[S_FACTOR], sc[S_T_MAX])
-    sc[S_T] = t
-    for k in range(STATE_SIZE):
-        y[k] = y_new[k]
-        K[0, k] = K[rk.N_STAGES, k]
-    for k in range(N_EVENTS):
-        g_old[k] = g_new[k]
-    sc[S_ARMED] = 1.0 if armed_after(sc[S_ARMED] != 0.0, g_old[LIFTOFF]) else 0.0
-    sc[S_REJECTED] = 0.0
-    if not more:
-        for k in range(STATE_SIZE):
-            y_end[k] = y[k]
-        return False
-    sc[S_H] = h_next
-    return True
-
-
-@njit(inline="always", **KERNEL)
-def stance_end_time(ws, outcome):
-    """Time from touchdown to the end of a stance that ended with ``outcome``."""
-    sc = ws.scalars
-    if outcome == TIMEOUT or outcome == STEP_FAILED:
-        return sc[S_T]
-    return sc[S_T] + sc[S_EVENT] * sc[S_H]
+@implements(driver.locate_event, PassiveStance)
+def _locate_event(model, F, y_old, t, h, which, g0, g1, first, s_first):
+    """Contact is unilateral: the stance also ends where the axial force reaches zero
+    first (a damped leg stops pushing while it extends, a table may reach zero force short
+    of the rest length).  Where both happen together (an undamped spring unloads at its
+    rest length) it is a lift-off."""
+    if which != UNLOADED:
+        return driver.locate(model, F, y_old, t, h, which, g0, g1), False
+    if first != LIFTOFF:
+        return driver.illinois(model, F, y_old, t, h, UNLOADED, 0.0, 1.0, g0, g1), True
+    # does the leg unload before it reaches its lift-off length?  (If its force there is
+    # zero to rounding, as for an undamped spring at its rest length, no.)
+    g_end = _unloading_at(model.row, model.aux, F, y_old, s_first)
+    if g_end > -TIE * g0:
+        return 2.0, False
+    return driver.illinois(model, F, y_old, t, h, UNLOADED, 0.0, s_first, g0, g_end), True
 
 
 @njit(**KERNEL)
 def integrate_stance(row, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
-    """Integrate one stance from touchdown state ``y0`` (relative to the foot).
+    """Integrate one stance from touchdown state ``y0`` (relative to the foot):
+    :func:`leglab.engine.driver.integrate` of the :class:`PassiveStance`.
 
     Returns ``(outcome, t_end, n_samples)``; the state at the end is the
     workspace's ``y_end``.  With ``sample_dt > 0`` the state is
     also written every ``sample_dt`` into ``buf_t``/``buf_y`` (touchdown and
     the end included), up to their capacity.
     """
-    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
-    sc = ws.scalars
-    n = STATE_SIZE
-    stance_begin(row, aux, y0, t_max, rtol, atol, ws)
-    sample = sample_dt > 0.0
-    cap = buf_t.shape[0]
-    n_samples = 0
-    if sample and cap > 0:
-        buf_t[0] = 0.0
-        for k in range(n):
-            buf_y[0, k] = y[k]
-        n_samples = 1
-    while True:
-        rk.rk_step(row, aux, 0.0, y, sc[S_H], K, y_new)
-        code = stance_check(row, aux, rtol, atol, ws)
-        if code == REJECTED:
-            continue
-        if code == STEP_FAILED:
-            return STEP_FAILED, sc[S_T], n_samples
-        t = sc[S_T]
-        h = sc[S_H]
-        if sample:
-            if sc[S_DENSE] == 0.0:
-                rk.dense_coefficients(row, aux, h, y, y_new, K, F)
-            t_end = t + (sc[S_EVENT] if code >= 0 else 1.0) * h
-            t_next = n_samples * sample_dt
-            while t_next < t_end and n_samples < cap - 1:
-                for k in range(n):
-                    buf_y[n_samples, k] = rk.dense_component(F, y, (t_next - t) / h, k)
-                buf_t[n_samples] = t_next
-                n_samples += 1
-                t_next = n_samples * sample_dt
-        if code >= 0:
-            t_event = stance_end_time(ws, code)
-            if sample and n_samples < cap:
-                buf_t[n_samples] = t_event
-                for k in range(n):
-                    buf_y[n_samples, k] = y_end[k]
-                n_samples += 1
-            return code, t_event, n_samples
-        if not stance_advance(ws):
-            return TIMEOUT, sc[S_T], n_samples
+    return driver.integrate(PassiveStance(row, aux), y0, t_max, rtol, atol, sample_dt, buf_t, buf_y,
+                            ws)

@@ -10,6 +10,7 @@ from numba import njit
 from .._jit import KERNEL
 from ..legs._laws import REST_LENGTH
 from . import dop853 as rk
+from . import driver
 from . import stance as st
 from ._roots import illinois_guess, illinois_update
 from ._layout import (
@@ -227,7 +228,7 @@ def lane_begin_step(row, aux, rtol, atol, ws, point, res):
         return APEX_BELOW_TOUCHDOWN if t_down == -1.0 else LEG_PAST_VERTICAL
     point[P_T_DOWN] = t_down
     point[P_X_TD] = y0[0]
-    st.stance_begin(row, aux, y0, stance_time_limit(row), rtol, atol, ws)
+    driver.begin(st.PassiveStance(row, aux), y0, stance_time_limit(row), rtol, atol, ws)
     return OK
 
 
@@ -235,11 +236,12 @@ def lane_begin_step(row, aux, rtol, atol, ws, point, res):
 def _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res):
     """Judge the lane's Runge–Kutta step and go on; -1 while its point runs on,
     else the point's final status (as :func:`steps_kernel` would end)."""
-    code = st.stance_check(row, aux, rtol, atol, ws)
-    if code == st.REJECTED:
+    model = st.PassiveStance(row, aux)
+    code = driver.check(model, rtol, atol, ws)
+    if code == driver.REJECTED:
         return -1
-    if code == st.ACCEPTED:
-        if st.stance_advance(ws):
+    if code == driver.ACCEPTED:
+        if driver.advance(model, ws):
             return -1
         code = st.TIMEOUT
     return lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code)
@@ -250,7 +252,7 @@ def lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code):
     """The lane's stance ended with outcome ``code`` (its end state in ``ws``): the
     step's result, and the next stance set up in ``ws`` (-1) or the point's final
     status."""
-    status = after_stance(row, code, st.stance_end_time(ws, code), ws.y_end, point[P_T_DOWN],
+    status = after_stance(row, code, driver.end_time(ws, code), ws.y_end, point[P_T_DOWN],
                           point[P_SPEED], point[P_X_TD], res)
     if status != OK:
         return status
@@ -311,7 +313,7 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
 def lane_run_out(row, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws, point, res):
     """Run a lane's current point to its end alone."""
     while True:
-        rk.rk_step(row, aux, 0.0, ws.y, ws.scalars[st.S_H], ws.K, ws.y_new)
+        rk.rk_step(row, aux, 0.0, ws.y, ws.scalars[driver.S_H], ws.K, ws.y_new)
         code = _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res)
         if code >= 0:
             lane_finish(out, count, status, keep_apex, point, res, code)
@@ -332,7 +334,7 @@ def run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
     sc_a = ws_a.scalars
     sc_b = ws_b.scalars
     while live_a and live_b:
-        rk.rk_step2(row_a, row_b, aux, ws_a.y, ws_b.y, sc_a[st.S_H], sc_b[st.S_H], ws_a.K,
+        rk.rk_step2(row_a, row_b, aux, ws_a.y, ws_b.y, sc_a[driver.S_H], sc_b[driver.S_H], ws_a.K,
                     ws_b.K, ws_a.y_new, ws_b.y_new)
         code = _lane_after_rk(row_a, aux, rtol, atol, max_steps, ws_a, point_a, res_a)
         if code >= 0:

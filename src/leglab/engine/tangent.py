@@ -35,6 +35,8 @@ from .._jit import ALLOCATING, KERNEL
 from ..legs._laws import leg_force_slopes
 from . import dop853 as rk
 from ._dop853_unrolled import tangent_step
+from .dynamics import stance_accel
+from . import driver
 from . import stance as st
 from ._layout import GRAVITY, L_TD, LEG, MASS, OUT_APEX, OUT_SPEED, OUT_TD_ANGLE, RETRACTION_SPEED
 from .step import (APEX_BELOW_TOUCHDOWN, LEG_PAST_VERTICAL, OK, after_stance, clear,
@@ -102,7 +104,7 @@ def _event_gradient(row, aux, outcome, u):
 @njit(**KERNEL)
 def saltation(row, aux, outcome, u, P):
     """Ψ at the event: ``P - f (∇g·P) / (∇g·f)``, in place (``u`` the event state)."""
-    ax, az = rk.stance_accel(row, 0, aux, u[0], u[1], u[2], u[3])
+    ax, az = stance_accel(row, 0, aux, u[0], u[1], u[2], u[3])
     f0, f1, f2, f3 = u[2], u[3], ax, az
     g0, g1, g2, g3 = _event_gradient(row, aux, outcome, (u[0], u[1], u[2], u[3]))
     rate = g0 * f0 + g1 * f1 + g2 * f2 + g3 * f3
@@ -130,16 +132,17 @@ def stance_with_tangent(row, aux, y0, t_max, rtol, atol, ws, tw):
     Returns ``(outcome, t_end)``; the end state is ``ws.y_end``.
     """
     K, y, y_new, sc = ws.K, ws.y, ws.y_new, ws.scalars
-    st.stance_begin(row, aux, y0, t_max, rtol, atol, ws)
+    model = st.PassiveStance(row, aux)
+    driver.begin(model, y0, t_max, rtol, atol, ws)
     while True:
-        rk.rk_step(row, aux, 0.0, y, sc[st.S_H], K, y_new)
-        code = st.stance_check(row, aux, rtol, atol, ws)
-        if code == st.REJECTED:
+        driver.rk_step(model, sc[driver.S_T], y, sc[driver.S_H], K, y_new)
+        code = driver.check(model, rtol, atol, ws)
+        if code == driver.REJECTED:
             continue
         if code == st.STEP_FAILED:
-            return st.STEP_FAILED, sc[st.S_T]
+            return st.STEP_FAILED, sc[driver.S_T]
         if code >= 0:  # the event's part of the step, taken as a step of its own
-            h = sc[st.S_EVENT] * sc[st.S_H]
+            h = sc[driver.S_EVENT] * sc[driver.S_H]
             Ke = tw.K_event
             for k in range(N):
                 Ke[0, k] = K[0, k]
@@ -148,11 +151,11 @@ def stance_with_tangent(row, aux, y0, t_max, rtol, atol, ws, tw):
             _copy_tangent(tw.P_new, tw.P)
             if code == st.LIFTOFF or code == st.UNLOADED:
                 saltation(row, aux, code, ws.y_end, tw.P)
-            return code, st.stance_end_time(ws, code)
-        tangent_step(row, aux, sc[st.S_H], y, K, tw.P, tw.P_new)
+            return code, driver.end_time(ws, code)
+        tangent_step(row, aux, sc[driver.S_H], y, K, tw.P, tw.P_new)
         _copy_tangent(tw.P_new, tw.P)
-        if not st.stance_advance(ws):
-            return st.TIMEOUT, sc[st.S_T]
+        if not driver.advance(model, ws):
+            return st.TIMEOUT, sc[driver.S_T]
 
 
 @njit(**KERNEL)
