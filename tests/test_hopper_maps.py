@@ -88,6 +88,11 @@ def test_checkpoint_resume_and_dask(tmp_path):
     (dict(sweep={"angle_of_attack": ALPHAS}, apex_height=0.1), "apex_height must be >= the touchdown height"),
     (dict(sweep={"angle_of_attack": ALPHAS}, study={"down": -0.01}), r"study option 'down' does not apply to method='steps_to_fall'"),
     (dict(sweep={"kp": [0.1]}, model=closest_seed_hopper(controller=FixedLiftoff())), "sweeping kp needs the PID controller"),
+    # the passive runner's options are refused, not ignored
+    (dict(sweep={"angle_of_attack": ALPHAS}, energy=1.0), r"energy=1\.0 applies to a SpringMass's map, not to a ControlledHopper's"),
+    (dict(sweep={"angle_of_attack": ALPHAS}, sigma=0.01), r"sigma=0\.01 applies to a SpringMass's map"),
+    (dict(sweep={"angle_of_attack": ALPHAS}, samples=50), r"samples=50 applies to a SpringMass's map"),
+    (dict(sweep={"angle_of_attack": ALPHAS}, tolerances={"stiffness": 0.1}), r"tolerances=.* applies to a SpringMass's map"),
 ])
 def test_bad_input(kwargs, match):
     model = kwargs.pop("model", HOPPER)

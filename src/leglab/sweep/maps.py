@@ -363,7 +363,10 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         ``apex_height`` (m) and ``speed`` (m/s).
     study : dict
         A controlled hopper's method settings, e.g. ``{"down": -0.02, "up": 0.01}`` for
-        ``step_study``, ``{"resolution": 5e-4}`` for ``largest_step``.
+        ``step_study``, ``{"resolution": 5e-4}`` for ``largest_step``.  A controlled
+        hopper's map takes ``max_steps``, ``rtol``, ``atol``, ``study`` and the execution
+        options; the passive runner's (``energy``, ``samples``, ``xtol``, ``settle_tol``,
+        ``sigma``, ``trials``, ``seed``, ``tolerances``) given to it are an error.
 
     Returns
     -------
@@ -386,6 +389,10 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     if isinstance(model, ControlledHopper):
         from . import hopper_maps as hm
 
+        _refuse_passive_options(energy=(energy, None), samples=(samples, 100),
+                                xtol=(xtol, 1e-12), settle_tol=(settle_tol, 1e-3),
+                                sigma=(sigma, None), trials=(trials, 200), seed=(seed, 0),
+                                tolerances=(tolerances, None))
         grid = hm.HopperGrid(model, sweep, method, apex_height, speed)
         options = hm.options(method, max_steps, study, rtol, atol)
         _check_memory(grid, memory_limit)
@@ -446,6 +453,16 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                       f"returning the partial map (status/stable -1 where not computed){where}",
                       InterruptedSweepWarning, stacklevel=2)
     return ds
+
+
+def _refuse_passive_options(**given):
+    """A controlled hopper's map has no use for the passive runner's method options: one
+    given (``name=(value, default)`` not at its default) is an error, not ignored."""
+    for name, (value, default) in given.items():
+        if value is not default and value != default:
+            raise ValueError(f"{name}={value!r} applies to a SpringMass's map, not to a "
+                             "ControlledHopper's; its methods take their settings in study= "
+                             "(see leglab.sweep.hopper_maps.STUDY_DEFAULTS)")
 
 
 def _options(method, max_steps, samples, xtol, rtol, atol):
