@@ -311,3 +311,22 @@ def test_event_root_on_the_interpolant(which):
         assert abs(g(s_ours)) < 1e-15 * (1.0 if which != "UNLOADED" else 20e3 / 80.0)
         checked += 1
     assert checked >= 20
+
+
+def test_model_functions_are_registered_by_the_stubs_arguments():
+    """A model function for the driver must be one of its stubs, with the stub's arguments
+    (numba's overload matches them by name); a mistake is an error when it is registered,
+    not a typing failure deep in a compile."""
+    from typing import NamedTuple
+
+    from leglab.engine import driver
+
+    class Toy(NamedTuple):
+        p: np.ndarray
+
+    with pytest.raises(ValueError, match="is not one of the driver's model functions"):
+        driver.implements(print, Toy)
+    with pytest.raises(TypeError, match=r"must take the arguments of rises: model, which"):
+        @driver.implements(driver.rises, Toy)
+        def _rises(model, index):
+            return False
