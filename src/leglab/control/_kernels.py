@@ -126,12 +126,12 @@ def _dense_coefficients(model, t, h, y, y_new, K, F):
     rk.dense_coefficients(model.p, model.aux, t, h, y, y_new, K, F)
 
 
-@implements(driver.n_events, HopperPhase)
+@implements(driver.n_events, HopperPhase, inline="always")
 def _n_events(model):
     return N_EVENTS
 
 
-@implements(driver.event_order, HopperPhase)
+@implements(driver.event_order, HopperPhase, inline="always")
 def _event_order(model, k):
     return k
 
@@ -155,22 +155,22 @@ def _event_slope_at(model, F, y_old, t, h, s, which):
     return math.nan, math.nan  # no slopes: the Illinois method (has_slope)
 
 
-@implements(driver.has_slope, HopperPhase)
+@implements(driver.has_slope, HopperPhase, inline="always")
 def _has_slope(model, which):
     return False
 
 
-@implements(driver.zero_is_root, HopperPhase)
+@implements(driver.zero_is_root, HopperPhase, inline="always")
 def _zero_is_root(model, which):
     return True
 
 
-@implements(driver.rises, HopperPhase)
+@implements(driver.rises, HopperPhase, inline="always")
 def _rises(model, which):
     return which == 0 and model.p[H.PHASE] != H.FLIGHT  # lift-off rises, the rest fall
 
 
-@implements(driver.arm, HopperPhase)
+@implements(driver.arm, HopperPhase, inline="always")
 def _arm(model, armed, g0):
     """Flight: touchdown counts once the foot has left the ground; stance: lift-off once
     the leg has compressed."""
@@ -181,7 +181,7 @@ def _arm(model, armed, g0):
     return g0 < 0.0
 
 
-@implements(driver.breakpoint_of, HopperPhase)
+@implements(driver.breakpoint_of, HopperPhase, inline="always")
 def _breakpoint_of(model):
     return breakpoint(model.p, model.aux)
 

@@ -124,12 +124,12 @@ def _dense_coefficients(model, t, h, y, y_new, K, F):
     rk.dense_coefficients(model.row, model.aux, h, y, y_new, K, F)
 
 
-@implements(driver.n_events, PassiveStance)
+@implements(driver.n_events, PassiveStance, inline="always")
 def _n_events(model):
     return N_EVENTS
 
 
-@implements(driver.event_order, PassiveStance)
+@implements(driver.event_order, PassiveStance, inline="always")
 def _event_order(model, k):
     return ORDER[k]
 
@@ -151,27 +151,27 @@ def _event_slope(model, F, y_old, t, h, s, which):
     return _event_slope_at(model.row, F, y_old, s, which)
 
 
-@implements(driver.has_slope, PassiveStance)
+@implements(driver.has_slope, PassiveStance, inline="always")
 def _has_slope(model, which):
     return which != UNLOADED  # the force's slope would need the force law's derivative
 
 
-@implements(driver.zero_is_root, PassiveStance)
+@implements(driver.zero_is_root, PassiveStance, inline="always")
 def _zero_is_root(model, which):
     return which != UNLOADED  # a force may stay zero (a slack table): find where it starts
 
 
-@implements(driver.rises, PassiveStance)
+@implements(driver.rises, PassiveStance, inline="always")
 def _rises(model, which):
     return which == LIFTOFF
 
 
-@implements(driver.arm, PassiveStance)
+@implements(driver.arm, PassiveStance, inline="always")
 def _arm(model, armed, g0):
     return armed or g0 < 0.0  # lift-off counts once the leg has been shorter than L_lo
 
 
-@implements(driver.breakpoint_of, PassiveStance)
+@implements(driver.breakpoint_of, PassiveStance, inline="always")
 def _breakpoint_of(model):
     return -1.0
 
