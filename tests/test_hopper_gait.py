@@ -133,6 +133,33 @@ def test_continuation_stays_on_its_branch_up_to_the_fold(closest_gait):
     assert np.all(np.diff(y) > 0)  # (the other gait lies 3 mm higher at d_rot 0.012)
 
 
+def test_continuation_turns_the_fold_onto_the_unstable_gait(closest_gait):
+    """With turn_folds the branch goes on through the fold near 0.01244 (where the natural
+    continuation above ends): d_rot turns there, a multiplier passes through +1 at the turn,
+    and the branch comes back down in d_rot on the unstable gait, higher in apex, which is a
+    gait of the hopper there apart from the stable one."""
+    branch = leglab.continue_gait(closest_gait, closest_gait.hopper, "rotational_damping", 0.014,
+                                  step=0.25, turn_folds=True, max_points=8)
+    assert branch.attrs["end"] in ("returned", "max_points")
+    d, y = branch.rotational_damping.values, branch.apex_height.values
+    rho, v = branch.spectral_radius.values, branch.speed.values
+    (fold,) = branch.attrs["folds"]
+    assert 0.0124 < fold < 0.01245
+    k = int(np.argmax(d))
+    assert 0 < k < len(d) - 2 and d[k] <= fold + 1e-7
+    assert np.all(np.diff(d[:k + 1]) > 0) and np.all(np.diff(d[k:]) < 0)
+    assert np.all(np.diff(y) > 0)  # up in apex all along: around the fold, not back down
+    assert np.all(rho[:k] < 1) and np.all(rho[k + 1:] > 1)
+    assert any(abs(c - fold) < 1e-4 for c in branch.attrs["crossings"])  # (λ through +1)
+    assert np.all(branch.residual.values < 1e-9)
+    hopper = closest_gait.hopper.replace(rotational_damping=float(d[-1]))
+    unstable = leglab.find_gait(hopper, float(y[-1]), float(v[-1]))
+    assert unstable.converged and not unstable.stable
+    assert unstable.apex_height == pytest.approx(float(y[-1]), abs=1e-8)
+    stable = leglab.find_gait(hopper, 0.155, 1.0)
+    assert stable.converged and stable.stable and stable.apex_height < y[-1] - 1e-3
+
+
 def test_the_guess_energy_is_the_gaits_set_point(closest_gait):
     pid = closest_gait.hopper.controller
     assert isinstance(pid, PID)
@@ -173,6 +200,8 @@ def test_continuation_bad_input(closest_gait):
         continue_hopper_gait(closest_gait, "swing_fraction", 1.5)
     with pytest.raises(ValueError, match=r"step must be in \(0, 1\]"):
         continue_hopper_gait(closest_gait, "swing_fraction", 0.7, step=2.0)
+    with pytest.raises(ValueError, match="turn_folds must be True or False; got 'yes'"):
+        continue_hopper_gait(closest_gait, "swing_fraction", 0.7, turn_folds="yes")
 
 
 def test_seed_table_has_no_gait_at_its_energy():

@@ -506,6 +506,75 @@ def _gait(hopper, step_map, u, residual, iterations, status, k, rtol, atol):
                       step_map.names, error, float(residual), int(iterations), status, rtol, atol)
 
 
+class _ArcMap:
+    """The pseudo-arclength corrector's equations on ``w = (u, μ~)``: the step map's
+    ``P(u; μ) - u`` at ``μ = origin + scale · μ~`` and ``t · (w - predicted) = 0`` (``t`` the
+    branch's unit secant), so that Newton's method follows the branch through a fold, where
+    ``μ`` alone cannot parametrise it."""
+
+    def __init__(self, gait, parameter, origin, scale):
+        self.hopper, self.parameter, self.origin, self.scale = gait.hopper, parameter, origin, scale
+        self.state, self.period, self.rtol, self.atol = gait.state, gait.period, gait.rtol, gait.atol
+        _, step_map, _, _ = _map_for(gait.hopper, None, None, gait.state, gait.rtol, gait.atol,
+                                     None, gait.period)
+        self.grid = step_map.grid  # one table grid for every μ: the states are comparable
+        self.tangent = self.predicted = None
+        self._maps = {}
+
+    def value(self, m):
+        return self.origin + self.scale * float(m)
+
+    def step_map(self, m):
+        """The step map at ``μ~ = m`` (None where the hopper is not valid there)."""
+        if m not in self._maps:
+            if len(self._maps) > 8:
+                self._maps.clear()
+            try:
+                hopper = with_values(self.hopper, {self.parameter: self.value(m)})
+                _, sm, _, _ = _map_for(hopper, None, None, self.state, self.rtol, self.atol,
+                                       self.grid, self.period)
+            except ValueError:
+                sm = None
+            self._maps[m] = sm
+        return self._maps[m]
+
+    def point(self, gait):
+        """A gait's ``w`` (its state on this map's grid)."""
+        _, _, u, _ = _map_for(gait.hopper, None, None, gait.state, self.rtol, self.atol, self.grid,
+                              self.period)
+        return np.append(u, (float(value_of(gait.hopper, self.parameter)) - self.origin) / self.scale)
+
+    def gait(self, w, multipliers):
+        """The gait at a converged ``w``, with its multipliers (None where Newton on the
+        plain step map at that ``μ`` does not confirm it)."""
+        sm = self.step_map(float(w[-1]))
+        try:
+            g = find_hopper_gait(sm.hopper, start=sm.state(w[:-1]), period=self.period,
+                                 max_iterations=3, multipliers=multipliers, rtol=self.rtol,
+                                 atol=self.atol, _grid=self.grid)
+        except ValueError:
+            return None
+        return g if g.converged else None
+
+    def residual(self, w):
+        sm = self.step_map(float(w[-1]))
+        r = None if sm is None else sm.residual(w[:-1])
+        return None if r is None else np.append(r, self.tangent @ (w - self.predicted))
+
+
+def _fold_at(values, arc):
+    """Where the parameter turns between points (a fold): the vertex of the parabola through
+    the three points around each turn, in arclength."""
+    folds = []
+    for i in range(1, len(values) - 1):
+        d0, d1 = values[i] - values[i - 1], values[i + 1] - values[i]
+        if d0 * d1 < 0:
+            s, v = arc[i - 1:i + 2], values[i - 1:i + 2]
+            a, b, c = np.polyfit(s, v, 2)
+            folds.append(float(c - b * b / (4 * a)) if a != 0 else float(v[1]))
+    return folds
+
+
 #: a continued point may lie off the line through the last two by at most this fraction of
 #: the distance it moved (plus BRANCH_SLACK in scaled units): farther, it is another gait
 BRANCH_TOLERANCE = 0.5
@@ -529,8 +598,61 @@ def _on_branch(found, value, gait):
     return bool(np.linalg.norm(a - predicted) <= BRANCH_TOLERANCE * moved + BRANCH_SLACK)
 
 
+#: the arclength corrector's point must lie within about 25° of the secant's direction from
+#: the last point: a larger turn (around a fold in one step, or onto another branch) halves
+#: the step instead
+ARC_COSINE = 0.9
+
+
+def _along_arc(found, parameter, start, stop, first, max_points, min_step, max_iterations):
+    """Pseudo-arclength continuation from the last two points of ``found`` (appended to it):
+    a secant predictor and Newton-Krylov on :class:`_ArcMap`'s equations, the arclength
+    halved after a failure or a turn from the secant of more than ``ARC_COSINE``, and grown
+    by 1.5 after a success (up to 4 times the first).
+    Returns how the branch ends: ``"reached"`` (the gait at ``stop`` itself), ``"returned"``
+    (back past the start value, after a fold), ``"ended"`` (the arclength fell below
+    ``min_step`` of the first) or ``"max_points"``."""
+    arc = _ArcMap(found[-1][1], parameter, start, abs(stop - start))
+    w0, w1 = arc.point(found[-2][1]), arc.point(found[-1][1])
+    ds = float(np.linalg.norm(w1 - w0))
+    ds_first = ds
+    k = max(len(found[-1][1].multipliers), 1)
+    while len(found) < max_points:
+        t = (w1 - w0) / np.linalg.norm(w1 - w0)
+        arc.tangent, arc.predicted = t, w1 + ds * t
+        w, _, _, status = _newton(arc, arc.predicted.copy(), max_iterations, arc.rtol)
+        g = None
+        if status == "converged" and (w - w1) @ t >= ARC_COSINE * np.linalg.norm(w - w1):
+            g = arc.gait(w, k)  # (a point that turns off the secant by more is refused)
+        value = arc.value(w[-1]) if g is not None else math.nan
+        if g is not None and (value - stop) * first >= 0:  # past the stop: the gait there
+            last = found[-1][1]
+            try:
+                g = find_hopper_gait(with_values(last.hopper, {parameter: stop}), start=last.state,
+                                     period=last.period, max_iterations=max_iterations,
+                                     multipliers=k, rtol=last.rtol, atol=last.atol)
+            except ValueError:
+                g = None
+            if g is not None and g.converged:
+                found.append((stop, g))
+                return "reached"
+            g = None
+        if g is None:
+            ds /= 2
+            if ds < min_step * ds_first:
+                return "ended"
+            continue
+        if (value - start) * first < 0:
+            return "returned"
+        found.append((value, g))
+        w0, w1 = w1, w
+        ds = min(ds * 1.5, 4 * ds_first)
+    return "max_points"
+
+
 def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step: float = 0.05,
-                         max_points: int = 200, min_step: float = 1e-3, max_iterations: int = 15):
+                         max_points: int = 200, min_step: float = 1e-3, max_iterations: int = 15,
+                         turn_folds: bool = False):
     """Follow a hopper gait along one parameter, from the gait's value to ``stop``.
 
     Natural-parameter continuation: each point's Newton starts from the last gait's state;
@@ -559,14 +681,23 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
         Points on the branch at most.
     min_step : float
         The branch ends where the step falls below this fraction of the first.
+    turn_folds : bool
+        Follow the branch through folds: after its first two points, pseudo-arclength
+        continuation (a secant predictor in the state and the parameter, Newton-Krylov on
+        the step map with the arclength condition), so that the branch turns where the
+        parameter reaches an extreme and goes on, on the other gait (Keller's method; e.g.
+        Kuznetsov, *Elements of Applied Bifurcation Theory*, §10.2).  The branch then also
+        ends where it comes back past its start value (``end="returned"``).
 
     Returns
     -------
     xarray.Dataset
         Along ``point``: the parameter, ``apex_height``, ``speed``, ``energy``,
         ``spectral_radius``, ``stable``, ``residual``; attributes ``parameter``, ``end``
-        (``"reached"``, ``"ended"``, ``"max_points"`` or ``"interrupted"``) and ``crossings``
-        (parameter values where the spectral radius crosses 1).  Stopped with Ctrl-C, it returns what it has.
+        (``"reached"``, ``"ended"``, ``"max_points"``, ``"returned"`` or ``"interrupted"``),
+        ``crossings`` (parameter values where the spectral radius crosses 1) and ``folds``
+        (where the parameter turns, with ``turn_folds``: the vertex of the parabola through
+        the three points around the turn).  Stopped with Ctrl-C, it returns what it has.
     """
     import xarray as xr
 
@@ -578,6 +709,8 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
     stop = float(check_finite("stop", stop))
     if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 2:
         raise ValueError(f"max_points must be an integer >= 2; got {max_points!r}")
+    if not isinstance(turn_folds, (bool, np.bool_)):
+        raise ValueError(f"turn_folds must be True or False; got {turn_folds!r}")
     step = float(check_finite("step", step))
     if not 0 < step <= 1:
         raise ValueError(f"step must be in (0, 1] (a fraction of |stop - start|); got {step:.6g}")
@@ -590,6 +723,11 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
     value, step, end = start, first, "reached"
     try:
         while (stop - value) * first > 1e-12 * abs(first) and len(found) < max_points:
+            if turn_folds and len(found) >= 2:
+                end = _along_arc(found, parameter, start, stop, first, max_points, min_step,
+                                 max_iterations)
+                value = found[-1][0]
+                break
             trial = value + step if (stop - value - step) * first > 0 else stop
             try:
                 hopper = with_values(found[-1][1].hopper, {parameter: trial})
@@ -619,6 +757,12 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
                       InterruptedSweepWarning, stacklevel=2)
     values = np.array([v for v, _ in found])
     rho = np.array([g.spectral_radius for _, g in found])
+    folds = []
+    if turn_folds and len(found) >= 3:
+        arc = _ArcMap(found[-1][1], parameter, start, abs(stop - start))
+        w = [arc.point(g) for _, g in found]
+        length = np.r_[0.0, np.cumsum([np.linalg.norm(b - a) for a, b in zip(w, w[1:])])]
+        folds = _fold_at(values, length)
     crossings = [float(values[i] + (values[i + 1] - values[i]) * (1 - rho[i]) / (rho[i + 1] - rho[i]))
                  for i in range(len(found) - 1) if (rho[i] - 1) * (rho[i + 1] - 1) < 0]
     data = {"apex_height": ("point", [g.apex_height for _, g in found], {"units": "m"}),
@@ -629,4 +773,5 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
             "residual": ("point", [g.residual for _, g in found])}
     return xr.Dataset(data, coords={"point": np.arange(len(found)), parameter: ("point", values)},
                       attrs={"parameter": parameter, "end": end, "crossings": crossings,
+                             "folds": folds,
                              "model": repr(gait.hopper)})

@@ -494,7 +494,7 @@ def _check_start(gait, model, parameter, stop):
 
 def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
                   step: float = 0.02, max_points: int = 200,
-                  switch_period_doubling: bool = True) -> Branch:
+                  switch_period_doubling: bool = True, turn_folds: bool | None = None) -> Branch:
     """Follow a gait along one model parameter by pseudo-arclength continuation.
 
     Parameters
@@ -522,6 +522,10 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
         Points per branch (the period-2 branch has its own).
     switch_period_doubling : bool
         At the first period doubling, also follow the period-2 branch born there.
+    turn_folds : bool, optional
+        For a controlled hopper's gait: follow its branch through folds (pseudo-arclength;
+        by default a fold ends a hopper's branch).  A runner's branch always turns its
+        folds (``turn_folds=False`` is refused for it).
 
     Returns
     -------
@@ -546,7 +550,11 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
     from ..control.gait import HopperGait, continue_hopper_gait
 
     if isinstance(gait, HopperGait):
-        return continue_hopper_gait(gait, parameter, stop, step=step, max_points=max_points)
+        return continue_hopper_gait(gait, parameter, stop, step=step, max_points=max_points,
+                                    turn_folds=bool(turn_folds))
+    if turn_folds is not None and not turn_folds:
+        raise ValueError("turn_folds=False applies to a controlled hopper's gait; a runner's "
+                         "branch is followed by pseudo-arclength and always turns its folds")
     start, stop = _check_start(gait, model, parameter, stop)
     for name, value, low in (("max_points", max_points, 2),):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
