@@ -17,8 +17,6 @@ from numba import njit
 
 from .._jit import ALLOCATING, KERNEL
 from ..engine import driver
-from ..engine.driver import STEP_FAILED as _FAILED
-from ..engine.driver import TIMEOUT as _TIMEOUT
 from ..engine.driver import implements
 from . import _dop853_hopper as rk
 from . import _layout as H
@@ -30,8 +28,8 @@ LIFTOFF = 1
 GROUND = 2
 REVERSAL = 3
 LEG_LIMIT = 4
-TIMEOUT = 5
-STEP_FAILED = 6
+TIMEOUT = driver.TIMEOUT
+STEP_FAILED = driver.STEP_FAILED
 N_EVENTS = 4
 N = H.STATE_SIZE
 #: touchdown counts once the foot has cleared the ground by this much (× L_td): a foot that
@@ -203,7 +201,7 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     """
     code, t_end, n_samples = driver.integrate(HopperPhase(p, aux, ws.scratch), y0, t_max, rtol,
                                               atol, sample_dt, buf_t, buf_y, ws)
-    if code == _TIMEOUT or code == _FAILED:
+    if code == TIMEOUT or code == STEP_FAILED:
         return code, t_end, n_samples
     if p[H.PHASE] == H.FLIGHT:
         return (TOUCHDOWN if code == 0 else GROUND), t_end, n_samples

@@ -604,16 +604,18 @@ def _on_branch(found, value, gait):
 ARC_COSINE = 0.9
 
 
-def _along_arc(found, parameter, start, stop, first, max_points, min_step, max_iterations):
+def _along_arc(found, parameter, start, stop, first, max_points, min_step, max_iterations, ws):
     """Pseudo-arclength continuation from the last two points of ``found`` (appended to it):
     a secant predictor and Newton-Krylov on :class:`_ArcMap`'s equations, the arclength
     halved after a failure or a turn from the secant of more than ``ARC_COSINE``, and grown
     by 1.5 after a success (up to 4 times the first).
     Returns how the branch ends: ``"reached"`` (the gait at ``stop`` itself), ``"returned"``
     (back past the start value, after a fold), ``"ended"`` (the arclength fell below
-    ``min_step`` of the first) or ``"max_points"``."""
+    ``min_step`` of the first) or ``"max_points"``.  Each point's ``w`` is appended to
+    ``ws`` (for the folds' arclength)."""
     arc = _ArcMap(found[-1][1], parameter, start, abs(stop - start))
     w0, w1 = arc.point(found[-2][1]), arc.point(found[-1][1])
+    ws += [w0, w1]
     ds = float(np.linalg.norm(w1 - w0))
     ds_first = ds
     k = max(len(found[-1][1].multipliers), 1)
@@ -635,6 +637,7 @@ def _along_arc(found, parameter, start, stop, first, max_points, min_step, max_i
                 g = None
             if g is not None and g.converged:
                 found.append((stop, g))
+                ws.append(arc.point(g))
                 return "reached"
             g = None
         if g is None:
@@ -645,6 +648,7 @@ def _along_arc(found, parameter, start, stop, first, max_points, min_step, max_i
         if (value - start) * first < 0:
             return "returned"
         found.append((value, g))
+        ws.append(w)
         w0, w1 = w1, w
         ds = min(ds * 1.5, 4 * ds_first)
     return "max_points"
@@ -721,11 +725,12 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
         raise ValueError(f"stop equals the gait's {parameter} ({start:g})")
     found = [(start, gait)]
     value, step, end = start, first, "reached"
+    ws = []  # with turn_folds: each point's (state, parameter), for the folds' arclength
     try:
         while (stop - value) * first > 1e-12 * abs(first) and len(found) < max_points:
             if turn_folds and len(found) >= 2:
                 end = _along_arc(found, parameter, start, stop, first, max_points, min_step,
-                                 max_iterations)
+                                 max_iterations, ws)
                 value = found[-1][0]
                 break
             trial = value + step if (stop - value - step) * first > 0 else stop
@@ -758,10 +763,8 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
     values = np.array([v for v, _ in found])
     rho = np.array([g.spectral_radius for _, g in found])
     folds = []
-    if turn_folds and len(found) >= 3:
-        arc = _ArcMap(found[-1][1], parameter, start, abs(stop - start))
-        w = [arc.point(g) for _, g in found]
-        length = np.r_[0.0, np.cumsum([np.linalg.norm(b - a) for a, b in zip(w, w[1:])])]
+    if len(ws) == len(found) >= 3:
+        length = np.r_[0.0, np.cumsum([np.linalg.norm(b - a) for a, b in zip(ws, ws[1:])])]
         folds = _fold_at(values, length)
     crossings = [float(values[i] + (values[i + 1] - values[i]) * (1 - rho[i]) / (rho[i + 1] - rho[i]))
                  for i in range(len(found) - 1) if (rho[i] - 1) * (rho[i + 1] - 1) < 0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import itertools
 import json
 import math
@@ -389,10 +390,9 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     if isinstance(model, ControlledHopper):
         from . import hopper_maps as hm
 
-        _refuse_passive_options(energy=(energy, None), samples=(samples, 100),
-                                xtol=(xtol, 1e-12), settle_tol=(settle_tol, 1e-3),
-                                sigma=(sigma, None), trials=(trials, 200), seed=(seed, 0),
-                                tolerances=(tolerances, None))
+        _refuse_passive_options(energy=energy, samples=samples, xtol=xtol,
+                                settle_tol=settle_tol, sigma=sigma, trials=trials, seed=seed,
+                                tolerances=tolerances)
         grid = hm.HopperGrid(model, sweep, method, apex_height, speed)
         options = hm.options(method, max_steps, study, rtol, atol)
         _check_memory(grid, memory_limit)
@@ -457,8 +457,10 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
 
 def _refuse_passive_options(**given):
     """A controlled hopper's map has no use for the passive runner's method options: one
-    given (``name=(value, default)`` not at its default) is an error, not ignored."""
-    for name, (value, default) in given.items():
+    given away from :func:`stability_map`'s default is an error, not ignored."""
+    defaults = inspect.signature(stability_map).parameters
+    for name, value in given.items():
+        default = defaults[name].default
         if value is not default and value != default:
             raise ValueError(f"{name}={value!r} applies to a SpringMass's map, not to a "
                              "ControlledHopper's; its methods take their settings in study= "
