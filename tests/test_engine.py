@@ -2,6 +2,7 @@
 
 import math
 
+import numba
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -145,7 +146,7 @@ def test_batch_equals_single_calls():
 
 
 def _mixed_runners(law, n, rng):
-    """``n`` runners of one law (or of both, alternating) with start states that keep
+    """``n`` runners of one law (or of all, in turn) with start states that keep
     running and that fall in every way."""
     def telescopic(k, a):
         return leglab.SpringMass(leglab.Telescopic(1.0, 5e3 + 35e3 * k), 80.0, math.radians(50 + 30 * a))
@@ -158,8 +159,12 @@ def _mixed_runners(law, n, rng):
         leg = leglab.PowerLaw.from_k10(5e3 + 35e3 * k, rest_length=1.0, exponent=0.7 + 1.3 * a)
         return leglab.SpringMass(leg, 80.0, math.radians(55 + 25 * k))
 
+    def damped(k, a):  # telescopic lanes with damping; lift-off where the force reaches zero
+        leg = leglab.Damped(leglab.Telescopic(1.0, 5e3 + 35e3 * k), 1500.0 * a)
+        return leglab.SpringMass(leg, 80.0, math.radians(55 + 25 * k))
+
     make = {"telescopic": [telescopic], "pantograph": [pantograph], "power_law": [power_law],
-            "mixed": [telescopic, pantograph, power_law]}[law]
+            "damped": [damped], "mixed": [telescopic, pantograph, power_law, damped]}[law]
     runners = [make[q % len(make)](*rng.random(2)) for q in range(n)]
     scale = np.array([r.leg.rest_length for r in runners])
     ys = np.maximum(scale * rng.uniform(0.9, 1.3, n), [r.touchdown_height for r in runners])
@@ -167,7 +172,7 @@ def _mixed_runners(law, n, rng):
     return runners, ys, vs
 
 
-@pytest.mark.parametrize("law", ["telescopic", "pantograph", "power_law", "mixed"])
+@pytest.mark.parametrize("law", ["telescopic", "pantograph", "power_law", "damped", "mixed"])
 def test_batch_equals_chained_single_steps(law):
     """Batches of one law run their points in SIMD lanes (``leglab.engine.batch``),
     mixed batches two at a time (``rk_step2``); a point takes its lane as soon as the
@@ -199,6 +204,25 @@ def test_batch_equals_chained_single_steps(law):
         assert one.status[k] == single.status
         np.testing.assert_array_equal([one.apex_height[k], one.stance_time[k], one.step_length[k]],
                                       [single.apex_height, single.stance_time, single.step_length])
+
+
+@pytest.mark.parametrize("leg", [leglab.Damped(leglab.Telescopic(1.0, 20e3), 300.0),
+                                 leglab.TwoSegment(0.5, 0.5, knee_stiffness=800.0,
+                                                   rest_angle=math.radians(165))])
+def test_batch_of_identical_points(leg):
+    """Identical points fill the lanes (or both of a pair) at once and end together.
+    A version of the batch engine that bundled its arguments into named tuples hung
+    on exactly this batch (three damped points, one thread), so it is kept as a case."""
+    runner = leglab.SpringMass(leg, 80.0, math.radians(68))
+    single = leglab.steps_to_fall(runner, 1.1, 6.0, max_steps=5)
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        batch = leglab.steps_to_fall(runner, np.full(3, 1.1), np.full(3, 6.0), max_steps=5)
+    finally:
+        numba.set_num_threads(before)
+    assert np.all(batch.steps == single.steps) and np.all(batch.status == single.status)
+    np.testing.assert_array_equal(batch.apex_height, np.full(3, single.apex_height))
 
 
 def test_failure_statuses():

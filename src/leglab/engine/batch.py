@@ -20,6 +20,8 @@ for bit (a test checks this).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -35,12 +37,15 @@ from ._layout import (LANES, LEG, LIN_H, LIN_K0, LIN_ROW, LIN_Y, LOUT_ERR, LOUT_
 from .step import (
     OK,
     P_WIDTH,
+    Batch,
+    Lane,
     clear,
     lane_begin_step,
     lane_finish,
     lane_point_start,
     lane_run_out,
     lane_stance_over,
+    make_lane,
     run_points,
 )
 
@@ -74,9 +79,29 @@ def _next_point(i, stride):
     return i
 
 
+class Lanes(NamedTuple):
+    """A chunk's ``LANES`` lanes: the interleaved arrays ``rk_lanes_*`` reads and writes
+    (slot ``(SLOT + k) * LANES + lane``), each lane's integrator scalars (``LS_*``)
+    and each lane's own :class:`~leglab.engine.step.Lane` arrays, one row per lane."""
+
+    lin: np.ndarray  # the step's inputs: state, first stage, step size, model row
+    lout: np.ndarray  # its outputs: stages, end state, error, events, step factors
+    ls: np.ndarray  # LANES × LS_WIDTH
+    rows: np.ndarray  # LANES × width: each lane's model row
+    points: np.ndarray  # LANES × P_WIDTH
+    results: np.ndarray  # LANES × OUT_WIDTH
+
+
+@njit(inline="always", **KERNEL)
+def _lane(lanes, lane):
+    """Lane ``lane``'s own arrays, as the scalar engine's functions take them."""
+    return Lane(lanes.rows[lane], lanes.points[lane], lanes.results[lane])
+
+
 @njit(**KERNEL)
-def _lane_take(ws, lane, lin, ls):
+def _lane_take(ws, lane, lanes):
     """Lane ``lane``'s stance, as the driver's ``begin`` left it in ``ws``, into the lane arrays."""
+    lin, ls = lanes.lin, lanes.ls
     K, y, g_old, sc = ws.K, ws.y, ws.g_old, ws.scalars
     for k in range(N):
         lin[(LIN_Y + k) * LANES + lane] = y[k]
@@ -91,9 +116,10 @@ def _lane_take(ws, lane, lin, ls):
 
 
 @njit(**KERNEL)
-def _lane_give(ws, lane, lin, lout, ls):
+def _lane_give(ws, lane, lanes):
     """The lane's current step into the scalar workspace ``ws``: its state and
     step size; after a pass of ``rk_lanes_*``, also the step's stages and end."""
+    lin, lout, ls = lanes.lin, lanes.lout, lanes.ls
     K, y, y_new, g_old, g_new, sc = ws.K, ws.y, ws.y_new, ws.g_old, ws.g_new, ws.scalars
     for k in range(N):
         y[k] = lin[(LIN_Y + k) * LANES + lane]
@@ -112,29 +138,28 @@ def _lane_give(ws, lane, lin, lout, ls):
 
 
 @njit(**KERNEL)
-def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex, i,
-               stride, lane, lin, ls, lrows, points, results, ws):
+def _lane_load(batch, i, stride, lane, lanes, ws):
     """Start lane ``lane`` on the next point from ``i`` on (every ``stride``-th) that
     gets to a stance, finishing the others; returns the next ``i``."""
-    n = apex_height.shape[0]
-    width = rows.shape[1]
-    row = lrows[lane]
-    point = points[lane]
-    res = results[lane]
+    n = batch.apex_height.shape[0]
+    width = batch.rows.shape[1]
+    lin, ls = lanes.lin, lanes.ls
+    own = _lane(lanes, lane)
+    row = own.row
     while i < n:
-        lane_point_start(rows, apex_height, speed, i, row, point)
+        lane_point_start(batch, i, own)
         for q in range(width):
             lin[(LIN_ROW + q) * LANES + lane] = row[q]
         code = OK
-        if max_steps > 0:
-            code = lane_begin_step(row, aux, rtol, atol, ws, point, res)
+        if batch.max_steps > 0:
+            code = lane_begin_step(batch, own, ws)
             if code == OK:
-                _lane_take(ws, lane, lin, ls)
+                _lane_take(ws, lane, lanes)
                 ls[lane, LS_LIVE] = 1.0
                 return _next_point(i, stride)
         else:
-            clear(res)
-        lane_finish(out, count, status, keep_apex, point, res, code)
+            clear(own.res)
+        lane_finish(batch, own, code)
         i = _next_point(i, stride)
     ls[lane, LS_LIVE] = 0.0
     lin[LIN_H * LANES + lane] = 0.0
@@ -142,10 +167,12 @@ def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
 
 
 @njit(inline="always", **KERNEL)
-def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, results, ws):
+def _lane_judge(batch, lane, lanes, ws):
     """Judge the lane's step (the driver's ``check`` and ``advance`` on the lane
     arrays): -2 while its stance goes on, -1 when the next stance of its point is
     set up, else the point's final status."""
+    lin, lout, ls = lanes.lin, lanes.lout, lanes.ls
+    own = _lane(lanes, lane)
     h = lin[LIN_H * LANES + lane]
     err = lout[LOUT_ERR * LANES + lane]
     if not (err < 1.0):
@@ -155,12 +182,12 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
         if not failed:
             return -2
         code = st.STEP_FAILED
-        _lane_give(ws, lane, lin, lout, ls)
+        _lane_give(ws, lane, lanes)
         for k in range(N):
             ws.y_end[k] = ws.y[k]
     else:
         g = LOUT_G * LANES + lane
-        model = st.PassiveStance(lrows[lane], aux)
+        model = st.PassiveStance(own.row, batch.aux)
         armed = ls[lane, LS_ARMED] != 0.0
         crossing = False
         for which in range(st.N_EVENTS):
@@ -181,35 +208,34 @@ def _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points, 
                 lin[LIN_H * LANES + lane] = h_next
                 return -2
             code = st.TIMEOUT
-            _lane_give(ws, lane, lin, lout, ls)
+            _lane_give(ws, lane, lanes)
             ws.scalars[driver.S_T] = t
             for k in range(N):
                 ws.y_end[k] = ws.y[k]
         else:  # the stance ends in this step: locate the event on the interpolant
-            _lane_give(ws, lane, lin, lout, ls)
+            _lane_give(ws, lane, lanes)
             code = driver.events_in_step(model, ws)
-    return lane_stance_over(lrows[lane], aux, rtol, atol, max_steps, ws, points[lane], results[lane], code)
+    return lane_stance_over(batch, own, ws, code)
 
 
 @njit(**KERNEL)
-def run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-              first, stride, kind, lin, lout, ls, lrows, points, results, ws):
+def run_lanes(batch, first, stride, kind, lanes, ws):
     """:func:`leglab.engine.step.run_points` for legs of law ``kind`` (one of
     ``LANE_LAWS``), ``LANES`` points at a time."""
     i = np.int64(first)  # keep index arithmetic signed
+    lin, lout, ls, aux = lanes.lin, lanes.lout, lanes.ls, batch.aux
+    rtol, atol = batch.rtol, batch.atol
     live = 0
     for lane in range(LANES):
-        i = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                       keep_apex, i, stride, lane, lin, ls, lrows, points, results, ws)
+        i = _lane_load(batch, i, stride, lane, lanes, ws)
         live += ls[lane, LS_LIVE] != 0.0
-    n = apex_height.shape[0]
+    n = batch.apex_height.shape[0]
     while live > 0:
         if live <= RUN_OUT and i >= n:
             for lane in range(LANES):
                 if ls[lane, LS_LIVE] != 0.0:
-                    _lane_give(ws, lane, lin, lout, ls)
-                    lane_run_out(lrows[lane], aux, max_steps, rtol, atol, out, count, status,
-                                 keep_apex, ws, points[lane], results[lane])
+                    _lane_give(ws, lane, lanes)
+                    lane_run_out(batch, _lane(lanes, lane), ws)
             return
         if kind == TELESCOPIC:
             rk_lanes_telescopic(lin, lout, aux, rtol, atol)
@@ -220,16 +246,14 @@ def run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
         for lane in range(LANES):
             if ls[lane, LS_LIVE] == 0.0:
                 continue
-            code = _lane_judge(aux, rtol, atol, max_steps, lane, lin, lout, ls, lrows, points,
-                               results, ws)
+            code = _lane_judge(batch, lane, lanes, ws)
             if code == -2:
                 continue
             if code == -1:
-                _lane_take(ws, lane, lin, ls)
+                _lane_take(ws, lane, lanes)
                 continue
-            lane_finish(out, count, status, keep_apex, points[lane], results[lane], code)
-            i = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                           keep_apex, i, stride, lane, lin, ls, lrows, points, results, ws)
+            lane_finish(batch, _lane(lanes, lane), code)
+            i = _lane_load(batch, i, stride, lane, lanes, ws)
             if ls[lane, LS_LIVE] == 0.0:
                 live -= 1
 
@@ -250,34 +274,32 @@ def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
     ``LANE_LAWS``, else two at a time (:func:`pairs_kernel`).  Each kernel compiles on
     its first use, so a batch compiles the path it takes only."""
     kind = lane_law(rows)
-    args = (rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex)
+    batch = Batch(rows, aux, apex_height, speed, int(max_steps), float(rtol), float(atol), out,
+                  count, status, bool(keep_apex))
     if kind >= 0:
-        lanes_kernel(rows.shape[0], *args, kind)
+        lanes_kernel(rows.shape[0], batch, kind)
     else:
-        pairs_kernel(rows.shape[0], *args)
+        pairs_kernel(rows.shape[0], batch)
 
 
 @batch_kernel_of("batches of steps")
-def lanes_kernel(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-                 kind, chunk, n_chunks):
+def lanes_kernel(batch, kind, chunk, n_chunks):
     """The batch engine for legs of one law ``kind`` of ``LANE_LAWS``: chunk ``chunk`` of
     the points dealt to ``n_chunks`` interleaved chunks (see :func:`leglab._jit.batch_chunks`
     and :class:`leglab._jit.BatchKernel`), so that neighbouring, similarly costly points
     spread over the threads, in :func:`run_lanes`.  The kernels keep no reference counts,
     so the threads share the input arrays without contending."""
-    width = rows.shape[1]
-    run_lanes(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-              chunk * LANES, n_chunks, kind, np.zeros((LIN_ROW + width) * LANES),
-              np.zeros(LOUT_ROWS * LANES), np.zeros((LANES, LS_WIDTH)), np.zeros((LANES, width)),
-              np.zeros((LANES, P_WIDTH)), np.zeros((LANES, OUT_WIDTH)), st.workspace())
+    width = batch.rows.shape[1]
+    lanes = Lanes(np.zeros((LIN_ROW + width) * LANES), np.zeros(LOUT_ROWS * LANES),
+                  np.zeros((LANES, LS_WIDTH)), np.zeros((LANES, width)),
+                  np.zeros((LANES, P_WIDTH)), np.zeros((LANES, OUT_WIDTH)))
+    run_lanes(batch, chunk * LANES, n_chunks, kind, lanes, st.workspace())
 
 
 @batch_kernel_of("batches of mixed legs")
-def pairs_kernel(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-                 chunk, n_chunks):
+def pairs_kernel(batch, chunk, n_chunks):
     """The batch engine for any legs: as :func:`lanes_kernel`, each chunk two points at a
     time (:func:`~leglab.engine.step.run_points`)."""
-    width = rows.shape[1]
-    run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-               chunk, n_chunks, np.empty(width), np.empty(width), st.workspace(), st.workspace(),
-               np.empty(P_WIDTH), np.empty(P_WIDTH), np.empty(OUT_WIDTH), np.empty(OUT_WIDTH))
+    width = batch.rows.shape[1]
+    run_points(batch, chunk, n_chunks, make_lane(width), make_lane(width), st.workspace(),
+               st.workspace())

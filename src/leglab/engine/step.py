@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .._jit import KERNEL
+from .._jit import ALLOCATING, KERNEL
 from ..legs._laws import REST_LENGTH
 from . import dop853 as rk
 from . import driver
@@ -216,10 +217,43 @@ P_X_TD = 5  # COM relative to the foot at its touchdown
 P_WIDTH = 6
 
 
+class Batch(NamedTuple):
+    """A batch of (model row, start apex) points, its results and its settings: what
+    every batch kernel shares (numba passes it as a struct)."""
+
+    rows: np.ndarray  # the points' packed model rows (n × width)
+    aux: np.ndarray  # the rows' auxiliary table (tabulated laws)
+    apex_height: np.ndarray  # start apex height (m), per point
+    speed: np.ndarray  # start horizontal speed (m/s), per point
+    max_steps: int  # steps to run each point for at most
+    rtol: float  # the integrator's tolerances
+    atol: float
+    out: np.ndarray  # each point's last step (n × OUT_WIDTH)
+    count: np.ndarray  # each point's successful steps
+    status: np.ndarray  # and its final status
+    keep_apex: bool  # ``out``'s apex fields hold the last apex reached
+
+
+class Lane(NamedTuple):
+    """A lane's own arrays: the model row it reads at every stage, its point
+    (slots ``P_*``) and its current step's result (``OUT_WIDTH``)."""
+
+    row: np.ndarray
+    point: np.ndarray
+    res: np.ndarray
+
+
+@njit(**ALLOCATING)
+def make_lane(width):
+    """A fresh :class:`Lane` for model rows of ``width`` slots."""
+    return Lane(np.empty(width), np.empty(P_WIDTH), np.empty(OUT_WIDTH))
+
+
 @njit(**KERNEL)
-def lane_begin_step(row, aux, rtol, atol, ws, point, res):
+def lane_begin_step(batch, lane, ws):
     """Touchdown from the lane's last apex and the stance set up; OK, or the
     status that ends the point before any stance."""
+    row, point, res = lane
     clear(res)
     y0 = ws.y0
     t_down, alpha = touchdown(row, point[P_APEX], point[P_SPEED], y0)
@@ -228,30 +262,39 @@ def lane_begin_step(row, aux, rtol, atol, ws, point, res):
         return APEX_BELOW_TOUCHDOWN if t_down == -1.0 else LEG_PAST_VERTICAL
     point[P_T_DOWN] = t_down
     point[P_X_TD] = y0[0]
-    driver.begin(st.PassiveStance(row, aux), y0, stance_time_limit(row), rtol, atol, ws)
+    driver.begin(st.PassiveStance(row, batch.aux), y0, stance_time_limit(row), batch.rtol,
+                 batch.atol, ws)
     return OK
 
 
 @njit(**KERNEL)
-def _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res):
-    """Judge the lane's Runge–Kutta step and go on; -1 while its point runs on,
-    else the point's final status (as :func:`steps_kernel` would end)."""
-    model = st.PassiveStance(row, aux)
+def _stance_after_rk(model, rtol, atol, ws):
+    """Judge a Runge–Kutta step of the stance in ``ws`` and go on: -1 while the stance
+    goes on, else its outcome.  (The batch's hot call: it takes only what it needs.)"""
     code = driver.check(model, rtol, atol, ws)
     if code == driver.REJECTED:
         return -1
     if code == driver.ACCEPTED:
-        if driver.advance(model, ws):
-            return -1
-        code = st.TIMEOUT
-    return lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code)
+        return -1 if driver.advance(model, ws) else st.TIMEOUT
+    return code
+
+
+@njit(inline="always", **KERNEL)
+def _lane_after_rk(batch, lane, ws):
+    """Judge the lane's Runge–Kutta step and go on; -1 while its point runs on,
+    else the point's final status (as :func:`steps_kernel` would end)."""
+    code = _stance_after_rk(st.PassiveStance(lane.row, batch.aux), batch.rtol, batch.atol, ws)
+    if code < 0:
+        return -1
+    return lane_stance_over(batch, lane, ws, code)
 
 
 @njit(**KERNEL)
-def lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code):
+def lane_stance_over(batch, lane, ws, code):
     """The lane's stance ended with outcome ``code`` (its end state in ``ws``): the
     step's result, and the next stance set up in ``ws`` (-1) or the point's final
     status."""
+    row, point, res = lane
     status = after_stance(row, code, driver.end_time(ws, code), ws.y_end, point[P_T_DOWN],
                           point[P_SPEED], point[P_X_TD], res)
     if status != OK:
@@ -259,96 +302,92 @@ def lane_stance_over(row, aux, rtol, atol, max_steps, ws, point, res, code):
     point[P_STEPS] += 1.0
     point[P_APEX] = res[OUT_APEX]
     point[P_SPEED] = res[OUT_SPEED]
-    if point[P_STEPS] >= max_steps:
+    if point[P_STEPS] >= batch.max_steps:
         return OK
-    status = lane_begin_step(row, aux, rtol, atol, ws, point, res)
+    status = lane_begin_step(batch, lane, ws)
     return -1 if status == OK else status
 
 
 @njit(**KERNEL)
-def lane_finish(out, count, status, keep_apex, point, res, code):
+def lane_finish(batch, lane, code):
+    """The lane's point ended with status ``code``: its results into the batch's."""
+    point, res = lane.point, lane.res
     i = int(point[P_INDEX])
-    if keep_apex:
+    if batch.keep_apex:
         res[OUT_APEX] = point[P_APEX]
         res[OUT_SPEED] = point[P_SPEED]
+    out = batch.out
     for q in range(OUT_WIDTH):
         out[i, q] = res[q]
-    count[i] = int(point[P_STEPS])
-    status[i] = code
+    batch.count[i] = int(point[P_STEPS])
+    batch.status[i] = code
 
 
 @njit(inline="always", **KERNEL)
-def lane_point_start(rows, apex_height, speed, i, row, point):
-    """A lane takes point ``i``: its model row into ``row`` (the lane's own, read at
-    every stage), its start apex and step count into ``point``."""
+def lane_point_start(batch, i, lane):
+    """A lane takes point ``i``: its model row into ``lane.row`` (the lane's own, read
+    at every stage), its start apex and step count into ``lane.point``."""
+    rows, row, point = batch.rows, lane.row, lane.point
     for q in range(row.shape[0]):
         row[q] = rows[i, q]
     point[P_INDEX] = i
     point[P_STEPS] = 0.0
-    point[P_APEX] = apex_height[i]
-    point[P_SPEED] = speed[i]
+    point[P_APEX] = batch.apex_height[i]
+    point[P_SPEED] = batch.speed[i]
 
 
 @njit(**KERNEL)
-def _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-               i, stride, row, ws, point, res):
+def _lane_load(batch, i, stride, lane, ws):
     """Start the lane on the next point from ``i`` on (every ``stride``-th) that
     gets to a stance, finishing the others; returns (next i, whether loaded)."""
-    n = apex_height.shape[0]
+    n = batch.apex_height.shape[0]
     while i < n:
-        lane_point_start(rows, apex_height, speed, i, row, point)
+        lane_point_start(batch, i, lane)
         code = OK
-        if max_steps > 0:
-            code = lane_begin_step(row, aux, rtol, atol, ws, point, res)
+        if batch.max_steps > 0:
+            code = lane_begin_step(batch, lane, ws)
             if code == OK:
                 return i + stride, True
         else:
-            clear(res)
-        lane_finish(out, count, status, keep_apex, point, res, code)
+            clear(lane.res)
+        lane_finish(batch, lane, code)
         i += stride
     return i, False
 
 
 @njit(**KERNEL)
-def lane_run_out(row, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws, point, res):
+def lane_run_out(batch, lane, ws):
     """Run a lane's current point to its end alone."""
     while True:
-        rk.rk_step(row, aux, 0.0, ws.y, ws.scalars[driver.S_H], ws.K, ws.y_new)
-        code = _lane_after_rk(row, aux, rtol, atol, max_steps, ws, point, res)
+        rk.rk_step(lane.row, batch.aux, 0.0, ws.y, ws.scalars[driver.S_H], ws.K, ws.y_new)
+        code = _lane_after_rk(batch, lane, ws)
         if code >= 0:
-            lane_finish(out, count, status, keep_apex, point, res, code)
+            lane_finish(batch, lane, code)
             return
 
 
 @njit(**KERNEL)
-def run_points(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex,
-               first, stride, row_a, row_b, ws_a, ws_b, point_a, point_b, res_a, res_b):
+def run_points(batch, first, stride, a, b, ws_a, ws_b):
     """:func:`steps_kernel` for the points ``first, first + stride, ...`` of a batch,
-    two at a time: lanes a and b step their stances together (``rk_step2``), each
-    taking the next point as soon as its own ends."""
+    two at a time: lanes ``a`` and ``b`` (workspaces ``ws_a``, ``ws_b``) step their
+    stances together (``rk_step2``), each taking the next point as soon as its own ends."""
     i = np.int64(first)  # keep index arithmetic signed
-    i, live_a = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                           keep_apex, i, stride, row_a, ws_a, point_a, res_a)
-    i, live_b = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status,
-                           keep_apex, i, stride, row_b, ws_b, point_b, res_b)
+    i, live_a = _lane_load(batch, i, stride, a, ws_a)
+    i, live_b = _lane_load(batch, i, stride, b, ws_b)
     sc_a = ws_a.scalars
     sc_b = ws_b.scalars
     while live_a and live_b:
-        rk.rk_step2(row_a, row_b, aux, ws_a.y, ws_b.y, sc_a[driver.S_H], sc_b[driver.S_H], ws_a.K,
-                    ws_b.K, ws_a.y_new, ws_b.y_new)
-        code = _lane_after_rk(row_a, aux, rtol, atol, max_steps, ws_a, point_a, res_a)
+        rk.rk_step2(a.row, b.row, batch.aux, ws_a.y, ws_b.y, sc_a[driver.S_H], sc_b[driver.S_H],
+                    ws_a.K, ws_b.K, ws_a.y_new, ws_b.y_new)
+        code = _lane_after_rk(batch, a, ws_a)
         if code >= 0:
-            lane_finish(out, count, status, keep_apex, point_a, res_a, code)
-            i, live_a = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
-                                   status, keep_apex, i, stride, row_a, ws_a, point_a, res_a)
-        code = _lane_after_rk(row_b, aux, rtol, atol, max_steps, ws_b, point_b, res_b)
+            lane_finish(batch, a, code)
+            i, live_a = _lane_load(batch, i, stride, a, ws_a)
+        code = _lane_after_rk(batch, b, ws_b)
         if code >= 0:
-            lane_finish(out, count, status, keep_apex, point_b, res_b, code)
-            i, live_b = _lane_load(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count,
-                                   status, keep_apex, i, stride, row_b, ws_b, point_b, res_b)
+            lane_finish(batch, b, code)
+            i, live_b = _lane_load(batch, i, stride, b, ws_b)
     if live_a:
-        lane_run_out(row_a, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws_a, point_a,
-                      res_a)
+        lane_run_out(batch, a, ws_a)
     if live_b:
-        lane_run_out(row_b, aux, max_steps, rtol, atol, out, count, status, keep_apex, ws_b, point_b,
-                      res_b)
+        lane_run_out(batch, b, ws_b)

@@ -22,6 +22,7 @@ from .._jit import ALLOCATING, KERNEL
 from ..engine._layout import ANGLE, GRAVITY, L_TD, LEG, MASS, OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import lanes_kernel
 from ..engine.stance import workspace
+from ..engine.step import Batch
 from ..engine.tangent import period_map_with_jacobian, tangent_workspace
 from ..legs._laws import REST_LENGTH
 
@@ -206,8 +207,8 @@ def newton_gait(row, aux, y, v, period, conservative, kind, step, rtol, atol, ma
     for it in range(1, max_iterations + 1):
         hy, hv = _points(row, y, v, step, ys, vs)
         n = 9 if hy > 0.0 else 1
-        _LANES(rows[:n], aux, ys[:n], vs[:n], period, rtol, atol, out[:n], count[:n], status[:n],
-               True, kind, 0, 1)
+        _LANES(Batch(rows[:n], aux, ys[:n], vs[:n], period, rtol, atol, out[:n], count[:n],
+                     status[:n], True), kind, 0, 1)
         if count[0] != period:
             code = FELL
             break
@@ -232,8 +233,8 @@ def newton_gait(row, aux, y, v, period, conservative, kind, step, rtol, atol, ma
             y_new, v_new = trial_point(y, v, scale * s0, scale * s1, conservative, energy, m, g)
             if math.isfinite(y_new) and math.isfinite(v_new) and y_new >= y_td and v_new > 0.0:
                 ys[0], vs[0] = y_new, v_new
-                _LANES(rows[:1], aux, ys[:1], vs[:1], period, rtol, atol, out[:1], count[:1],
-                       status[:1], True, kind, 0, 1)
+                _LANES(Batch(rows[:1], aux, ys[:1], vs[:1], period, rtol, atol, out[:1], count[:1],
+                             status[:1], True), kind, 0, 1)
                 if count[0] == period and max(abs(out[0, OUT_APEX] - y_new),
                                               abs(out[0, OUT_SPEED] - v_new)) < norm:
                     y, v, moved = y_new, v_new, True
@@ -245,8 +246,8 @@ def newton_gait(row, aux, y, v, period, conservative, kind, step, rtol, atol, ma
     # the result: residual and Jacobian at the final state
     hy, hv = _points(row, y, v, step, ys, vs)
     n = 9 if hy > 0.0 else 1
-    _LANES(rows[:n], aux, ys[:n], vs[:n], period, rtol, atol, out[:n], count[:n], status[:n], True,
-           kind, 0, 1)
+    _LANES(Batch(rows[:n], aux, ys[:n], vs[:n], period, rtol, atol, out[:n], count[:n], status[:n],
+                 True), kind, 0, 1)
     residual = math.inf
     if count[0] == period:
         residual = max(abs(out[0, OUT_APEX] - y), abs(out[0, OUT_SPEED] - v))
