@@ -88,7 +88,7 @@ def stage(lines, s, base, t_expr):
     """Stage ``s`` from state ``base``: four scalars, the acceleration, four stores."""
     for k in range(4):
         lines.append(f"    s{k} = {base}[{k}] + h * ({combo(c.A[s, :s], range(s), k)})")
-    lines += ["    ax, az = stance_accel_im(row, 0, aux, inv_mass, s0, s1, s2, s3)",
+    lines += ["    ax, az = stance_accel_call(row, 0, aux, inv_mass, s0, s1, s2, s3)",
               f"    K[{s}, 0] = s2", f"    K[{s}, 1] = s3", f"    K[{s}, 2] = ax", f"    K[{s}, 3] = az"]
 
 
@@ -213,7 +213,7 @@ def source() -> str:
            "The passive stance state is (x, z, vx, vz); see the generator for why it is unrolled.",
            '"""', "", "import math", "", "from numba import njit", "", "from .._jit import KERNEL", "from ..legs._laws import PANTOGRAPH, POWER_LAW, TELESCOPIC",
            "from ._layout import GRAVITY, L_LO, LANES, MASS, MIN_LENGTH", "from ._stepsize import growth, shrink",
-           "from .dynamics import stance_accel_im, stance_accel_of, tangent_coefficients",
+           "from .dynamics import stance_accel_call, stance_accel_im, stance_accel_of, tangent_coefficients",
            "", ""]
     out += ['@njit(**KERNEL)',
             "def rk_step(row, aux, t, y, h, K, y_new):",
@@ -223,7 +223,7 @@ def source() -> str:
         stage(out, s, "y", None)
     for k in range(4):
         out.append(f"    y_new[{k}] = y[{k}] + h * ({combo(c.B, range(N_STAGES), k)})")
-    out += ["    ax, az = stance_accel_im(row, 0, aux, inv_mass, y_new[0], y_new[1], y_new[2], y_new[3])",
+    out += ["    ax, az = stance_accel_call(row, 0, aux, inv_mass, y_new[0], y_new[1], y_new[2], y_new[3])",
             f"    K[{N_STAGES}, 0] = y_new[2]", f"    K[{N_STAGES}, 1] = y_new[3]",
             f"    K[{N_STAGES}, 2] = ax", f"    K[{N_STAGES}, 3] = az", "", ""]
     out += pair_step() + tangent_lines()

@@ -6,6 +6,7 @@ import math
 
 from numba import njit
 
+from .._jit import KERNEL
 from ..legs._laws import leg_force_of, leg_force_slopes
 from ._layout import GRAVITY, LEG, MASS
 
@@ -27,6 +28,16 @@ def stance_accel_im(p, o, aux, inv_mass, x, z, vx, vz):
     for all its stages (the compiler cannot hoist the division itself, since the
     stage stores might alias the model row)."""
     return stance_accel_of(p, o, 1, aux, inv_mass, int(p[o + LEG]), x, z, vx, vz)
+
+
+@njit(**KERNEL)
+def stance_accel_call(p, o, aux, inv_mass, x, z, vx, vz):
+    """:func:`stance_accel_im` as a function of its own: the scalar Runge–Kutta step and
+    interpolant call it at each of their 15 stages, so numba types the force laws once
+    instead of at every stage (a first step compiles about 4 s faster; see
+    ``docs/performance.md``).  The two-lane step inlines :func:`stance_accel_im`, whose
+    interleaved stages it needs, and the SIMD lanes :func:`stance_accel_of`."""
+    return stance_accel_im(p, o, aux, inv_mass, x, z, vx, vz)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
