@@ -37,7 +37,7 @@ def test_eight_threads_give_the_serial_results():
 
 def test_chunks_on_the_pool_equal_one_chunk():
     """The batch dealt to 16 chunks on the thread pool against one chunk, bit for bit."""
-    from leglab.engine.batch import lane_law, lanes_kernel
+    from leglab.engine.batch import LANE_LAW_TYPES, lane_law, lanes_kernel
     from leglab.engine._layout import OUT_WIDTH
     from leglab.engine.step import Batch
     from leglab.runner import pack_models
@@ -52,7 +52,7 @@ def test_chunks_on_the_pool_equal_one_chunk():
         status = np.empty(100, np.int8)
         batch = Batch(rows, aux, y, v, 25, 1e-10, 1e-12, out, count, status, True)
         for c in range(chunks):
-            lanes_kernel.kernel(batch, lane_law(rows), c, chunks)
+            lanes_kernel.kernel(batch, LANE_LAW_TYPES[lane_law(rows)], c, chunks)
         results.append((out.copy(), count.copy(), status.copy()))
     for a, b in zip(*results):
         np.testing.assert_array_equal(a, b)

@@ -70,10 +70,13 @@ class BatchKernel:
         kernel = self.kernel
         n_chunks = batch_chunks(n_points)
         first = 0
-        if id(kernel) not in _WARM:  # compile in this thread, before the pool calls it
-            with compile_notice(kernel, self.what):
+        # a kernel compiles per argument types (e.g. per lane law): the first call of each
+        # runs in this thread, before the pool calls it
+        key = (id(kernel), *map(type, args))
+        if key not in _WARM:
+            with compile_notice(kernel, self.what, key=key):
                 kernel(*args, 0, n_chunks)
-            _WARM.add(id(kernel))
+            _WARM.add(key)
             first = 1
         if first == n_chunks:
             return
@@ -139,20 +142,22 @@ def batch_kernel(what: str):
 #: a kernel's first call that takes longer than this (s) says why on stderr
 NOTICE_AFTER = 1.0
 _NOTICED: set[str] = set()
-_WARM: set[int] = set()  # kernels (by id) known to have run in this process
+_WARM: set = set()  # kernels (by id; batch kernels by id and argument types) run in this process
 
 
 class compile_notice:
     """Context manager around a kernel call: if the kernel has not run in this process
     and the call takes over ``NOTICE_AFTER`` seconds (numba compiling it, or loading it
-    from the cache slowly), say so once on stderr, so a first run is not silent."""
+    from the cache slowly), say so once on stderr, so a first run is not silent.  ``key``
+    names the call's specialisation (a batch kernel's argument types) where the kernel
+    compiles one per call type."""
 
-    def __init__(self, dispatcher, what: str):
+    def __init__(self, dispatcher, what: str, key=None):
         self._timer = None
-        self._key = id(dispatcher)
+        self._key = id(dispatcher) if key is None else key
         if self._key in _WARM or what in _NOTICED:
             return
-        if dispatcher.signatures:  # (asking numba costs microseconds: once per kernel)
+        if key is None and dispatcher.signatures:  # (asking numba costs microseconds: once per kernel)
             _WARM.add(self._key)
             return
         self._timer = threading.Timer(NOTICE_AFTER, self._say, args=(what,))

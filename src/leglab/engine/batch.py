@@ -24,6 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from .._jit import KERNEL
 from .._jit import batch_kernel as batch_kernel_of
@@ -51,6 +52,45 @@ from .step import (
 
 #: the law codes with a lane kernel
 LANE_LAWS = (TELESCOPIC, PANTOGRAPH, POWER_LAW)
+
+
+# Each lane law has a type of its own, so that the batch kernel compiles per law, on
+# first use, with that law's lane step only (a kernel that chose the step by a law code
+# at run time compiled all three: 12 of a first batch's 35 s).
+class TelescopicLanes(NamedTuple):
+    law: int = TELESCOPIC
+
+
+class PantographLanes(NamedTuple):
+    law: int = PANTOGRAPH
+
+
+class PowerLawLanes(NamedTuple):
+    law: int = POWER_LAW
+
+
+_LANE_STEPS = {TelescopicLanes: rk_lanes_telescopic, PantographLanes: rk_lanes_pantograph,
+               PowerLawLanes: rk_lanes_power_law}
+#: the law type of each lane law code (what :func:`lanes_kernel` takes)
+LANE_LAW_TYPES = {TELESCOPIC: TelescopicLanes(), PANTOGRAPH: PantographLanes(),
+                  POWER_LAW: PowerLawLanes()}
+
+
+def lanes_step(law, lin, lout, aux, rtol, atol):
+    """One Runge–Kutta step in every lane (``rk_lanes_<law>``) for the lane law ``law``
+    (an instance of one of the ``*Lanes`` types); compiled code only."""
+    raise NotImplementedError
+
+
+@overload(lanes_step, jit_options=KERNEL)
+def _lanes_step(law, lin, lout, aux, rtol, atol):
+    step = _LANE_STEPS.get(getattr(law, "instance_class", None))
+    if step is None:
+        return None
+
+    def impl(law, lin, lout, aux, rtol, atol):
+        step(lin, lout, aux, rtol, atol)
+    return impl
 
 # a lane's integrator scalars, in ``ls[lane]``
 LS_T = 0  # time since touchdown at the start of the current step
@@ -219,9 +259,9 @@ def _lane_judge(batch, lane, lanes, ws):
 
 
 @njit(**KERNEL)
-def run_lanes(batch, first, stride, kind, lanes, ws):
-    """:func:`leglab.engine.step.run_points` for legs of law ``kind`` (one of
-    ``LANE_LAWS``), ``LANES`` points at a time."""
+def run_lanes(batch, first, stride, law, lanes, ws):
+    """:func:`leglab.engine.step.run_points` for legs of the lane law ``law`` (one of
+    ``LANE_LAW_TYPES``), ``LANES`` points at a time."""
     i = np.int64(first)  # keep index arithmetic signed
     lin, lout, ls, aux = lanes.lin, lanes.lout, lanes.ls, batch.aux
     rtol, atol = batch.rtol, batch.atol
@@ -237,12 +277,7 @@ def run_lanes(batch, first, stride, kind, lanes, ws):
                     _lane_give(ws, lane, lanes)
                     lane_run_out(batch, _lane(lanes, lane), ws)
             return
-        if kind == TELESCOPIC:
-            rk_lanes_telescopic(lin, lout, aux, rtol, atol)
-        elif kind == PANTOGRAPH:
-            rk_lanes_pantograph(lin, lout, aux, rtol, atol)
-        else:
-            rk_lanes_power_law(lin, lout, aux, rtol, atol)
+        lanes_step(law, lin, lout, aux, rtol, atol)
         for lane in range(LANES):
             if ls[lane, LS_LIVE] == 0.0:
                 continue
@@ -277,14 +312,15 @@ def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, 
     batch = Batch(rows, aux, apex_height, speed, int(max_steps), float(rtol), float(atol), out,
                   count, status, bool(keep_apex))
     if kind >= 0:
-        lanes_kernel(rows.shape[0], batch, kind)
+        lanes_kernel(rows.shape[0], batch, LANE_LAW_TYPES[kind])
     else:
         pairs_kernel(rows.shape[0], batch)
 
 
 @batch_kernel_of("batches of steps")
-def lanes_kernel(batch, kind, chunk, n_chunks):
-    """The batch engine for legs of one law ``kind`` of ``LANE_LAWS``: chunk ``chunk`` of
+def lanes_kernel(batch, law, chunk, n_chunks):
+    """The batch engine for legs of one lane law ``law`` (of ``LANE_LAW_TYPES``, each
+    compiled on its first use): chunk ``chunk`` of
     the points dealt to ``n_chunks`` interleaved chunks (see :func:`leglab._jit.batch_chunks`
     and :class:`leglab._jit.BatchKernel`), so that neighbouring, similarly costly points
     spread over the threads, in :func:`run_lanes`.  The kernels keep no reference counts,
@@ -293,7 +329,7 @@ def lanes_kernel(batch, kind, chunk, n_chunks):
     lanes = Lanes(np.zeros((LIN_ROW + width) * LANES), np.zeros(LOUT_ROWS * LANES),
                   np.zeros((LANES, LS_WIDTH)), np.zeros((LANES, width)),
                   np.zeros((LANES, P_WIDTH)), np.zeros((LANES, OUT_WIDTH)))
-    run_lanes(batch, chunk * LANES, n_chunks, kind, lanes, st.workspace())
+    run_lanes(batch, chunk * LANES, n_chunks, law, lanes, st.workspace())
 
 
 @batch_kernel_of("batches of mixed legs")

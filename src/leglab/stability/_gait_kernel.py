@@ -188,7 +188,7 @@ def newton_gait_tangent(row, aux, y, v, period, conservative, rtol, atol, max_it
 
 
 @njit(**ALLOCATING)
-def newton_gait(row, aux, y, v, period, conservative, kind, step, rtol, atol, max_iterations,
+def newton_gait(row, aux, y, v, period, conservative, law, step, rtol, atol, max_iterations,
                 tol, noise_tol, result):
     """Newton's method for a period-``period`` gait from (y, v) (see the module)."""
     width = row.shape[0]
@@ -208,7 +208,7 @@ def newton_gait(row, aux, y, v, period, conservative, kind, step, rtol, atol, ma
         hy, hv = _points(row, y, v, step, ys, vs)
         n = 9 if hy > 0.0 else 1
         _LANES(Batch(rows[:n], aux, ys[:n], vs[:n], period, rtol, atol, out[:n], count[:n],
-                     status[:n], True), kind, 0, 1)
+                     status[:n], True), law, 0, 1)
         if count[0] != period:
             code = FELL
             break
@@ -234,7 +234,7 @@ def newton_gait(row, aux, y, v, period, conservative, kind, step, rtol, atol, ma
             if math.isfinite(y_new) and math.isfinite(v_new) and y_new >= y_td and v_new > 0.0:
                 ys[0], vs[0] = y_new, v_new
                 _LANES(Batch(rows[:1], aux, ys[:1], vs[:1], period, rtol, atol, out[:1], count[:1],
-                             status[:1], True), kind, 0, 1)
+                             status[:1], True), law, 0, 1)
                 if count[0] == period and max(abs(out[0, OUT_APEX] - y_new),
                                               abs(out[0, OUT_SPEED] - v_new)) < norm:
                     y, v, moved = y_new, v_new, True
@@ -247,7 +247,7 @@ def newton_gait(row, aux, y, v, period, conservative, kind, step, rtol, atol, ma
     hy, hv = _points(row, y, v, step, ys, vs)
     n = 9 if hy > 0.0 else 1
     _LANES(Batch(rows[:n], aux, ys[:n], vs[:n], period, rtol, atol, out[:n], count[:n], status[:n],
-                 True), kind, 0, 1)
+                 True), law, 0, 1)
     residual = math.inf
     if count[0] == period:
         residual = max(abs(out[0, OUT_APEX] - y), abs(out[0, OUT_SPEED] - v))

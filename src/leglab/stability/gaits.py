@@ -27,7 +27,7 @@ import numpy as np
 from .._jit import compile_notice
 from .._validate import check_positive
 from ..engine._layout import ANGLE, L_TD, OUT_APEX, OUT_SPEED, OUT_WIDTH
-from ..engine.batch import lane_law, run_batch
+from ..engine.batch import LANE_LAW_TYPES, lane_law, run_batch
 from ..engine.status import StepStatus
 from ..engine.tangent import apex_jacobians
 from ..runner import SpringMass, pack_models
@@ -360,7 +360,8 @@ def _solve_compiled(row, aux, y, v, period, conservative, kind, max_iterations):
     """Newton's loop in one kernel on the batch engine's lanes (:mod:`._gait_kernel`)."""
     result = np.empty(gk.R_WIDTH)
     with compile_notice(gk.newton_gait, "periodic gaits"):
-        gk.newton_gait(row, aux, float(y), float(v), int(period), bool(conservative), int(kind),
+        gk.newton_gait(row, aux, float(y), float(v), int(period), bool(conservative),
+                       LANE_LAW_TYPES[int(kind)],
                        DIFFERENCE_STEP, FIXED_POINT_RTOL, FIXED_POINT_ATOL, int(max_iterations),
                        RESIDUAL_TOL, NOISE_TOL, result)
     return _unpack(result)
