@@ -145,3 +145,11 @@ def hopper_rhs(p, aux, t, s0, s1, s2, s3, s4):
     ax = (force * x / length + moment * z / l2) / m
     az = (force * z / length - moment * x / l2) / m - p[H.G]
     return vx, vz, ax, az, moment * theta_rate
+
+
+@njit(**KERNEL)
+def hopper_rhs_call(p, aux, t, s0, s1, s2, s3, s4):
+    """:func:`hopper_rhs` as a function of its own, for code that runs once per event
+    (the interpolant's extra stages): numba types an inlined function again at every
+    call site."""
+    return hopper_rhs(p, aux, t, s0, s1, s2, s3, s4)

@@ -109,7 +109,10 @@ def _derivative(model, t, y, K, stage):
         K[stage, k] = d[k]
 
 
-@implements(driver.rk_step, HopperPhase, inline="always")
+# A function of its own (with the right-hand side inlined into its 13 stages), not inlined
+# into the driver's loop: inlined, numba typed the whole step again there, and the first
+# hopper run compiled for 110 s instead of about 60, for a loop 0-2 % faster.
+@implements(driver.rk_step, HopperPhase)
 def _rk_step(model, t, y, h, K, y_new):
     rk.rk_step(model.p, model.aux, t, y, h, K, y_new)
 
