@@ -18,7 +18,9 @@ $(STAMP): $(BIN)/python pyproject.toml
 demo: $(STAMP)
 	$(BIN)/leglab demo --out out
 
+# A fresh clone compiles the engine first, on every core (numba alone uses one).
 test: $(STAMP)
+	$(BIN)/leglab compile --if-cold
 	$(BIN)/python -m pytest -q
 
 # The documentation site (MkDocs + mkdocstrings, numpydoc docstrings) into build/site; strict:

@@ -23,7 +23,7 @@ def test_version():
 def test_help_on_every_command():
     for cmd in ([], ["map"], ["poincare"], ["fixed-points"], ["gait"], ["continue"], ["boundary"],
                 ["basin"], ["rough-ground"], ["animate"],
-                ["reproduce"], ["demo"]):
+                ["reproduce"], ["demo"], ["compile"]):
         code, out = run(*cmd, "--help")
         assert code == 0 and "Usage" in out
 

@@ -141,6 +141,8 @@ def batch_kernel(what: str):
 
 #: a kernel's first call that takes longer than this (s) says why on stderr
 NOTICE_AFTER = 1.0
+#: no notices at all (``leglab.warmup``'s compiling processes, which report for themselves)
+QUIET = False
 _NOTICED: set[str] = set()
 _WARM: set = set()  # kernels (by id; batch kernels by id and argument types) run in this process
 
@@ -155,7 +157,7 @@ class compile_notice:
     def __init__(self, dispatcher, what: str, key=None):
         self._timer = None
         self._key = id(dispatcher) if key is None else key
-        if self._key in _WARM or what in _NOTICED:
+        if QUIET or self._key in _WARM or what in _NOTICED:
             return
         if key is None and dispatcher.signatures:  # (asking numba costs microseconds: once per kernel)
             _WARM.add(self._key)

@@ -6,6 +6,7 @@ Angles are in degrees here (``--alpha-deg``); the library takes radians.
 from __future__ import annotations
 
 import math
+import os
 import time
 from pathlib import Path
 from typing import Annotated, Optional
@@ -695,6 +696,13 @@ def demo_command(out: Out = Path("out")):
     from .report import Section, animations, experiment_section, write_report
 
     t0 = time.perf_counter()
+    from .warmup import cache_is_cold, compile_engine
+
+    if cache_is_cold():  # a fresh installation: compile on every core first, not on one
+        jobs = os.cpu_count() or 1
+        typer.echo(f"Compiling the engine on {jobs} processes (first run only; cached afterwards)")
+        compile_engine(jobs=jobs, echo=typer.echo)
+        typer.echo(f"compiled in {time.perf_counter() - t0:.0f} s")
     lines, sections = [], []
     for name in list_experiments():
         exp = load_experiment(name)
@@ -766,6 +774,31 @@ def _cheetah_designs():
         designs[f"pantograph ν2 0.5, d14 0.1, preload {p:.0%}"] = SpringMass(
             Pantograph.from_k10(500.0, rest_length=L0, nu2=0.5, d14=0.1, preload=p), m, a)
     return designs
+
+
+@app.command("compile")
+def compile_command(
+    jobs: Annotated[Optional[int], typer.Option(help="Processes at a time (default: one per core).")] = None,
+    task: Annotated[Optional[list[str]], typer.Option(help="A kernel family to compile (repeatable; default: all).")] = None,
+    if_cold: Annotated[bool, typer.Option("--if-cold", help="Only if this version's cache is empty (as make test does).")] = False,
+):
+    """Compile the engine's kernels into the on-disk cache, in parallel processes: a fresh
+    installation's first runs then start at once (numba alone compiles on one core)."""
+    from .warmup import TASKS, cache_is_cold, compile_engine
+
+    if jobs is not None and jobs < 1:
+        _fail(ValueError(f"--jobs must be >= 1, got {jobs}"))
+    if task:
+        unknown = [t for t in task if t not in TASKS]
+        if unknown:
+            _fail(ValueError(f"--task: unknown {', '.join(map(repr, unknown))}; valid: "
+                             f"{', '.join(map(repr, TASKS))}"))
+    if if_cold and not cache_is_cold():
+        typer.echo("the engine's cache is warm: nothing to compile")
+        return
+    t0 = time.perf_counter()
+    compile_engine(task or None, jobs=jobs, echo=typer.echo)
+    typer.echo(f"done in {time.perf_counter() - t0:.0f} s")
 
 
 @app.command("compare-designs")
