@@ -132,7 +132,7 @@ def pair_step() -> list[str]:
         for lane in lanes:
             if s == N_STAGES:
                 out += [f"    y_new_{lane}[{k}] = s{k}_{lane}" for k in range(4)]
-            out.append(f"    ax_{lane}, az_{lane} = stance_accel_im(row_{lane}, 0, aux, inv_mass_{lane}, "
+            out.append(f"    ax_{lane}, az_{lane} = stance_accel_pair(row_{lane}, 0, aux, inv_mass_{lane}, "
                        f"s0_{lane}, s1_{lane}, s2_{lane}, s3_{lane})")
             out += [f"    K_{lane}[{s}, 0] = s2_{lane}", f"    K_{lane}[{s}, 1] = s3_{lane}",
                     f"    K_{lane}[{s}, 2] = ax_{lane}", f"    K_{lane}[{s}, 3] = az_{lane}"]
@@ -213,7 +213,7 @@ def source() -> str:
            "The passive stance state is (x, z, vx, vz); see the generator for why it is unrolled.",
            '"""', "", "import math", "", "from numba import njit", "", "from .._jit import KERNEL", "from ..legs._laws import PANTOGRAPH, POWER_LAW, TELESCOPIC",
            "from ._layout import GRAVITY, L_LO, LANES, MASS, MIN_LENGTH", "from ._stepsize import growth, shrink",
-           "from .dynamics import stance_accel_call, stance_accel_im, stance_accel_of, tangent_coefficients",
+           "from .dynamics import stance_accel_call, stance_accel_of, stance_accel_pair, tangent_coefficients",
            "", ""]
     out += ['@njit(**KERNEL)',
             "def rk_step(row, aux, t, y, h, K, y_new):",

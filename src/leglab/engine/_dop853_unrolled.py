@@ -11,7 +11,7 @@ from .._jit import KERNEL
 from ..legs._laws import PANTOGRAPH, POWER_LAW, TELESCOPIC
 from ._layout import GRAVITY, L_LO, LANES, MASS, MIN_LENGTH
 from ._stepsize import growth, shrink
-from .dynamics import stance_accel_call, stance_accel_im, stance_accel_of, tangent_coefficients
+from .dynamics import stance_accel_call, stance_accel_of, stance_accel_pair, tangent_coefficients
 
 
 @njit(**KERNEL)
@@ -142,12 +142,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (0.05260015195876773 * K_b[0, 1])
     s2_b = y_b[2] + h_b * (0.05260015195876773 * K_b[0, 2])
     s3_b = y_b[3] + h_b * (0.05260015195876773 * K_b[0, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[1, 0] = s2_a
     K_a[1, 1] = s3_a
     K_a[1, 2] = ax_a
     K_a[1, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[1, 0] = s2_b
     K_b[1, 1] = s3_b
     K_b[1, 2] = ax_b
@@ -160,12 +160,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (0.0197250569845379 * K_b[0, 1] + 0.0591751709536137 * K_b[1, 1])
     s2_b = y_b[2] + h_b * (0.0197250569845379 * K_b[0, 2] + 0.0591751709536137 * K_b[1, 2])
     s3_b = y_b[3] + h_b * (0.0197250569845379 * K_b[0, 3] + 0.0591751709536137 * K_b[1, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[2, 0] = s2_a
     K_a[2, 1] = s3_a
     K_a[2, 2] = ax_a
     K_a[2, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[2, 0] = s2_b
     K_b[2, 1] = s3_b
     K_b[2, 2] = ax_b
@@ -178,12 +178,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (0.02958758547680685 * K_b[0, 1] + 0.08876275643042054 * K_b[2, 1])
     s2_b = y_b[2] + h_b * (0.02958758547680685 * K_b[0, 2] + 0.08876275643042054 * K_b[2, 2])
     s3_b = y_b[3] + h_b * (0.02958758547680685 * K_b[0, 3] + 0.08876275643042054 * K_b[2, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[3, 0] = s2_a
     K_a[3, 1] = s3_a
     K_a[3, 2] = ax_a
     K_a[3, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[3, 0] = s2_b
     K_b[3, 1] = s3_b
     K_b[3, 2] = ax_b
@@ -196,12 +196,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (0.2413651341592667 * K_b[0, 1] + -0.8845494793282861 * K_b[2, 1] + 0.924834003261792 * K_b[3, 1])
     s2_b = y_b[2] + h_b * (0.2413651341592667 * K_b[0, 2] + -0.8845494793282861 * K_b[2, 2] + 0.924834003261792 * K_b[3, 2])
     s3_b = y_b[3] + h_b * (0.2413651341592667 * K_b[0, 3] + -0.8845494793282861 * K_b[2, 3] + 0.924834003261792 * K_b[3, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[4, 0] = s2_a
     K_a[4, 1] = s3_a
     K_a[4, 2] = ax_a
     K_a[4, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[4, 0] = s2_b
     K_b[4, 1] = s3_b
     K_b[4, 2] = ax_b
@@ -214,12 +214,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (0.037037037037037035 * K_b[0, 1] + 0.17082860872947386 * K_b[3, 1] + 0.12546768756682242 * K_b[4, 1])
     s2_b = y_b[2] + h_b * (0.037037037037037035 * K_b[0, 2] + 0.17082860872947386 * K_b[3, 2] + 0.12546768756682242 * K_b[4, 2])
     s3_b = y_b[3] + h_b * (0.037037037037037035 * K_b[0, 3] + 0.17082860872947386 * K_b[3, 3] + 0.12546768756682242 * K_b[4, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[5, 0] = s2_a
     K_a[5, 1] = s3_a
     K_a[5, 2] = ax_a
     K_a[5, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[5, 0] = s2_b
     K_b[5, 1] = s3_b
     K_b[5, 2] = ax_b
@@ -232,12 +232,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (0.037109375 * K_b[0, 1] + 0.17025221101954405 * K_b[3, 1] + 0.06021653898045596 * K_b[4, 1] + -0.017578125 * K_b[5, 1])
     s2_b = y_b[2] + h_b * (0.037109375 * K_b[0, 2] + 0.17025221101954405 * K_b[3, 2] + 0.06021653898045596 * K_b[4, 2] + -0.017578125 * K_b[5, 2])
     s3_b = y_b[3] + h_b * (0.037109375 * K_b[0, 3] + 0.17025221101954405 * K_b[3, 3] + 0.06021653898045596 * K_b[4, 3] + -0.017578125 * K_b[5, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[6, 0] = s2_a
     K_a[6, 1] = s3_a
     K_a[6, 2] = ax_a
     K_a[6, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[6, 0] = s2_b
     K_b[6, 1] = s3_b
     K_b[6, 2] = ax_b
@@ -250,12 +250,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (0.03709200011850479 * K_b[0, 1] + 0.17038392571223998 * K_b[3, 1] + 0.10726203044637328 * K_b[4, 1] + -0.015319437748624402 * K_b[5, 1] + 0.008273789163814023 * K_b[6, 1])
     s2_b = y_b[2] + h_b * (0.03709200011850479 * K_b[0, 2] + 0.17038392571223998 * K_b[3, 2] + 0.10726203044637328 * K_b[4, 2] + -0.015319437748624402 * K_b[5, 2] + 0.008273789163814023 * K_b[6, 2])
     s3_b = y_b[3] + h_b * (0.03709200011850479 * K_b[0, 3] + 0.17038392571223998 * K_b[3, 3] + 0.10726203044637328 * K_b[4, 3] + -0.015319437748624402 * K_b[5, 3] + 0.008273789163814023 * K_b[6, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[7, 0] = s2_a
     K_a[7, 1] = s3_a
     K_a[7, 2] = ax_a
     K_a[7, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[7, 0] = s2_b
     K_b[7, 1] = s3_b
     K_b[7, 2] = ax_b
@@ -268,12 +268,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (0.6241109587160757 * K_b[0, 1] + -3.3608926294469414 * K_b[3, 1] + -0.868219346841726 * K_b[4, 1] + 27.59209969944671 * K_b[5, 1] + 20.154067550477894 * K_b[6, 1] + -43.48988418106996 * K_b[7, 1])
     s2_b = y_b[2] + h_b * (0.6241109587160757 * K_b[0, 2] + -3.3608926294469414 * K_b[3, 2] + -0.868219346841726 * K_b[4, 2] + 27.59209969944671 * K_b[5, 2] + 20.154067550477894 * K_b[6, 2] + -43.48988418106996 * K_b[7, 2])
     s3_b = y_b[3] + h_b * (0.6241109587160757 * K_b[0, 3] + -3.3608926294469414 * K_b[3, 3] + -0.868219346841726 * K_b[4, 3] + 27.59209969944671 * K_b[5, 3] + 20.154067550477894 * K_b[6, 3] + -43.48988418106996 * K_b[7, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[8, 0] = s2_a
     K_a[8, 1] = s3_a
     K_a[8, 2] = ax_a
     K_a[8, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[8, 0] = s2_b
     K_b[8, 1] = s3_b
     K_b[8, 2] = ax_b
@@ -286,12 +286,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (0.47766253643826434 * K_b[0, 1] + -2.4881146199716677 * K_b[3, 1] + -0.590290826836843 * K_b[4, 1] + 21.230051448181193 * K_b[5, 1] + 15.279233632882423 * K_b[6, 1] + -33.28821096898486 * K_b[7, 1] + -0.020331201708508627 * K_b[8, 1])
     s2_b = y_b[2] + h_b * (0.47766253643826434 * K_b[0, 2] + -2.4881146199716677 * K_b[3, 2] + -0.590290826836843 * K_b[4, 2] + 21.230051448181193 * K_b[5, 2] + 15.279233632882423 * K_b[6, 2] + -33.28821096898486 * K_b[7, 2] + -0.020331201708508627 * K_b[8, 2])
     s3_b = y_b[3] + h_b * (0.47766253643826434 * K_b[0, 3] + -2.4881146199716677 * K_b[3, 3] + -0.590290826836843 * K_b[4, 3] + 21.230051448181193 * K_b[5, 3] + 15.279233632882423 * K_b[6, 3] + -33.28821096898486 * K_b[7, 3] + -0.020331201708508627 * K_b[8, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[9, 0] = s2_a
     K_a[9, 1] = s3_a
     K_a[9, 2] = ax_a
     K_a[9, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[9, 0] = s2_b
     K_b[9, 1] = s3_b
     K_b[9, 2] = ax_b
@@ -304,12 +304,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (-0.9371424300859873 * K_b[0, 1] + 5.186372428844064 * K_b[3, 1] + 1.0914373489967295 * K_b[4, 1] + -8.149787010746927 * K_b[5, 1] + -18.52006565999696 * K_b[6, 1] + 22.739487099350505 * K_b[7, 1] + 2.4936055526796523 * K_b[8, 1] + -3.0467644718982196 * K_b[9, 1])
     s2_b = y_b[2] + h_b * (-0.9371424300859873 * K_b[0, 2] + 5.186372428844064 * K_b[3, 2] + 1.0914373489967295 * K_b[4, 2] + -8.149787010746927 * K_b[5, 2] + -18.52006565999696 * K_b[6, 2] + 22.739487099350505 * K_b[7, 2] + 2.4936055526796523 * K_b[8, 2] + -3.0467644718982196 * K_b[9, 2])
     s3_b = y_b[3] + h_b * (-0.9371424300859873 * K_b[0, 3] + 5.186372428844064 * K_b[3, 3] + 1.0914373489967295 * K_b[4, 3] + -8.149787010746927 * K_b[5, 3] + -18.52006565999696 * K_b[6, 3] + 22.739487099350505 * K_b[7, 3] + 2.4936055526796523 * K_b[8, 3] + -3.0467644718982196 * K_b[9, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[10, 0] = s2_a
     K_a[10, 1] = s3_a
     K_a[10, 2] = ax_a
     K_a[10, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[10, 0] = s2_b
     K_b[10, 1] = s3_b
     K_b[10, 2] = ax_b
@@ -322,12 +322,12 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     s1_b = y_b[1] + h_b * (2.273310147516538 * K_b[0, 1] + -10.53449546673725 * K_b[3, 1] + -2.0008720582248625 * K_b[4, 1] + -17.9589318631188 * K_b[5, 1] + 27.94888452941996 * K_b[6, 1] + -2.8589982771350235 * K_b[7, 1] + -8.87285693353063 * K_b[8, 1] + 12.360567175794303 * K_b[9, 1] + 0.6433927460157636 * K_b[10, 1])
     s2_b = y_b[2] + h_b * (2.273310147516538 * K_b[0, 2] + -10.53449546673725 * K_b[3, 2] + -2.0008720582248625 * K_b[4, 2] + -17.9589318631188 * K_b[5, 2] + 27.94888452941996 * K_b[6, 2] + -2.8589982771350235 * K_b[7, 2] + -8.87285693353063 * K_b[8, 2] + 12.360567175794303 * K_b[9, 2] + 0.6433927460157636 * K_b[10, 2])
     s3_b = y_b[3] + h_b * (2.273310147516538 * K_b[0, 3] + -10.53449546673725 * K_b[3, 3] + -2.0008720582248625 * K_b[4, 3] + -17.9589318631188 * K_b[5, 3] + 27.94888452941996 * K_b[6, 3] + -2.8589982771350235 * K_b[7, 3] + -8.87285693353063 * K_b[8, 3] + 12.360567175794303 * K_b[9, 3] + 0.6433927460157636 * K_b[10, 3])
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[11, 0] = s2_a
     K_a[11, 1] = s3_a
     K_a[11, 2] = ax_a
     K_a[11, 3] = az_a
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[11, 0] = s2_b
     K_b[11, 1] = s3_b
     K_b[11, 2] = ax_b
@@ -344,7 +344,7 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     y_new_a[1] = s1_a
     y_new_a[2] = s2_a
     y_new_a[3] = s3_a
-    ax_a, az_a = stance_accel_im(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
+    ax_a, az_a = stance_accel_pair(row_a, 0, aux, inv_mass_a, s0_a, s1_a, s2_a, s3_a)
     K_a[12, 0] = s2_a
     K_a[12, 1] = s3_a
     K_a[12, 2] = ax_a
@@ -353,7 +353,7 @@ def rk_step2(row_a, row_b, aux, y_a, y_b, h_a, h_b, K_a, K_b, y_new_a, y_new_b):
     y_new_b[1] = s1_b
     y_new_b[2] = s2_b
     y_new_b[3] = s3_b
-    ax_b, az_b = stance_accel_im(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
+    ax_b, az_b = stance_accel_pair(row_b, 0, aux, inv_mass_b, s0_b, s1_b, s2_b, s3_b)
     K_b[12, 0] = s2_b
     K_b[12, 1] = s3_b
     K_b[12, 2] = ax_b

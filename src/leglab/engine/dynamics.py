@@ -7,7 +7,7 @@ import math
 from numba import njit
 
 from .._jit import KERNEL
-from ..legs._laws import leg_force_of, leg_force_slopes
+from ..legs._laws import leg_force_of, leg_force_pair, leg_force_slopes
 from ._layout import GRAVITY, LEG, MASS
 
 
@@ -35,8 +35,8 @@ def stance_accel_call(p, o, aux, inv_mass, x, z, vx, vz):
     """:func:`stance_accel_im` as a function of its own: the scalar Runge–Kutta step and
     interpolant call it at each of their 15 stages, so numba types the force laws once
     instead of at every stage (a first step compiles about 4 s faster; see
-    ``docs/performance.md``).  The two-lane step inlines :func:`stance_accel_im`, whose
-    interleaved stages it needs, and the SIMD lanes :func:`stance_accel_of`."""
+    ``docs/performance.md``).  The two-lane step inlines :func:`stance_accel_pair` (its
+    interleaved stages need the arithmetic inline), the SIMD lanes :func:`stance_accel_of`."""
     return stance_accel_im(p, o, aux, inv_mass, x, z, vx, vz)
 
 
@@ -44,11 +44,27 @@ def stance_accel_call(p, o, aux, inv_mass, x, z, vx, vz):
 def stance_accel_of(p, o, s, aux, inv_mass, kind, x, z, vx, vz):
     """:func:`stance_accel_im` with the model row's slot ``q`` at ``p[o + q * s]`` and
     the leg's law code ``kind`` given (see :func:`leglab.legs._laws.leg_force_of`)."""
-    length = math.sqrt(x * x + z * z)
-    inv_length = 1.0 / length  # one division on the stage's critical path, not two
-    rate = (x * vx + z * vz) * inv_length
+    length, inv_length, rate = _leg_geometry(x, z, vx, vz)
     f_over_ml = leg_force_of(p, o + LEG * s, s, aux, length, rate, kind) * inv_length * inv_mass
     return f_over_ml * x, f_over_ml * z - p[o + GRAVITY * s]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _leg_geometry(x, z, vx, vz):
+    """The leg's length, its inverse and its rate from the COM relative to the foot."""
+    length = math.sqrt(x * x + z * z)
+    inv_length = 1.0 / length  # one division on the stage's critical path, not two
+    return length, inv_length, (x * vx + z * vz) * inv_length
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def stance_accel_pair(p, o, aux, inv_mass, x, z, vx, vz):
+    """:func:`stance_accel_im` for the two-lane step: its force by
+    :func:`leglab.legs._laws.leg_force_pair` (the telescopic law inlined, the others a call),
+    so that its 24 stages do not each inline every law."""
+    length, inv_length, rate = _leg_geometry(x, z, vx, vz)
+    f_over_ml = leg_force_pair(p, o + LEG, aux, length, rate) * inv_length * inv_mass
+    return f_over_ml * x, f_over_ml * z - p[o + GRAVITY]
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -134,6 +134,16 @@ def leg_force_of(p, o, s, aux, length, length_rate, kind):
     number of lanes) and pass ``kind`` as a constant, so the compiler keeps only
     that law's arithmetic, the same operations as in the scalar engine.
     """
+    force = law_force_of(p, o, s, aux, length, kind)
+    damping = p[o + DAMPING * s]
+    if damping != 0.0:  # the rate's arithmetic sinks into this branch: undamped legs skip it
+        force -= damping * length_rate
+    return force
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def law_force_of(p, o, s, aux, length, kind):
+    """:func:`leg_force_of` without its damping: the law's own force at ``length``."""
     if kind == TELESCOPIC:
         force = p[o + TEL_STIFFNESS * s] * (p[o + REST_LENGTH * s] - length)
     elif kind == PANTOGRAPH:
@@ -150,8 +160,30 @@ def leg_force_of(p, o, s, aux, length, length_rate, kind):
         force = p[o + POW_STIFFNESS * s] * math.copysign(abs(dl) ** p[o + POW_EXPONENT * s], dl)
     else:
         force = _other_law(p, o, aux, length, kind)  # scalar rows only (s = 1)
-    damping = p[o + DAMPING * s]
-    if damping != 0.0:  # the rate's arithmetic sinks into this branch: undamped legs skip it
+    return force
+
+
+@njit(**KERNEL)
+def _elastic_call(p, o, aux, length, kind):
+    """:func:`leg_force_of`'s law (its force without damping) as a function of its own."""
+    return law_force_of(p, o, 1, aux, length, kind)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def leg_force_pair(p, o, aux, length, length_rate):
+    """:func:`leg_force` for the two-lane step (:func:`~leglab.engine.dop853.rk_step2`),
+    whose 24 stages would each inline every law: the telescopic law inlined, the others
+    one call each (the pairs run mostly legs without a lane kernel, whose law is a call in
+    :func:`leg_force_of` too).  The same operations, so the same numbers, bit for bit."""
+    kind = int(p[o + LAW])
+    if kind == TELESCOPIC:
+        force = p[o + TEL_STIFFNESS] * (p[o + REST_LENGTH] - length)
+    elif kind == PANTOGRAPH or kind == POWER_LAW:
+        force = _elastic_call(p, o, aux, length, kind)
+    else:
+        force = _other_law(p, o, aux, length, kind)
+    damping = p[o + DAMPING]
+    if damping != 0.0:
         force -= damping * length_rate
     return force
 
