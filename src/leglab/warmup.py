@@ -101,14 +101,14 @@ def _apex_maps():
 #: the kernel families, each a tiny call that compiles it; longest first (so that, on
 #: few cores, the long ones start at once and the short ones fill in after them)
 TASKS: dict[str, Callable[[], None]] = {
-    "the controlled hopper": _hopper,
-    "single steps": _steps,
-    "batches, telescopic legs": _telescopic_lanes,
-    "batches of mixed legs": _mixed_batches,
-    "periodic gaits": _gaits,
-    "apex-map stability maps": _apex_maps,
-    "batches, pantograph legs": _pantograph_lanes,
-    "batches, power-law legs": _power_law_lanes,
+    "the controlled hopper": _hopper,  # about 60 s on the 2-core machine
+    "single steps": _steps,  # 20 s: the passive stance, which the next ones share
+    "periodic gaits": _gaits,  # 15-20 s
+    "batches of mixed legs": _mixed_batches,  # 15-20 s
+    "batches, telescopic legs": _telescopic_lanes,  # 10 s
+    "batches, pantograph legs": _pantograph_lanes,  # 7-9 s
+    "batches, power-law legs": _power_law_lanes,  # 6-8 s
+    "apex-map stability maps": _apex_maps,  # 1 s
 }
 
 
