@@ -50,13 +50,10 @@ from .step import (
     run_points,
 )
 
-#: the law codes with a lane kernel
-LANE_LAWS = (TELESCOPIC, PANTOGRAPH, POWER_LAW)
-
-
 # Each lane law has a type of its own, so that the batch kernel compiles per law, on
 # first use, with that law's lane step only (a kernel that chose the step by a law code
-# at run time compiled all three: 12 of a first batch's 35 s).
+# at run time compiled all three: 12 of a first batch's 35 s).  Their one field is the
+# law code, for reading; numba tells them apart by their class.
 class TelescopicLanes(NamedTuple):
     law: int = TELESCOPIC
 
@@ -74,6 +71,8 @@ _LANE_STEPS = {TelescopicLanes: rk_lanes_telescopic, PantographLanes: rk_lanes_p
 #: the law type of each lane law code (what :func:`lanes_kernel` takes)
 LANE_LAW_TYPES = {TELESCOPIC: TelescopicLanes(), PANTOGRAPH: PantographLanes(),
                   POWER_LAW: PowerLawLanes()}
+#: the law codes with a lane kernel
+LANE_LAWS = tuple(LANE_LAW_TYPES)
 
 
 def lanes_step(law, lin, lout, aux, rtol, atol):

@@ -134,7 +134,12 @@ def leg_force_of(p, o, s, aux, length, length_rate, kind):
     number of lanes) and pass ``kind`` as a constant, so the compiler keeps only
     that law's arithmetic, the same operations as in the scalar engine.
     """
-    force = law_force_of(p, o, s, aux, length, kind)
+    return with_damping(p, o, s, law_force_of(p, o, s, aux, length, kind), length_rate)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def with_damping(p, o, s, force, length_rate):
+    """The law's ``force`` with the leg's damping, ``F - d·dL/dt``."""
     damping = p[o + DAMPING * s]
     if damping != 0.0:  # the rate's arithmetic sinks into this branch: undamped legs skip it
         force -= damping * length_rate
@@ -182,10 +187,7 @@ def leg_force_pair(p, o, aux, length, length_rate):
         force = _elastic_call(p, o, aux, length, kind)
     else:
         force = _other_law(p, o, aux, length, kind)
-    damping = p[o + DAMPING]
-    if damping != 0.0:
-        force -= damping * length_rate
-    return force
+    return with_damping(p, o, 1, force, length_rate)
 
 
 @njit(**KERNEL)
