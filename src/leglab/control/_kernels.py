@@ -200,10 +200,11 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     Returns ``(outcome, t_end, n_samples)``, the state at the end in the
     workspace's ``y_end``; with ``sample_dt > 0`` the
     state is written every ``sample_dt`` into ``buf_t``/``buf_y`` (start and
-    event included).
+    event included).  (Its arguments are flat: the Python step loop calls it per phase,
+    and numba's dispatcher types a tuple argument in Python, about 1 µs each.)
     """
     code, t_end, n_samples = driver.integrate(HopperPhase(p, aux, ws.scratch), y0, t_max, rtol,
-                                              atol, sample_dt, buf_t, buf_y, ws)
+                                              atol, driver.Samples(sample_dt, buf_t, buf_y), ws)
     if code == TIMEOUT or code == STEP_FAILED:
         return code, t_end, n_samples
     if p[H.PHASE] == H.FLIGHT:

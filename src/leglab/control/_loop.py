@@ -10,16 +10,19 @@ loop remains for controllers written in Python and for sampled trajectories.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from .._jit import ALLOCATING, KERNEL, BatchKernel
 from ..engine import stance as st
+from ..engine.stance import Runner
+from ..engine.driver import Samples
 from ..engine._layout import L_LO as P_L_LO
 from ..engine._layout import OUT_FLIGHT_TIME, OUT_STANCE_TIME, OUT_WIDTH
 from ..engine.step import (FELL_OVERRAN, FELL_SLOWED, INTEGRATION_FAILED, LIFTOFF_DOWNWARD, NO_LIFTOFF,
-                           OK, REVERSED, step_kernel)
+                           OK, REVERSED, apex_step)
 from ..engine.status import StepStatus
 from . import _kernels as k
 from . import _layout as H
@@ -93,14 +96,14 @@ def set_replay(p, aux, t, states, n):
 
 
 @njit(**KERNEL)
-def replay_passive(p, aux, passive, paux, apex_height, speed, l_lo, rtol, atol, dt, buf_t, buf_y,
-                   out, ws):
-    """The stance motor's table from the passive runner's stance from this apex with lift-off
-    length ``l_lo`` (unchanged where the runner has no such stance)."""
-    passive[P_L_LO] = l_lo
-    status, n = step_kernel(passive, paux, apex_height, speed, rtol, atol, out, dt, buf_t, buf_y, ws)
-    if n >= 2 and (status == OK or status == LIFTOFF_DOWNWARD):
-        set_replay(p, aux, buf_t, buf_y, n)
+def passive_stance(passive, apex_height, speed, l_lo, out, samples, ws):
+    """The stance of the passive runner ``passive`` (a :class:`~leglab.engine.stance.Runner`)
+    from this apex with lift-off length ``l_lo``, sampled into ``samples``: the number of
+    samples for the stance motor's table (:func:`set_replay`), 0 where the runner has no
+    such stance (the table is then kept)."""
+    passive.row[P_L_LO] = l_lo
+    status, n = apex_step(passive, apex_height, speed, out, samples, ws)
+    return n if n >= 2 and (status == OK or status == LIFTOFF_DOWNWARD) else 0
 
 
 @njit(**KERNEL)
@@ -127,28 +130,37 @@ def stance_status(outcome, x_rel):
 
 
 @njit(**KERNEL)
-def _record(records, i, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, work, status):
-    records[i, R_APEX_X] = apex_x
-    records[i, R_APEX_Y] = apex_y
-    records[i, R_SPEED] = vx
-    records[i, R_ENERGY] = energy
-    records[i, R_L_LO] = l_lo
-    records[i, R_T_ST] = t_st
-    records[i, R_T_FL] = t_fl
-    records[i, R_WORK] = work
-    records[i, R_STATUS] = status
+def _record(records, i, values):
+    """Step ``i``'s record (the ``R_WIDTH`` values, in the order of the ``R_*`` slots)."""
+    for q in range(R_WIDTH):
+        records[i, q] = values[q]
+
+
+class Loop(NamedTuple):
+    """A hopper's closed loop: the hopper's row ``p`` and its tables ``aux`` (the leg's, the
+    terrain's and the stance motor's, set up for the first stance; both updated in place),
+    the passive runner's row and tables (its lift-off length set per step), the run's
+    settings ``c`` (slots ``C_*``), the factor on the apex speed the controller sees at each
+    step, and the integrator's tolerances."""
+
+    p: np.ndarray
+    aux: np.ndarray
+    passive: np.ndarray
+    paux: np.ndarray
+    c: np.ndarray
+    seen: np.ndarray
+    rtol: float
+    atol: float
 
 
 @njit(**ALLOCATING)
-def closed_loop(p, aux, passive, paux, c, state, steps, seen, rtol, atol, records):
-    """``steps`` steps of the hopper from ``state`` (``S_*``: an apex, or a lift-off); a record
-    per step into ``records``.  Returns ``(records written, final status)``.
-
-    ``p`` (the hopper's row), ``aux`` (its leg table, terrain and the stance motor's table,
-    set up for the first stance) and ``state`` (after each successful step: the next step's
-    start) are updated in place; ``passive``/``paux`` are the passive runner's; ``seen[i]`` is
-    the factor on the apex speed the controller sees at step i.
+def closed_loop(loop, state, steps, records):
+    """``steps`` steps of the hopper (a :class:`Loop`) from ``state`` (``S_*``: an apex, or a
+    lift-off); a record per step into ``records``.  Returns ``(records written, final
+    status)``; ``state`` is updated in place after each successful step (the next step's
+    start).
     """
+    p, aux, passive, paux, c, seen, rtol, atol = loop
     ws = k.workspace()
     pws = st.workspace()
     out = np.empty(OUT_WIDTH)
@@ -170,9 +182,12 @@ def closed_loop(p, aux, passive, paux, c, state, steps, seen, rtol, atol, record
     t_stance, t_flight = state[S_T_STANCE], state[S_T_FLIGHT]
     status = OK
     n = 0
+    replay = Runner(passive, paux, rtol, atol)
+    replay_samples = Samples(dt_stance, buf_t, pbuf)
     if c[C_FIRST_REPLAY] != 0.0 and from_apex and z - ground0 >= c[C_PASSIVE_TD]:
-        replay_passive(p, aux, passive, paux, z - ground0, vx, p[H.L_TD], rtol, atol, dt_stance,
-                       buf_t, pbuf, out, pws)
+        n_rep = passive_stance(replay, z - ground0, vx, p[H.L_TD], out, replay_samples, pws)
+        if n_rep > 0:
+            set_replay(p, aux, buf_t, pbuf, n_rep)
     for index in range(steps):
         if x >= c[C_UNTIL_X]:
             break
@@ -202,14 +217,15 @@ def closed_loop(p, aux, passive, paux, c, state, steps, seen, rtol, atol, record
             l_lo = c[C_FIXED]
         if c[C_PREDICT_MODEL] != 0.0 and apex_y - ground0 >= c[C_PASSIVE_TD]:
             passive[P_L_LO] = l_lo
-            code, _ = step_kernel(passive, paux, apex_y - ground0, vx, PASSIVE_RTOL, PASSIVE_ATOL,
-                                  out, 0.0, buf_t, pbuf, pws)
+            code, _ = apex_step(Runner(passive, paux, PASSIVE_RTOL, PASSIVE_ATOL), apex_y - ground0,
+                                vx, out, Samples(0.0, buf_t, pbuf), pws)
             if code == OK:
                 t_stance = out[OUT_STANCE_TIME]
                 t_flight = out[OUT_FLIGHT_TIME]
         if c[C_MOTOR_MODEL] != 0.0 and apex_y - ground0 >= c[C_PASSIVE_TD]:
-            replay_passive(p, aux, passive, paux, apex_y - ground0, vx, l_lo, rtol, atol, dt_stance,
-                           buf_t, pbuf, out, pws)
+            n_rep = passive_stance(replay, apex_y - ground0, vx, l_lo, out, replay_samples, pws)
+            if n_rep > 0:
+                set_replay(p, aux, buf_t, pbuf, n_rep)
         # flight
         p[H.PHASE] = H.FLIGHT
         p[H.X0] = x
@@ -228,7 +244,8 @@ def closed_loop(p, aux, passive, paux, c, state, steps, seen, rtol, atol, record
         fl_status = flight_status(p, outcome, t_fl)
         if fl_status != OK:
             status = fl_status
-            _record(records, n, apex_x, apex_y, vx, energy, l_lo, math.nan, t_fl, math.nan, status)
+            _record(records, n, (apex_x, apex_y, vx, energy, l_lo, math.nan, t_fl, math.nan,
+                                 float(status)))
             n += 1
             break
         theta_td = k.flight_leg_angle(p, aux, t_fl, ws.y_end[0])
@@ -254,10 +271,11 @@ def closed_loop(p, aux, passive, paux, c, state, steps, seen, rtol, atol, record
         ys = ws.y_end
         if outcome != k.LIFTOFF:
             status = stance_status(outcome, ys[0])
-            _record(records, n, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, math.nan, status)
+            _record(records, n, (apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, math.nan,
+                                 float(status)))
             n += 1
             break
-        _record(records, n, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, ys[4], OK)
+        _record(records, n, (apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, ys[4], float(OK)))
         n += 1
         if c[C_REPLAY_LAST] != 0.0:
             set_replay(p, aux, buf_t, buf_y, n_samples)
@@ -282,22 +300,43 @@ def closed_loop(p, aux, passive, paux, c, state, steps, seen, rtol, atol, record
     return n, status
 
 
-def _batch(P, AUX, PASSIVE, PAUX, C, S, steps, SEEN, rtol, atol, RECORDS, COUNT, STATUS,
-           chunk, n_chunks):
-    """:func:`closed_loop` for the points ``chunk, chunk + n_chunks, ...`` of a batch, each on
-    its own copies of its rows; ``AUX[i]`` holds the leg's and the terrain's tables, and the
-    stance motor's table is made here, after them (at ``P[i, REPLAY_AT]``)."""
-    for i in range(chunk, S.shape[0], n_chunks):
+class HopperBatch(NamedTuple):
+    """A batch of closed loops: per hopper (row ``i`` of each), its row, its leg's and
+    terrain's tables (``AUX[i]``; the stance motor's table is made per run, after them, at
+    ``P[i, REPLAY_AT]``), the passive runner's row and tables, the run's settings, start
+    state and sensed-speed factors; the steps and tolerances, shared; the results: the
+    records, their count and the final status of each run."""
+
+    P: np.ndarray
+    AUX: np.ndarray
+    PASSIVE: np.ndarray
+    PAUX: np.ndarray
+    C: np.ndarray
+    S: np.ndarray
+    SEEN: np.ndarray
+    steps: int
+    rtol: float
+    atol: float
+    RECORDS: np.ndarray
+    COUNT: np.ndarray
+    STATUS: np.ndarray
+
+
+def _batch(batch, chunk, n_chunks):
+    """:func:`closed_loop` for the points ``chunk, chunk + n_chunks, ...`` of the
+    :class:`HopperBatch` ``batch``, each on its own copies of its rows."""
+    P, C = batch.P, batch.C
+    for i in range(chunk, batch.S.shape[0], n_chunks):
         p = P[i].copy()
         cap = replay_capacity(C[i, C_REST_LENGTH], p[H.G], C[i, C_DT_STANCE])
         at = int(p[H.REPLAY_AT])
         aux = np.zeros(at + 3 * cap)
-        aux[:at] = AUX[i, :at]
-        passive = PASSIVE[i].copy()
-        n, status = closed_loop(p, aux, passive, PAUX[i], C[i], S[i].copy(), steps, SEEN[i],
-                                rtol, atol, RECORDS[i])
-        COUNT[i] = n
-        STATUS[i] = status
+        aux[:at] = batch.AUX[i, :at]
+        loop = Loop(p, aux, batch.PASSIVE[i].copy(), batch.PAUX[i], C[i], batch.SEEN[i],
+                    batch.rtol, batch.atol)
+        n, status = closed_loop(loop, batch.S[i].copy(), batch.steps, batch.RECORDS[i])
+        batch.COUNT[i] = n
+        batch.STATUS[i] = status
 
 
 batch_kernel = BatchKernel(_batch, "batches of controlled hoppers")

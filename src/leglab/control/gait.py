@@ -254,8 +254,8 @@ class _StepMap:
             if 3 * table[0].size > aux.size - int(p[H.REPLAY_AT]):
                 return None
             write_replay_table(p, aux, *table)
-        count, status = _loop.closed_loop(p, aux, self.passive.copy(), self.paux, self.c, s, self.period,
-                                          self.seen, self.sim.rtol, self.sim.atol, self.records)
+        count, status = _loop.closed_loop(self.sim.loop(self.c, self.seen, p, aux, self.passive.copy()),
+                                          s, self.period, self.records)
         if count != self.period or status != OK:
             return None
         return self.pack(s, *replay_table(p, aux)) if self.replay else self.pack(s, None, None, None)
@@ -299,8 +299,7 @@ def _map_for(hopper, apex_height, speed, start, rtol, atol, grid=None, period=1)
     c = sim.settings(None, None)
     if start is None:
         s = sim.state_row()
-        count, status = _loop.closed_loop(sim.p, sim.aux, sim.passive_row, sim.passive.aux, c, s, 1,
-                                          np.ones(1), rtol, atol, np.empty((1, _loop.R_WIDTH)))
+        count, status = _loop.closed_loop(sim.loop(c, np.ones(1)), s, 1, np.empty((1, _loop.R_WIDTH)))
         if count != 1 or status != OK:
             return hopper, None, None, StepStatus(status if status >= 0 else int(StepStatus.NOT_RUN))
     else:

@@ -15,7 +15,8 @@ from ..engine.status import StepStatus
 from ..legs import AbstractLeg
 from ..legs._laws import LEG_WIDTH, TAB_AUX_START, axial_force
 from ..engine._layout import OUT_WIDTH
-from ..engine.stance import workspace
+from ..engine.driver import Samples
+from ..engine.stance import Runner, workspace
 from . import _dynamics as D
 from . import _kernels as k
 from . import _layout as H
@@ -412,8 +413,8 @@ def run_batch(hoppers, apex_height, speed, *, steps: int = 20, until_x: float | 
     count = np.zeros(n, np.int64)
     status = np.zeros(n, np.int64)
     states = np.stack([s.state_row() for s in sims])
-    _loop.batch_kernel(n, P, AUX, PASSIVE, PAUX, settings, states, int(steps), seen,
-                       float(rtol), float(atol), records, count, status)
+    _loop.batch_kernel(n, _loop.HopperBatch(P, AUX, PASSIVE, PAUX, settings, states, seen, int(steps),
+                                            float(rtol), float(atol), records, count, status))
     st = records[..., _loop.R_STATUS]
     st = np.where(np.isnan(st), int(StepStatus.NOT_RUN), st).astype(np.int8)
     names = (("apex_x", _loop.R_APEX_X, "m"), ("apex_height", _loop.R_APEX_Y, "m"),
@@ -549,9 +550,11 @@ class _Simulation:
         unchanged where the passive runner has no stance from it)."""
         if not apex_height >= self.passive.touchdown_height:
             return
-        _loop.replay_passive(self.p, self.aux, self.passive_row, self.passive.aux, float(apex_height),
-                             float(speed), float(l_lo), self.rtol, self.atol, self.dt_stance, self.buf_t,
-                             self.passive_buf, np.empty(OUT_WIDTH), self.passive_ws)
+        n = _loop.passive_stance(Runner(self.passive_row, self.passive.aux, float(self.rtol), float(self.atol)),
+                                 float(apex_height), float(speed), float(l_lo), np.empty(OUT_WIDTH),
+                                 Samples(float(self.dt_stance), self.buf_t, self.passive_buf), self.passive_ws)
+        if n > 0:
+            _loop.set_replay(self.p, self.aux, self.buf_t, self.passive_buf, n)
 
     def _motor(self, times):
         """Motor angles and rates at ``times`` of the current phase (NumPy arrays)."""
@@ -710,14 +713,20 @@ class _Simulation:
         s[_loop.S_T_STANCE], s[_loop.S_T_FLIGHT] = self.t_stance, self.t_flight
         return s
 
+    def loop(self, settings, seen, p=None, aux=None, passive_row=None):
+        """The compiled closed loop's :class:`~leglab.control._loop.Loop` of this run (on
+        other copies of the hopper's row, tables or passive row where given)."""
+        return _loop.Loop(self.p if p is None else p, self.aux if aux is None else aux,
+                          self.passive_row if passive_row is None else passive_row, self.passive.aux,
+                          settings, seen, float(self.rtol), float(self.atol))
+
     def compiled(self, steps, until_x, energy_kick, seen):
         """The whole run in the compiled loop: the per-step table, no trajectory."""
         records = np.full((steps, _loop.R_WIDTH), np.nan)
         state = self.state_row()
         with compile_notice(_loop.closed_loop, "the controlled hopper's closed loop"):
-            n, status = _loop.closed_loop(self.p, self.aux, self.passive_row, self.passive.aux,
-                                          self.settings(until_x, energy_kick), state, int(steps), seen,
-                                          self.rtol, self.atol, records)
+            n, status = _loop.closed_loop(self.loop(self.settings(until_x, energy_kick), seen), state,
+                                          int(steps), records)
         if status == _loop.KICK_TOO_LARGE:
             raise ValueError(f"energy_kick removes more than the kinetic energy at step {energy_kick[0]}")
         self.status = StepStatus(status)

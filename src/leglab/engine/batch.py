@@ -303,8 +303,8 @@ def lane_law(rows) -> int:
 
 
 def run_batch(rows, aux, apex_height, speed, max_steps, rtol, atol, out, count, status, keep_apex):
-    """:func:`leglab.engine.step.steps_kernel` over many (model row, start) pairs, on all
-    threads: in SIMD lanes (:func:`lanes_kernel`) when every leg follows one law of
+    """Up to ``max_steps`` chained steps (:func:`leglab.engine.step.apex_step`) of many
+    (model row, start) pairs, on all threads: in SIMD lanes (:func:`lanes_kernel`) when every leg follows one law of
     ``LANE_LAWS``, else two at a time (:func:`pairs_kernel`).  Each kernel compiles on
     its first use, so a batch compiles the path it takes only."""
     kind = lane_law(rows)

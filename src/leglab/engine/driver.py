@@ -79,6 +79,15 @@ class Workspace(NamedTuple):
     scalars: np.ndarray  # the driver's scalars, slots S_*
 
 
+class Samples(NamedTuple):
+    """Where an integration writes its trajectory: the state every ``dt`` (0: no samples)
+    into the rows of ``y``, their times into ``t``, up to their capacity."""
+
+    dt: float
+    t: np.ndarray
+    y: np.ndarray
+
+
 @njit(**ALLOCATING)
 def workspace(n_state, n_events):
     """A fresh :class:`Workspace` for a model of ``n_state`` states and ``n_events`` events."""
@@ -477,15 +486,16 @@ def end_time(ws, code):
 
 
 @njit(**KERNEL)
-def integrate(model, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
+def integrate(model, y0, t_max, rtol, atol, samples, ws):
     """Integrate ``model`` from ``y0`` at time 0 to its first event or ``t_max``.
 
     Returns ``(code, t_end, n_samples)``: the event's index, TIMEOUT or STEP_FAILED; the
-    state at the end is the workspace's ``y_end``.  With ``sample_dt > 0`` the state is
-    also written every ``sample_dt`` into ``buf_t``/``buf_y`` (the start and the end
-    included), up to their capacity.
+    state at the end is the workspace's ``y_end``.  With ``samples.dt > 0`` the state is
+    also written every ``samples.dt`` into ``samples`` (:class:`Samples`; the start and the
+    end included), up to their capacity.
     """
     K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    sample_dt, buf_t, buf_y = samples
     sc = ws.scalars
     n = y.shape[0]
     begin(model, y0, t_max, rtol, atol, ws)

@@ -51,6 +51,16 @@ class PassiveStance(NamedTuple):
     aux: np.ndarray
 
 
+class Runner(NamedTuple):
+    """A passive runner as the scalar kernels take it: its packed model ``row``, the row's
+    tables ``aux`` and the integrator's tolerances."""
+
+    row: np.ndarray
+    aux: np.ndarray
+    rtol: float
+    atol: float
+
+
 @njit(**ALLOCATING)
 def workspace():
     """A fresh driver workspace for a passive stance."""
@@ -195,14 +205,15 @@ def _locate_event(model, F, y_old, t, h, which, g0, g1, first, s_first):
 
 
 @njit(**KERNEL)
-def integrate_stance(row, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
-    """Integrate one stance from touchdown state ``y0`` (relative to the foot):
-    :func:`leglab.engine.driver.integrate` of the :class:`PassiveStance`.
+def integrate_stance(runner, y0, t_max, samples, ws):
+    """Integrate one stance of ``runner`` (a :class:`Runner`) from touchdown state ``y0``
+    (relative to the foot): :func:`leglab.engine.driver.integrate` of the
+    :class:`PassiveStance`.
 
     Returns ``(outcome, t_end, n_samples)``; the state at the end is the
-    workspace's ``y_end``.  With ``sample_dt > 0`` the state is
-    also written every ``sample_dt`` into ``buf_t``/``buf_y`` (touchdown and
+    workspace's ``y_end``.  With ``samples.dt > 0`` the state is also written every
+    ``samples.dt`` into ``samples`` (:class:`leglab.engine.driver.Samples`; touchdown and
     the end included), up to their capacity.
     """
-    return driver.integrate(PassiveStance(row, aux), y0, t_max, rtol, atol, sample_dt, buf_t, buf_y,
-                            ws)
+    return driver.integrate(PassiveStance(runner.row, runner.aux), y0, t_max, runner.rtol,
+                            runner.atol, samples, ws)

@@ -164,12 +164,15 @@ def clear(out):
 
 
 @njit(**KERNEL)
-def step_kernel(row, aux, apex_height, speed, rtol, atol, out, sample_dt, buf_t, buf_y, ws):
-    """One step from apex ``(apex_height, speed)``; writes ``out[OUT_WIDTH]``.
+def apex_step(runner, apex_height, speed, out, samples, ws):
+    """One step of ``runner`` (a :class:`~leglab.engine.stance.Runner`) from apex
+    ``(apex_height, speed)``; writes ``out[OUT_WIDTH]``, and with ``samples.dt > 0`` the
+    stance's trajectory into ``samples`` (:class:`~leglab.engine.driver.Samples`).
 
     Returns ``(status, n_samples)``; ``ws`` is a :func:`~leglab.engine.stance.workspace`
     (its ``y0`` holds the touchdown state).
     """
+    row = runner.row
     clear(out)
     y0 = ws.y0
     t_down, alpha = touchdown(row, apex_height, speed, y0)
@@ -177,34 +180,16 @@ def step_kernel(row, aux, apex_height, speed, rtol, atol, out, sample_dt, buf_t,
     if t_down < 0.0:
         return (APEX_BELOW_TOUCHDOWN if t_down == -1.0 else LEG_PAST_VERTICAL), 0
     x_td = y0[0]
-    outcome, t_end, n_samples = st.integrate_stance(row, aux, y0, stance_time_limit(row), rtol, atol,
-                                                    sample_dt, buf_t, buf_y, ws)
+    outcome, t_end, n_samples = st.integrate_stance(runner, y0, stance_time_limit(row), samples, ws)
     return after_stance(row, outcome, t_end, ws.y_end, t_down, speed, x_td, out), n_samples
 
 
 @njit(**KERNEL)
-def steps_kernel(row, aux, apex_height, speed, max_steps, rtol, atol, out, keep_apex, buf_t, buf_y,
-                 ws):
-    """Up to ``max_steps`` steps; returns ``(successful steps, final status)``.
-
-    ``out`` holds the last attempted step's fields; with ``keep_apex`` its apex
-    fields hold the last apex reached instead (the start apex if none).
-    """
-    y = apex_height
-    v = speed
-    status = OK
-    n = 0
-    while n < max_steps:
-        status, _ = step_kernel(row, aux, y, v, rtol, atol, out, 0.0, buf_t, buf_y, ws)
-        if status != OK:
-            break
-        y = out[OUT_APEX]
-        v = out[OUT_SPEED]
-        n += 1
-    if keep_apex:
-        out[OUT_APEX] = y
-        out[OUT_SPEED] = v
-    return n, status
+def step_kernel(row, aux, apex_height, speed, rtol, atol, out, sample_dt, buf_t, buf_y, ws):
+    """:func:`apex_step` for callers in Python: its arguments flat, since numba's
+    dispatcher types a tuple argument in Python (about 1 µs each, a tenth of a step)."""
+    return apex_step(st.Runner(row, aux, rtol, atol), apex_height, speed, out,
+                     driver.Samples(sample_dt, buf_t, buf_y), ws)
 
 
 # a batch lane's point, in its ``point`` array
@@ -282,7 +267,7 @@ def _stance_after_rk(model, rtol, atol, ws):
 @njit(inline="always", **KERNEL)
 def _lane_after_rk(batch, lane, ws):
     """Judge the lane's Runge–Kutta step and go on; -1 while its point runs on,
-    else the point's final status (as :func:`steps_kernel` would end)."""
+    else the point's final status (as chained :func:`apex_step` calls would end)."""
     code = _stance_after_rk(st.PassiveStance(lane.row, batch.aux), batch.rtol, batch.atol, ws)
     if code < 0:
         return -1
@@ -368,7 +353,7 @@ def lane_run_out(batch, lane, ws):
 
 @njit(**KERNEL)
 def run_points(batch, first, stride, a, b, ws_a, ws_b):
-    """:func:`steps_kernel` for the points ``first, first + stride, ...`` of a batch,
+    """Chained :func:`apex_step` calls for the points ``first, first + stride, ...`` of a batch,
     two at a time: lanes ``a`` and ``b`` (workspaces ``ws_a``, ``ws_b``) step their
     stances together (``rk_step2``), each taking the next point as soon as its own ends."""
     i = np.int64(first)  # keep index arithmetic signed

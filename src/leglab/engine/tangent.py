@@ -53,13 +53,14 @@ class TangentWorkspace(NamedTuple):
     P_new: np.ndarray  # and at its end
     K_event: np.ndarray  # stages of the step to the event
     y_event: np.ndarray  # the state that step ends at (unused: the interpolant's is kept)
+    J_step: np.ndarray  # one step's Jacobian (2 × 2), in a period map
 
 
 @njit(**ALLOCATING)
 def tangent_workspace():
     """A fresh :class:`TangentWorkspace`."""
     return TangentWorkspace(np.empty((N_DIR, N)), np.empty((N_DIR, N)), np.empty((rk.N_EXT, N)),
-                            np.empty(N))
+                            np.empty(N), np.empty((N_DIR, N_DIR)))
 
 
 @njit(**KERNEL)
@@ -124,7 +125,7 @@ def _copy_tangent(src, dst):
 
 
 @njit(**KERNEL)
-def stance_with_tangent(row, aux, y0, t_max, rtol, atol, ws, tw):
+def stance_with_tangent(runner, y0, t_max, ws, tw):
     """:func:`leglab.engine.stance.integrate_stance` (the same calls, so the same steps,
     events and end state) with the tangent ``tw.P`` (set to ∂u0/∂z before the call)
     advanced along; at a lift-off or unloading, ``tw.P`` is ∂u_lo/∂z, saltation included.
@@ -132,6 +133,7 @@ def stance_with_tangent(row, aux, y0, t_max, rtol, atol, ws, tw):
     Returns ``(outcome, t_end)``; the end state is ``ws.y_end``.
     """
     K, y, y_new, sc = ws.K, ws.y, ws.y_new, ws.scalars
+    row, aux, rtol, atol = runner
     model = st.PassiveStance(row, aux)
     driver.begin(model, y0, t_max, rtol, atol, ws)
     while True:
@@ -159,10 +161,11 @@ def stance_with_tangent(row, aux, y0, t_max, rtol, atol, ws, tw):
 
 
 @njit(**KERNEL)
-def step_with_jacobian(row, aux, apex_height, speed, rtol, atol, out, J, ws, tw):
-    """One step from apex (:func:`leglab.engine.step.step_kernel`'s result in ``out``) and
-    its 2 × 2 Jacobian ``J = ∂(apex height, speed)' / ∂(apex height, speed)``; returns the
-    step's status."""
+def step_with_jacobian(runner, apex_height, speed, out, J, ws, tw):
+    """One step of ``runner`` (a :class:`~leglab.engine.stance.Runner`) from apex
+    (:func:`leglab.engine.step.apex_step`'s result in ``out``) and its 2 × 2 Jacobian
+    ``J = ∂(apex height, speed)' / ∂(apex height, speed)``; returns the step's status."""
+    row = runner.row
     clear(out)
     y0 = ws.y0
     t_down, alpha = touchdown(row, apex_height, speed, y0)
@@ -171,7 +174,7 @@ def step_with_jacobian(row, aux, apex_height, speed, rtol, atol, out, J, ws, tw)
         return APEX_BELOW_TOUCHDOWN if t_down == -1.0 else LEG_PAST_VERTICAL
     x_td = y0[0]
     touchdown_tangent(row, apex_height, t_down, alpha, tw.P)
-    outcome, t_end = stance_with_tangent(row, aux, y0, stance_time_limit(row), rtol, atol, ws, tw)
+    outcome, t_end = stance_with_tangent(runner, y0, stance_time_limit(row), ws, tw)
     status = after_stance(row, outcome, t_end, ws.y_end, t_down, speed, x_td, out)
     if status != OK:
         return status
@@ -184,15 +187,15 @@ def step_with_jacobian(row, aux, apex_height, speed, rtol, atol, out, J, ws, tw)
 
 
 @njit(**KERNEL)
-def period_map_with_jacobian(row, aux, apex_height, speed, period, rtol, atol, out, J, J_step, ws,
-                             tw):
-    """``period`` steps from apex and the Jacobian of the period map (the product of the
-    steps' Jacobians) into ``J``; returns ``(steps taken, last status)``, the last apex in
-    ``out[OUT_APEX]``, ``out[OUT_SPEED]``."""
+def period_map_with_jacobian(runner, apex_height, speed, period, out, J, ws, tw):
+    """``period`` steps of ``runner`` from apex and the Jacobian of the period map (the
+    product of the steps' Jacobians) into ``J``; returns ``(steps taken, last status)``, the
+    last apex in ``out[OUT_APEX]``, ``out[OUT_SPEED]``."""
+    J_step = tw.J_step
     J[0, 0], J[0, 1], J[1, 0], J[1, 1] = 1.0, 0.0, 0.0, 1.0
     y, v = apex_height, speed
     for n in range(period):
-        status = step_with_jacobian(row, aux, y, v, rtol, atol, out, J_step, ws, tw)
+        status = step_with_jacobian(runner, y, v, out, J_step, ws, tw)
         if status != OK:
             return n, status
         a = J_step[0, 0] * J[0, 0] + J_step[0, 1] * J[1, 0]
@@ -204,16 +207,34 @@ def period_map_with_jacobian(row, aux, apex_height, speed, period, rtol, atol, o
     return period, OK
 
 
+class JacobianBatch(NamedTuple):
+    """Period maps with their Jacobians at many points: the points' packed model rows and
+    their tables, start apexes, the period, each point's relative tolerance and the
+    absolute one; the results: each point's last apex (``n × OUT_WIDTH``), its Jacobian
+    (``n × 2 × 2``), the steps taken and the last status."""
+
+    rows: np.ndarray
+    aux: np.ndarray
+    apex_height: np.ndarray
+    speed: np.ndarray
+    period: int
+    rtol: np.ndarray
+    atol: float
+    out: np.ndarray
+    J: np.ndarray
+    count: np.ndarray
+    status: np.ndarray
+
+
 @njit(**ALLOCATING)
-def apex_jacobians(rows, aux, apex_height, speed, period, rtol, atol, out, J, count, status):
-    """:func:`period_map_with_jacobian` for many points (one model row and one relative
-    tolerance ``rtol[i]`` each): the last apex into ``out``, the Jacobians into ``J``
-    (n × 2 × 2)."""
+def apex_jacobians(batch):
+    """:func:`period_map_with_jacobian` at every point of the :class:`JacobianBatch`
+    ``batch``."""
     ws = st.workspace()
     tw = tangent_workspace()
-    J_step = np.empty((2, 2))
-    for i in range(apex_height.shape[0]):
-        n, code = period_map_with_jacobian(rows[i], aux, apex_height[i], speed[i], period, rtol[i],
-                                           atol, out[i], J[i], J_step, ws, tw)
-        count[i] = n
-        status[i] = code
+    for i in range(batch.apex_height.shape[0]):
+        runner = st.Runner(batch.rows[i], batch.aux, batch.rtol[i], batch.atol)
+        n, code = period_map_with_jacobian(runner, batch.apex_height[i], batch.speed[i],
+                                           batch.period, batch.out[i], batch.J[i], ws, tw)
+        batch.count[i] = n
+        batch.status[i] = code

@@ -14,6 +14,7 @@ without a lane kernel (two-segment, tabulated).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -21,7 +22,7 @@ from numba import njit
 from .._jit import ALLOCATING, KERNEL
 from ..engine._layout import ANGLE, GRAVITY, L_TD, LEG, MASS, OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import lanes_kernel
-from ..engine.stance import workspace
+from ..engine.stance import Runner, workspace
 from ..engine.step import Batch
 from ..engine.tangent import period_map_with_jacobian, tangent_workspace
 from ..legs._laws import REST_LENGTH
@@ -40,6 +41,21 @@ CONVERGED, NOT_CONVERGED, FELL = 0, 1, 2
 LOOSER = 100.0
 #: Newton's far iterations: the period map's tolerance while the residual is above
 COARSE_RTOL, COARSE_ABOVE = 1e-8, 1e-3
+
+
+class Newton(NamedTuple):
+    """Newton's method for a period-``period`` gait: along the energy level for a
+    ``conservative`` runner; the period map's tolerances; at most ``max_iterations``; a
+    residual (m, m/s) below ``tol`` converges, one that no step reduces converges below
+    ``noise_tol`` (the engine's noise floor)."""
+
+    period: int
+    conservative: bool
+    rtol: float
+    atol: float
+    max_iterations: int
+    tol: float
+    noise_tol: float
 
 
 @njit(**ALLOCATING)
@@ -101,38 +117,38 @@ def newton_direction(J, r0, r1, conservative, g, v):
 
 
 @njit(**KERNEL)
-def _residual(row, aux, y, v, period, rtol, atol, out, J, J_step, ws, tw):
-    """The period map at (y, v) with its Jacobian into ``J``: the residual's max norm (inf
-    where the runner falls) and the status of the first step."""
-    n, first = period_map_with_jacobian(row, aux, y, v, period, rtol, atol, out, J, J_step, ws, tw)
+def _residual(runner, y, v, period, out, J, ws, tw):
+    """The period map of ``runner`` at (y, v) with its Jacobian into ``J``: the residual's
+    max norm (inf where the runner falls) and the status of the first step."""
+    n, first = period_map_with_jacobian(runner, y, v, period, out, J, ws, tw)
     if n != period:
         return math.inf, first if n == 0 else 0
     return max(abs(out[OUT_APEX] - y), abs(out[OUT_SPEED] - v)), 0
 
 
 @njit(**ALLOCATING)
-def newton_gait_tangent(row, aux, y, v, period, conservative, rtol, atol, max_iterations, tol,
-                        noise_tol, result):
-    """Newton's method for a period-``period`` gait from (y, v) with the exact Jacobian of
-    the variational equations (:mod:`leglab.engine.tangent`): one period map per
-    evaluation, its Jacobian along.  The acceptance rule is :func:`newton_gait`'s.
+def newton_gait_tangent(row, aux, y, v, newton, result):
+    """Newton's method (settings ``newton``, a :class:`Newton`) for a gait from (y, v)
+    with the exact Jacobian of the variational equations (:mod:`leglab.engine.tangent`):
+    one period map per evaluation, its Jacobian along.  The acceptance rule is
+    :func:`newton_gait`'s; the result into ``result`` (slots ``R_*``).
 
     Far from the gait (residual above ``COARSE_ABOVE``) the map is integrated at
     ``COARSE_RTOL``: its error there is far below the residual, so the steps are as good,
     and cheaper; near the gait, and for the result, at ``rtol``.
     """
+    period, conservative, rtol, atol, max_iterations, tol, noise_tol = newton
     ws = workspace()
     tw = tangent_workspace()
     out = np.empty(OUT_WIDTH)
     J = np.empty((2, 2))
     J_trial = np.empty((2, 2))
-    J_step = np.empty((2, 2))
     m, g = row[MASS], row[GRAVITY]
     y_td = row[L_TD] * math.sin(row[ANGLE])
     energy = m * (0.5 * v * v + g * y)
     coarse = max(rtol, COARSE_RTOL)
     code, it = NOT_CONVERGED, 0
-    norm, first = _residual(row, aux, y, v, period, coarse, atol, out, J, J_step, ws, tw)
+    norm, first = _residual(Runner(row, aux, coarse, atol), y, v, period, out, J, ws, tw)
     tight = coarse == rtol
     result[R_FIRST] = first
     for it in range(1, max_iterations + 1):
@@ -140,7 +156,7 @@ def newton_gait_tangent(row, aux, y, v, period, conservative, rtol, atol, max_it
             code = FELL
             break
         if norm <= tol and not tight:  # judge the point at the tight tolerance
-            norm, _ = _residual(row, aux, y, v, period, rtol, atol, out, J, J_step, ws, tw)
+            norm, _ = _residual(Runner(row, aux, rtol, atol), y, v, period, out, J, ws, tw)
             tight = True
             if not math.isfinite(norm):
                 code = FELL
@@ -154,8 +170,8 @@ def newton_gait_tangent(row, aux, y, v, period, conservative, rtol, atol, max_it
         for _ in range(30):  # halved until the map is defined there and the residual shrinks
             y_new, v_new = trial_point(y, v, scale * s0, scale * s1, conservative, energy, m, g)
             if math.isfinite(y_new) and math.isfinite(v_new) and y_new > y_td and v_new > 0.0:
-                norm_new, _ = _residual(row, aux, y_new, v_new, period, trial_rtol, atol, out,
-                                        J_trial, J_step, ws, tw)
+                norm_new, _ = _residual(Runner(row, aux, trial_rtol, atol), y_new, v_new, period,
+                                        out, J_trial, ws, tw)
                 if norm_new < norm:
                     y, v, norm, moved = y_new, v_new, norm_new, True
                     tight = trial_rtol == rtol
@@ -163,7 +179,7 @@ def newton_gait_tangent(row, aux, y, v, period, conservative, rtol, atol, max_it
                     break
             scale *= 0.5
         if not moved and not tight:  # judge the point at the tight tolerance, and go on
-            norm, _ = _residual(row, aux, y, v, period, rtol, atol, out, J, J_step, ws, tw)
+            norm, _ = _residual(Runner(row, aux, rtol, atol), y, v, period, out, J, ws, tw)
             tight = True
         elif not moved:  # no smaller residual near: the engine's noise floor, or no gait
             code = CONVERGED if norm <= noise_tol else FELL
@@ -172,8 +188,8 @@ def newton_gait_tangent(row, aux, y, v, period, conservative, rtol, atol, max_it
         code = CONVERGED
     error = math.inf
     if math.isfinite(norm):  # the error estimate: J's change when the tolerance is 100× looser
-        n, _ = period_map_with_jacobian(row, aux, y, v, period, LOOSER * rtol, atol, out, J_trial,
-                                        J_step, ws, tw)
+        n, _ = period_map_with_jacobian(Runner(row, aux, LOOSER * rtol, atol), y, v, period, out,
+                                        J_trial, ws, tw)
         if n == period:
             error = 0.0
             for a in range(2):
@@ -188,9 +204,11 @@ def newton_gait_tangent(row, aux, y, v, period, conservative, rtol, atol, max_it
 
 
 @njit(**ALLOCATING)
-def newton_gait(row, aux, y, v, period, conservative, law, step, rtol, atol, max_iterations,
-                tol, noise_tol, result):
-    """Newton's method for a period-``period`` gait from (y, v) (see the module)."""
+def newton_gait(row, aux, y, v, newton, law, step, result):
+    """Newton's method (settings ``newton``, a :class:`Newton`) for a gait from (y, v) on
+    the lanes of the leg law ``law``, with Richardson differences of relative step ``step``
+    (see the module); the result into ``result`` (slots ``R_*``)."""
+    period, conservative, rtol, atol, max_iterations, tol, noise_tol = newton
     width = row.shape[0]
     rows = np.empty((9, width))
     for k in range(9):

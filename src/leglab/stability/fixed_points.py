@@ -9,7 +9,6 @@ import numpy as np
 from .._jit import compile_notice
 from .._validate import check_interval, check_positive
 from ..engine.stance import workspace
-from ..engine.status import StepStatus
 from ..runner import SpringMass, require_conservative
 from . import _kernels as k
 
@@ -113,17 +112,11 @@ def apex_map(model: SpringMass, apex_height, energy: float, *, rtol=FIXED_POINT_
     y = np.atleast_1d(np.asarray(apex_height, dtype=float))
     check_interval("apex_height", y, 0.0, np.inf, unit="m")
     row = model._engine_row()
-    out = np.empty(8)
-    ws = workspace()
-    buf_t, buf_y = np.empty(0), np.empty((0, 4))
     p = np.empty(y.size)
     s = np.empty(y.size, dtype=np.int8)
+    k.apex_returns(k.return_map(row, model.aux, energy, float(rtol), float(atol)), y.ravel(), p, s,
+                   workspace())
     lo, hi = k.domain(row, energy)
-    for i, yi in enumerate(y.ravel()):
-        if not lo <= yi <= hi:
-            p[i], s[i] = np.nan, StepStatus.APEX_BELOW_TOUCHDOWN
-            continue
-        p[i], s[i] = k.apex_return(row, model.aux, yi, energy, rtol, atol, out, buf_t, buf_y, ws)
     return ApexMap(y.reshape(np.shape(apex_height)) if np.ndim(apex_height) else y,
                    p.reshape(y.shape), s.reshape(y.shape), energy, (lo, hi))
 
@@ -151,12 +144,10 @@ def fixed_points(model: SpringMass, energy: float, *, samples: int = 200, xtol: 
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 3:
         raise ValueError(f"samples must be an integer >= 3; got {samples!r}")
     check_interval("xtol", xtol, 0.0, 1e-3, closed="right", unit="m")
-    sy = np.empty(samples)
-    sp = np.empty(samples)
-    ss = np.empty(samples, dtype=np.int8)
+    sy, sp, ss = np.empty(samples), np.empty(samples), np.empty(samples, dtype=np.int8)
     table = np.empty((k.MAX_FIXED_POINTS, k.FP_WIDTH))
+    m = k.return_map(model._engine_row(), model.aux, energy, float(rtol), float(atol))
     with compile_notice(k.fixed_points_kernel, "fixed points"):
-        count = k.fixed_points_kernel(model._engine_row(), model.aux, energy, samples, xtol, rtol, atol,
-                                      sy, sp, ss, table, workspace())
+        count = k.fixed_points_kernel(m, float(xtol), k.MapSamples(sy, sp, ss), table, workspace())
     points = tuple(FixedPoint(*map(float, table[i])) for i in range(count))
     return FixedPoints(points, ApexMap(sy, sp, ss, energy, k.domain(model._engine_row(), energy)))

@@ -29,7 +29,7 @@ from .._validate import check_positive
 from ..engine._layout import ANGLE, L_TD, OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import LANE_LAW_TYPES, lane_law, run_batch
 from ..engine.status import StepStatus
-from ..engine.tangent import apex_jacobians
+from ..engine.tangent import JacobianBatch, apex_jacobians
 from ..runner import SpringMass, pack_models
 from ..stepping import steps_to_fall
 from . import _gait_kernel as gk
@@ -154,8 +154,8 @@ def period_map_jacobians(rows, aux, y, v, period, rtol=FIXED_POINT_RTOL):
         o, Jk = out[sel], J[sel]
         c, s = count[sel], status[sel]
         with compile_notice(apex_jacobians, "periodic gaits"):
-            apex_jacobians(np.ascontiguousarray(rows[sel]), aux, y[sel], v[sel], int(period),
-                           rtol[sel], FIXED_POINT_ATOL, o, Jk, c, s)
+            apex_jacobians(JacobianBatch(np.ascontiguousarray(rows[sel]), aux, y[sel], v[sel],
+                                         int(period), rtol[sel], float(FIXED_POINT_ATOL), o, Jk, c, s))
         out[sel], J[sel], count[sel] = o, Jk, c
     done = count == period
     py = np.where(done, out[:, OUT_APEX], np.nan)
@@ -324,13 +324,19 @@ _STATUS = {0: "converged", 1: "not_converged", 2: "fell"}
 _FIRST = {int(s): s for s in StepStatus}  # (the enum's own lookup costs microseconds)
 
 
+def _newton(period, conservative, max_iterations):
+    """Newton's settings for the compiled loops (:class:`._gait_kernel.Newton`)."""
+    return gk.Newton(int(period), bool(conservative), float(FIXED_POINT_RTOL),
+                     float(FIXED_POINT_ATOL), int(max_iterations), float(RESIDUAL_TOL),
+                     float(NOISE_TOL))
+
+
 def _solve_tangent(row, aux, y, v, period, conservative, max_iterations):
     """Newton's loop in one kernel, the Jacobian from the variational equations."""
     result = np.empty(gk.R_WIDTH)
     with compile_notice(gk.newton_gait_tangent, "periodic gaits"):
-        gk.newton_gait_tangent(row, aux, float(y), float(v), int(period), bool(conservative),
-                               FIXED_POINT_RTOL, FIXED_POINT_ATOL, int(max_iterations),
-                               RESIDUAL_TOL, NOISE_TOL, result)
+        gk.newton_gait_tangent(row, aux, float(y), float(v),
+                               _newton(period, conservative, max_iterations), result)
     return _FIRST[int(result[gk.R_FIRST])], _unpack(result)
 
 
@@ -360,10 +366,8 @@ def _solve_compiled(row, aux, y, v, period, conservative, kind, max_iterations):
     """Newton's loop in one kernel on the batch engine's lanes (:mod:`._gait_kernel`)."""
     result = np.empty(gk.R_WIDTH)
     with compile_notice(gk.newton_gait, "periodic gaits"):
-        gk.newton_gait(row, aux, float(y), float(v), int(period), bool(conservative),
-                       LANE_LAW_TYPES[int(kind)],
-                       DIFFERENCE_STEP, FIXED_POINT_RTOL, FIXED_POINT_ATOL, int(max_iterations),
-                       RESIDUAL_TOL, NOISE_TOL, result)
+        gk.newton_gait(row, aux, float(y), float(v), _newton(period, conservative, max_iterations),
+                       LANE_LAW_TYPES[int(kind)], DIFFERENCE_STEP, result)
     return _unpack(result)
 
 

@@ -259,8 +259,9 @@ def _run_block(method, rows, y0, v0, energy, aux, options):
     out = np.empty((n, _fp.FP_WIDTH))
     found = np.empty(n, np.int32)
     defined = np.empty(n, np.int32)
-    _fp.stable_fixed_point_batch(n, rows, aux, energy, options["samples"], options["xtol"],
-                                 options["rtol"], options["atol"], out, found, defined)
+    _fp.stable_fixed_point_batch(n, _fp.FixedPointBatch(
+        rows, aux, energy, int(options["samples"]), float(options["xtol"]), float(options["rtol"]),
+        float(options["atol"]), out, found, defined))
     mult = out[:, _fp.FP_MULTIPLIER]
     return {"stable": (np.abs(mult) < 1.0).astype(np.int8), "n_fixed_points": found,
             "defined_samples": defined, "apex_height_star": out[:, _fp.FP_APEX],
