@@ -326,10 +326,11 @@ def test_event_root_on_the_interpolant(which):
         g0, g1 = g(0.0), g(1.0)
         assert g0 * g1 < 0
         model = st.PassiveStance(row, aux)
+        step = driver.Interpolant(F, y_old, 0.0, 1.0)
         if which == "UNLOADED":
-            s_ours = driver.illinois(model, F, y_old, 0.0, 1.0, st.UNLOADED, 0.0, 1.0, g0, g1)
+            s_ours = driver.illinois(model, step, st.UNLOADED, 0.0, 1.0, g0, g1)
         else:
-            s_ours = driver.locate(model, F, y_old, 0.0, 1.0, getattr(st, which), g0, g1)
+            s_ours = driver.locate(model, step, getattr(st, which), g0, g1)
         s_ref = brentq(g, 0.0, 1.0, xtol=1e-16)
         assert s_ours == pytest.approx(s_ref, abs=1e-14)
         assert abs(g(s_ours)) < 1e-15 * (1.0 if which != "UNLOADED" else 20e3 / 80.0)

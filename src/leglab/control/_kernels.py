@@ -143,16 +143,17 @@ def _event_values(model, t, y, K, stage, g):
 
 
 @implements(driver.event_at, HopperPhase)
-def _event_at(model, F, y_old, t, h, s, which):
+def _event_at(model, step, s, which):
     g = model.scratch
-    events(model.p, model.aux, t + s * h, driver.dense_component(F, y_old, s, 0),
+    F, y_old = step.F, step.y
+    events(model.p, model.aux, step.t + s * step.h, driver.dense_component(F, y_old, s, 0),
            driver.dense_component(F, y_old, s, 1), driver.dense_component(F, y_old, s, 2),
            driver.dense_component(F, y_old, s, 3), g)
     return g[which]
 
 
 @implements(driver.event_slope_at, HopperPhase)
-def _event_slope_at(model, F, y_old, t, h, s, which):
+def _event_slope_at(model, step, s, which):
     return math.nan, math.nan  # no slopes: the Illinois method (has_slope)
 
 
@@ -188,8 +189,8 @@ def _breakpoint_of(model):
 
 
 @implements(driver.locate_event, HopperPhase)
-def _locate_event(model, F, y_old, t, h, which, g0, g1, first, s_first):
-    return driver.locate(model, F, y_old, t, h, which, g0, g1), False
+def _locate_event(model, step, which, g0, g1, first, s_first):
+    return driver.locate(model, step, which, g0, g1), False
 
 
 @njit(**KERNEL)

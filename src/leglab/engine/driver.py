@@ -79,6 +79,18 @@ class Workspace(NamedTuple):
     scalars: np.ndarray  # the driver's scalars, slots S_*
 
 
+class Interpolant(NamedTuple):
+    """An accepted step's dense output, where its events are located: the interpolant's
+    coefficients ``F`` (of :func:`dense_coefficients`), the state ``y`` at the step's start,
+    the step's start time ``t`` and size ``h``.  Points in the step are its fractions
+    ``s`` (0 at its start, 1 at its end)."""
+
+    F: np.ndarray
+    y: np.ndarray
+    t: float
+    h: float
+
+
 class Samples(NamedTuple):
     """Where an integration writes its trajectory: the state every ``dt`` (0: no samples)
     into the rows of ``y``, their times into ``t``, up to their capacity."""
@@ -135,13 +147,13 @@ def event_values(model, t, y, K, stage, g):
     raise NotImplementedError
 
 
-def event_at(model, F, y_old, t, h, s, which):
-    """Event ``which`` on the interpolant at ``s`` (the step of size ``h`` from ``t``)."""
+def event_at(model, step, s, which):
+    """Event ``which`` on the step's :class:`Interpolant` at ``s``."""
     raise NotImplementedError
 
 
-def event_slope_at(model, F, y_old, t, h, s, which):
-    """Event ``which`` on the interpolant at ``s`` and its derivative in ``s``."""
+def event_slope_at(model, step, s, which):
+    """Event ``which`` on the step's :class:`Interpolant` at ``s`` and its derivative in ``s``."""
     raise NotImplementedError
 
 
@@ -172,9 +184,9 @@ def breakpoint_of(model):
     raise NotImplementedError
 
 
-def locate_event(model, F, y_old, t, h, which, g0, g1, first, s_first):
-    """Where event ``which`` (crossed in the step: ``g0`` at its start, ``g1`` at its end)
-    lies in s, given the earliest event so far (``first`` at ``s_first``; -1 for none);
+def locate_event(model, step, which, g0, g1, first, s_first):
+    """Where event ``which`` (crossed in the step, an :class:`Interpolant`: ``g0`` at its
+    start, ``g1`` at its end) lies in s, given the earliest event so far (``first`` at ``s_first``; -1 for none);
     and whether it wins a tie with it.  Default: :func:`locate` on (0, 1]."""
     raise NotImplementedError
 
@@ -251,14 +263,14 @@ def any_crossed(model, armed, g_old, g_new):
 
 
 @njit(**KERNEL)
-def illinois(model, F, y_old, t, h, which, a, b, ga, gb):
-    """Root of event ``which`` on the interpolant in the bracket [a, b] (values ga, gb) by
-    the Illinois method."""
+def illinois(model, step, which, a, b, ga, gb):
+    """Root of event ``which`` on the step's :class:`Interpolant` in the bracket [a, b]
+    (values ga, gb) by the Illinois method."""
     side = 0
     stop_at_zero = zero_is_root(model, which)
     for _ in range(200):
         c = illinois_guess(a, b, ga, gb)
-        gc = event_at(model, F, y_old, t, h, c, which)
+        gc = event_at(model, step, c, which)
         if gc == 0.0 and stop_at_zero:
             return c
         a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, gc)
@@ -268,8 +280,9 @@ def illinois(model, F, y_old, t, h, which, a, b, ga, gb):
 
 
 @njit(**KERNEL)
-def locate(model, F, y_old, t, h, which, g0, g1):
-    """Root of event ``which`` in s ∈ (0, 1] (g0, g1 bracket it).
+def locate(model, step, which, g0, g1):
+    """Root of event ``which`` in s ∈ (0, 1] of the step's :class:`Interpolant` (g0, g1
+    bracket it).
 
     Where the model gives the event's slope: Newton's method on the interpolant from the
     secant's guess, kept inside the bracket (three or four evaluations, each with the
@@ -286,7 +299,7 @@ def locate(model, F, y_old, t, h, which, g0, g1):
     if has_slope(model, which):
         c = g0 / (g0 - g1)
         for _ in range(6):
-            gc, slope = event_slope_at(model, F, y_old, t, h, c, which)
+            gc, slope = event_slope_at(model, step, c, which)
             if gc == 0.0:
                 return c
             if (gc > 0.0) == (gb > 0.0):
@@ -301,7 +314,7 @@ def locate(model, F, y_old, t, h, which, g0, g1):
             if abs(c_new - c) <= 4e-16:
                 return c_new
             c = c_new
-    return illinois(model, F, y_old, t, h, which, a, b, ga, gb)
+    return illinois(model, step, which, a, b, ga, gb)
 
 
 @njit(**KERNEL)
@@ -316,6 +329,7 @@ def first_event(model, t, h, y, y_new, K, F, g_old, g_new, armed):
     first = -1
     s_first = 2.0
     have_dense = False
+    step = Interpolant(F, y, t, h)  # (F is filled below, where a crossing needs it)
     for k in range(n_events(model)):
         which = event_order(model, k)
         if not crossed(model, which, armed, g_old[which], g_new[which]):
@@ -323,8 +337,7 @@ def first_event(model, t, h, y, y_new, K, F, g_old, g_new, armed):
         if not have_dense:
             dense_coefficients(model, t, h, y, y_new, K, F)
             have_dense = True
-        s, wins_tie = locate_event(model, F, y, t, h, which, g_old[which], g_new[which], first,
-                                   s_first)
+        s, wins_tie = locate_event(model, step, which, g_old[which], g_new[which], first, s_first)
         if s < s_first or (wins_tie and s == s_first):
             s_first = s
             first = which

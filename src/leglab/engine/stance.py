@@ -150,15 +150,15 @@ def _event_values(model, t, y, K, stage, g):
 
 
 @implements(driver.event_at, PassiveStance)
-def _event_at(model, F, y_old, t, h, s, which):
+def _event_at(model, step, s, which):
     if which == UNLOADED:
-        return _unloading_at(model.row, model.aux, F, y_old, s)
-    return _event_slope_at(model.row, F, y_old, s, which)[0]  # (the slope's arithmetic is dropped)
+        return _unloading_at(model.row, model.aux, step.F, step.y, s)
+    return _event_slope_at(model.row, step.F, step.y, s, which)[0]  # (the slope's arithmetic is dropped)
 
 
 @implements(driver.event_slope_at, PassiveStance)
-def _event_slope(model, F, y_old, t, h, s, which):
-    return _event_slope_at(model.row, F, y_old, s, which)
+def _event_slope(model, step, s, which):
+    return _event_slope_at(model.row, step.F, step.y, s, which)
 
 
 @implements(driver.has_slope, PassiveStance, inline="always")
@@ -187,21 +187,21 @@ def _breakpoint_of(model):
 
 
 @implements(driver.locate_event, PassiveStance)
-def _locate_event(model, F, y_old, t, h, which, g0, g1, first, s_first):
+def _locate_event(model, step, which, g0, g1, first, s_first):
     """Contact is unilateral: the stance also ends where the axial force reaches zero
     first (a damped leg stops pushing while it extends, a table may reach zero force short
     of the rest length).  Where both happen together (an undamped spring unloads at its
     rest length) it is a lift-off."""
     if which != UNLOADED:
-        return driver.locate(model, F, y_old, t, h, which, g0, g1), False
+        return driver.locate(model, step, which, g0, g1), False
     if first != LIFTOFF:
-        return driver.illinois(model, F, y_old, t, h, UNLOADED, 0.0, 1.0, g0, g1), True
+        return driver.illinois(model, step, UNLOADED, 0.0, 1.0, g0, g1), True
     # does the leg unload before it reaches its lift-off length?  (If its force there is
     # zero to rounding, as for an undamped spring at its rest length, no.)
-    g_end = _unloading_at(model.row, model.aux, F, y_old, s_first)
+    g_end = _unloading_at(model.row, model.aux, step.F, step.y, s_first)
     if g_end > -TIE * g0:
         return 2.0, False
-    return driver.illinois(model, F, y_old, t, h, UNLOADED, 0.0, s_first, g0, g_end), True
+    return driver.illinois(model, step, UNLOADED, 0.0, s_first, g0, g_end), True
 
 
 @njit(**KERNEL)
