@@ -204,7 +204,7 @@ def _locate_event(model, step, which, g0, g1, first, s_first):
     return driver.illinois(model, step, UNLOADED, 0.0, s_first, g0, g_end), True
 
 
-@njit(**KERNEL)
+@njit(inline="always", **KERNEL)
 def integrate_stance(runner, y0, t_max, samples, ws):
     """Integrate one stance of ``runner`` (a :class:`Runner`) from touchdown state ``y0``
     (relative to the foot): :func:`leglab.engine.driver.integrate` of the

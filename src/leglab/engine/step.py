@@ -163,7 +163,7 @@ def clear(out):
         out[k] = math.nan
 
 
-@njit(**KERNEL)
+@njit(inline="always", **KERNEL)
 def apex_step(runner, apex_height, speed, out, samples, ws):
     """One step of ``runner`` (a :class:`~leglab.engine.stance.Runner`) from apex
     ``(apex_height, speed)``; writes ``out[OUT_WIDTH]``, and with ``samples.dt > 0`` the
