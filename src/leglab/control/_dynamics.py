@@ -120,18 +120,22 @@ def hip_moment(p, aux, t, theta, theta_rate):
 def hopper_rhs(p, aux, t, s0, s1, s2, s3, s4):
     """Flight: leg rotation about the hip under the motor spring and damper.
     Stance: COM on the leg spring plus the hip torque as a force M/L normal to the leg,
-    and the hip's work on the COM as a fifth state.  (The moment is a call, compiled once:
-    inlined into each of the Runge–Kutta step's stages it would multiply the compile time.)"""
+    and the hip's work on the COM as a fifth state (:func:`stance_rhs`).  The flight's few
+    operations inline into each of the Runge–Kutta step's stages; the stance is a call,
+    compiled once: inlined into each stage, with its force laws, it made the step the
+    largest part of the hopper's compile."""
     if p[H.PHASE] == H.FLIGHT:
         if p[H.IDEAL_SWING] != 0.0:
             return 0.0, 0.0, 0.0, 0.0, 0.0
         length = flight_length(p, t)
         inertia = p[H.LEG_MASS] * length * length / 3.0
         return s1, hip_moment(p, aux, t, s0, s1) / inertia, 0.0, 0.0, 0.0
-    x = s0
-    z = s1
-    vx = s2
-    vz = s3
+    return stance_rhs(p, aux, t, s0, s1, s2, s3)
+
+
+@njit(**KERNEL)
+def stance_rhs(p, aux, t, x, z, vx, vz):
+    """The stance's right-hand side (see :func:`hopper_rhs`)."""
     l2 = x * x + z * z
     length = math.sqrt(l2)
     rate = (x * vx + z * vz) / length
