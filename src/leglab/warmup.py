@@ -99,9 +99,12 @@ def _apex_maps():
 
 
 #: the kernel families, each a tiny call that compiles it; longest first (so that, on
-#: few cores, the long ones start at once and the short ones fill in after them)
+#: few cores, the long ones start at once and the short ones fill in after them).  Tried
+#: and dropped: the hopper waiting for the single steps it shares (it then compiles in 30 s
+#: instead of 40), which puts the gaits beside the single steps instead, and they share
+#: more: 67-73 s for all on two cores against 64-66.
 TASKS: dict[str, Callable[[], None]] = {
-    "the controlled hopper": _hopper,  # about 60 s on the 2-core machine
+    "the controlled hopper": _hopper,  # about 40 s on the 2-core machine
     "single steps": _steps,  # 20 s: the passive stance, which the next ones share
     "periodic gaits": _gaits,  # 15-20 s
     "batches of mixed legs": _mixed_batches,  # 15-20 s
