@@ -97,7 +97,12 @@ def error_norm_lines(n: int) -> list[str]:
     out = ['@njit(cache=True, error_model="numpy", inline="always")',
            "def error_norm(K, h, y, y_new, rtol, atol):",
            '    """SciPy\'s DOP853 error norm (5th- and 3rd-order estimators combined)."""']
-    out += error_sums(n, "    ", "y[{k}]", "y_new[{k}]")
+    # a loop over the components, not unrolled: numba types the loop's body once (the
+    # unrolled sums took 1.4-1.9 s of a first step's compile), and LLVM unrolls it again
+    out += ["    e5 = 0.0", "    e3 = 0.0", f"    for k in range({n}):",
+            "        w = 1.0 / (atol + max(abs(y[k]), abs(y_new[k])) * rtol)",
+            f"        e5 += (({combo(c.E5, range(N_STAGES + 1), 'k')}) * w) ** 2",
+            f"        e3 += (({combo(c.E3, range(N_STAGES + 1), 'k')}) * w) ** 2"]
     return out + ["    if e5 == 0.0 and e3 == 0.0:", "        return 0.0",
                   f"    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * {n})", "", ""]
 
