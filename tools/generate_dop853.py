@@ -92,6 +92,19 @@ def stage(lines, s, base, t_expr):
               f"    K[{s}, 0] = s2", f"    K[{s}, 1] = s3", f"    K[{s}, 2] = ax", f"    K[{s}, 3] = az"]
 
 
+def looped_stage(lines, s, base, into):
+    """:func:`stage` with the stage's state in ``into`` (``{k}`` its component; storage free
+    until the end), computed in a loop over the components: numba types the loop's body
+    once (unrolled, it types each component's sums again), for a few nanoseconds more per
+    stage (the state goes through memory), so only where a stage runs once per event."""
+    x = [into.format(k=k) for k in range(4)]
+    lines += [f"    for k in range(4):",
+              f"        {into.format(k='k')} = {base}[k] + h * ({combo(c.A[s, :s], range(s), 'k')})",
+              f"    ax, az = stance_accel_call(row, 0, aux, inv_mass, {', '.join(x)})",
+              f"    K[{s}, 0] = {x[2]}", f"    K[{s}, 1] = {x[3]}", f"    K[{s}, 2] = ax",
+              f"    K[{s}, 3] = az"]
+
+
 def error_norm_lines(n: int) -> list[str]:
     """``error_norm`` for a state of size ``n`` (both emitters)."""
     out = ['@njit(cache=True, error_model="numpy", inline="always")',
@@ -239,7 +252,7 @@ def source() -> str:
             '    """The 7th-order interpolant of the last step into ``F[7, 4]``."""',
             "    inv_mass = 1.0 / row[MASS]"]
     for s in range(N_STAGES + 1, N_EXT):
-        stage(out, s, "y_old", None)
+        looped_stage(out, s, "y_old", "F[0, {k}]")  # (F is written at the end)
     out += interpolant_lines(4)
     return "\n".join(out) + "\n"
 
@@ -256,6 +269,15 @@ def generic_source(n: int, module: str, rhs: str, dense_rhs: str) -> str:
         for k in range(n):
             lines.append(f"    s{k} = {base}[{k}] + h * ({combo(c.A[s, :s], range(s), k)})")
         lines.append(f"    {derivs} = {rhs}(row, aux, {t_expr}, {state})")
+        for k in range(n):
+            lines.append(f"    K[{s}, {k}] = d{k}")
+
+    def looped_gstage(lines, s, base, t_expr, rhs):
+        """The interpolant's stage, its state in ``F[0]`` (see :func:`looped_stage`)."""
+        lines += [f"    for k in range({n}):",
+                  f"        F[0, k] = {base}[k] + h * ({combo(c.A[s, :s], range(s), 'k')})",
+                  f"    {derivs} = {rhs}(row, aux, {t_expr}, "
+                  + ", ".join(f"F[0, {k}]" for k in range(n)) + ")"]
         for k in range(n):
             lines.append(f"    K[{s}, {k}] = d{k}")
 
@@ -277,7 +299,7 @@ def generic_source(n: int, module: str, rhs: str, dense_rhs: str) -> str:
             "def dense_coefficients(row, aux, t, h, y_old, y_new, K, F):",
             f'    """The 7th-order interpolant of the last step into ``F[7, {n}]``."""']
     for s_ in range(N_STAGES + 1, N_EXT):
-        gstage(out, s_, "y_old", f"t + {float(c.C[s_])!r} * h", dense_rhs)
+        looped_gstage(out, s_, "y_old", f"t + {float(c.C[s_])!r} * h", dense_rhs)
     out += interpolant_lines(n)
     return "\n".join(out) + "\n"
 
