@@ -104,7 +104,7 @@ def _apex_maps():
 #: instead of 40), which puts the gaits beside the single steps instead, and they share
 #: more: 67-73 s for all on two cores against 64-66.
 TASKS: dict[str, Callable[[], None]] = {
-    "the controlled hopper": _hopper,  # about 40 s on the 2-core machine
+    "the controlled hopper": _hopper,  # 30-40 s on the 2-core machine
     "single steps": _steps,  # 20 s: the passive stance, which the next ones share
     "periodic gaits": _gaits,  # 15-20 s
     "batches of mixed legs": _mixed_batches,  # 15-20 s
