@@ -317,15 +317,19 @@ def locate(model, step, which, g0, g1):
     return illinois(model, step, which, a, b, ga, gb)
 
 
-@njit(**KERNEL)
-def first_event(model, t, h, y, y_new, K, F, g_old, g_new, armed):
-    """The first event in the accepted step, located on the interpolant.
+@njit(inline="always", **KERNEL)
+def first_event(model, ws):
+    """The first event in the workspace's accepted step (``S_T``, ``S_H``, from ``y`` to
+    ``y_new``, its stages and event values), located on the interpolant.
 
     Returns ``(which, s, have_dense)``: the event (-1 for none), its fraction of the step,
-    and whether ``F`` now holds the step's interpolant.  Each crossed event is located in
-    the model's order (:func:`event_order`); the earliest wins, a tie the earlier one
-    unless the model says the later wins it (:func:`locate_event`).
+    and whether ``ws.F`` now holds the step's interpolant.  Each crossed event is located
+    in the model's order (:func:`event_order`); the earliest wins, a tie the earlier one
+    unless the model says the later wins it (:func:`locate_event`).  (Inlined into
+    :func:`events_in_step`, its one caller: a call level less to compile.)
     """
+    K, F, y, y_new, g_old, g_new = ws.K, ws.F, ws.y, ws.y_new, ws.g_old, ws.g_new
+    t, h, armed = ws.scalars[S_T], ws.scalars[S_H], ws.scalars[S_ARMED] != 0.0
     first = -1
     s_first = 2.0
     have_dense = False
@@ -449,10 +453,9 @@ def check(model, rtol, atol, ws):
 def events_in_step(model, ws):
     """The first event in the accepted step ``S_H`` from ``y`` (ACCEPTED for none); after
     one, its state in ``y_end`` and its fraction of the step in ``S_EVENT``."""
-    K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
+    F, y, y_end = ws.F, ws.y, ws.y_end
     sc = ws.scalars
-    first, s_first, have_dense = first_event(model, sc[S_T], sc[S_H], y, y_new, K, F, ws.g_old,
-                                             ws.g_new, sc[S_ARMED] != 0.0)
+    first, s_first, have_dense = first_event(model, ws)
     sc[S_DENSE] = 1.0 if have_dense else 0.0
     if first >= 0:
         sc[S_EVENT] = s_first
