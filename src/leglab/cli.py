@@ -685,8 +685,9 @@ def reproduce_command(
 @app.command("demo")
 def demo_command(out: Out = Path("out")):
     """The main job on built-in defaults: coarse versions of every built-in experiment
-    (about a minute on two cores), figures, NetCDF, animations and an HTML report
-    (``out/index.html``) in the output folder."""
+    (about 30 s on two cores once the engine is compiled; on an empty cache it first
+    compiles the engine on every core, about a minute more), figures, NetCDF, animations
+    and an HTML report (``out/index.html``) in the output folder."""
     import matplotlib
     import numpy as np
 

@@ -153,7 +153,7 @@ def stance_rhs(p, aux, t, x, z, vx, vz):
 
 @njit(**KERNEL)
 def hopper_rhs_call(p, aux, t, s0, s1, s2, s3, s4):
-    """:func:`hopper_rhs` as a function of its own, for code that runs once per event
-    (the interpolant's extra stages): numba types an inlined function again at every
-    call site."""
+    """:func:`hopper_rhs` as a function of its own, for the interpolant's three extra
+    stages (once per event, or per step where a phase is sampled): numba types an inlined
+    function again at every call site."""
     return hopper_rhs(p, aux, t, s0, s1, s2, s3, s4)

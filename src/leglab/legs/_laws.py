@@ -147,10 +147,16 @@ def with_damping(p, o, s, force, length_rate):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _telescopic(p, o, s, length):
+    """The telescopic law, ``k (L0 - L)`` (inlined wherever it is written out)."""
+    return p[o + TEL_STIFFNESS * s] * (p[o + REST_LENGTH * s] - length)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def law_force_of(p, o, s, aux, length, kind):
     """:func:`leg_force_of` without its damping: the law's own force at ``length``."""
     if kind == TELESCOPIC:
-        force = p[o + TEL_STIFFNESS * s] * (p[o + REST_LENGTH * s] - length)
+        force = _telescopic(p, o, s, length)
     elif kind == PANTOGRAPH:
         j = p[o + PAN_J * s]
         h = p[o + PAN_H * s]
@@ -182,7 +188,7 @@ def leg_force_pair(p, o, aux, length, length_rate):
     :func:`leg_force_of` too).  The same operations, so the same numbers, bit for bit."""
     kind = int(p[o + LAW])
     if kind == TELESCOPIC:
-        force = p[o + TEL_STIFFNESS] * (p[o + REST_LENGTH] - length)
+        force = _telescopic(p, o, 1, length)
     elif kind == PANTOGRAPH or kind == POWER_LAW:
         force = _elastic_call(p, o, aux, length, kind)
     else:

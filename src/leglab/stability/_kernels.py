@@ -249,10 +249,12 @@ def stable_fixed_point_batch(batch, chunk, n_chunks):
     sp = samples.p
     table = np.empty((MAX_FIXED_POINTS, FP_WIDTH))
     row = np.empty(rows.shape[1])
+    chunk_map = return_map(row, batch.aux, 0.0, batch.rtol, batch.atol)  # (its arrays, once)
     for i in range(chunk, n, n_chunks):
         for q in range(rows.shape[1]):  # a copy, not a view: no shared reference counts
             row[q] = rows[i, q]
-        m = return_map(row, batch.aux, batch.energy[i], batch.rtol, batch.atol)
+        m = ReturnMap(row, batch.aux, batch.energy[i], batch.rtol, batch.atol, chunk_map.out,
+                      chunk_map.buf_t, chunk_map.buf_y)
         count = fixed_points_kernel(m, batch.xtol, samples, table, ws)
         batch.n_found[i] = count
         defined = 0
