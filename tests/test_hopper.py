@@ -247,3 +247,84 @@ def test_a_flight_that_shrinks_to_nothing_is_a_fall_of_its_own():
     assert flights[-1] < 1e-3 * math.sqrt(hopper.touchdown_length / 9.81) < flights[-2]
     assert np.all(flights[-8:-1] < flights[-9:-2])  # shrinking step after step
     np.testing.assert_array_equal(s.apex_height.values, compiled.steps.apex_height.values)
+
+
+
+def _flight_from_liftoff(hopper, z0, vz0, theta0, rate0, ts):
+    """One flight of ``hopper`` from a lift-off (COM at x = 0 with speed 1 m/s, the leg's
+    angle and rate, the swing over ``ts``) on the hopper's phase kernel: the workspace,
+    the outcome and the touchdown time."""
+    from leglab.control import _kernels as k
+    from leglab.control import _layout as H
+
+    p = hopper._row()
+    aux = np.concatenate([hopper.terrain.table(), np.zeros(3)])
+    p[H.N_TERRAIN], p[H.TERRAIN_AT], p[H.REPLAY_AT] = hopper.terrain.x.size, 0, aux.size - 3
+    p[H.PHASE] = H.FLIGHT
+    p[H.X0], p[H.Z0], p[H.VX0], p[H.VZ0] = 0.0, z0, 1.0, vz0
+    p[H.T_SWING] = ts
+    ws = k.workspace()
+    outcome, t_td, _ = k.integrate_phase(p, aux, np.array([theta0, rate0, 0.0, 0.0, 0.0]), 1.0, 1e-10,
+                                         1e-12, 0.0, np.empty(1), np.empty((1, 5)), ws)
+    return ws, outcome, t_td
+
+
+def _scipy_flight(hopper, z0, vz0, theta0, rate0, ts):
+    """The same flight with solve_ivp at rtol 1e-13, the swing and the rest integrated as two
+    pieces (no step crosses the kink): the touchdown time and leg angle."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    a0, g, l_td, l_ret = hopper.angle_of_attack, hopper.gravity, hopper.touchdown_length, hopper.retraction
+    kr, dr, relative = hopper.rotational_stiffness, hopper.rotational_damping, hopper.damper == "relative"
+
+    def length(t):
+        return l_td - l_ret * math.sin(math.pi * t / ts) if t <= ts else l_td
+
+    def rhs(swing):
+        def f(t, s):
+            angle, rate = (a0 + (math.pi - 2 * a0) * (1 - t / ts), -(math.pi - 2 * a0) / ts) if swing else (a0, 0.0)
+            moment = kr * (angle - s[0]) + dr * ((rate if relative else 0.0) - s[1])
+            return [s[1], moment / (hopper.leg_mass * length(t) ** 2 / 3)]
+        return f
+
+    swing = solve_ivp(rhs(True), (0.0, ts), [theta0, rate0], method="DOP853", rtol=1e-13, atol=1e-15,
+                      dense_output=True)
+    rest = solve_ivp(rhs(False), (ts, 1.0), swing.y[:, -1], method="DOP853", rtol=1e-13, atol=1e-15,
+                     dense_output=True)
+
+    def angle(t):
+        return (swing.sol(t) if t <= ts else rest.sol(t))[0]
+
+    def clearance(t):
+        return z0 + vz0 * t - 0.5 * g * t * t - length(t) * math.sin(angle(t))
+
+    grid = np.linspace(0.005, 1.0, 4001)
+    first = np.flatnonzero(np.diff(np.sign([clearance(t) for t in grid])) < 0)[0]
+    t_td = brentq(clearance, grid[first], grid[first + 1], xtol=1e-16)
+    return t_td, angle(t_td)
+
+
+LIFTOFFS = [(0.14, 0.45, 1.86, 5.2, 0.057), (0.14, 0.5, 1.86, 5.2, 0.057), (0.15, 0.5, 1.9, 3.0, 0.05)]
+
+
+@pytest.mark.parametrize("damper", ["relative", "leg"])
+@pytest.mark.parametrize("liftoff", LIFTOFFS)
+def test_the_swing_ends_on_a_step_of_its_own(damper, liftoff):
+    """The swing's end is a kink of the motor's commands (with the relative damper the hip
+    moment jumps there, with the motor's rate): the integrator lands a step on it, evaluated
+    on the swing's side, and starts the next on the other side.  The flight's touchdown
+    matches SciPy integrating the swing and the rest as two pieces at rtol 1e-13, to 5e-13 s
+    and 5e-12 rad, in at most 40 steps, 8 of them rejected.  (Before, a step cut to end on
+    the kink saw the rest's rate at its end and was rejected, again and again on the way:
+    105 steps, 29 rejected, and touchdowns up to 1.1e-12 s off.)"""
+    from leglab.engine import driver
+
+    hopper = closest_seed_hopper(damper=damper)
+    ws, outcome, t_td = _flight_from_liftoff(hopper, *liftoff)
+    t_ref, angle_ref = _scipy_flight(hopper, *liftoff)
+    assert outcome == 0  # touchdown
+    assert abs(t_td - t_ref) < 5e-13
+    assert abs(ws.y_end[0] - angle_ref) < 5e-12
+    assert ws.scalars[driver.S_N_STEPS] <= 40
+    assert ws.scalars[driver.S_N_REJECTED] <= 8

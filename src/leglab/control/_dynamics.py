@@ -44,7 +44,7 @@ def terrain_height(p, aux, x):
 def flight_length(p, t):
     """Commanded leg length in flight: sinusoidal retraction over the swing time."""
     ts = p[H.T_SWING]
-    if t < ts:
+    if t <= ts and ts > 0.0:  # (at a kink, the value before it: driver.breakpoint_of)
         return p[H.L_TD] - p[H.L_RET] * math.sin(math.pi * t / ts)
     return p[H.L_TD]
 
@@ -57,7 +57,7 @@ def replay_angle(p, aux, t):
     o = int(p[H.REPLAY_AT])
     if t <= aux[o]:
         return aux[o + n], aux[o + 2 * n]
-    if t >= aux[o + n - 1]:
+    if t > aux[o + n - 1]:
         rate = aux[o + 3 * n - 1]
         return aux[o + 2 * n - 1] + rate * (t - aux[o + n - 1]), rate
     # the samples lie at k·dt (the last at the stance's end): the piece by division
@@ -90,14 +90,14 @@ def motor(p, aux, t):
     if p[H.PHASE] == H.FLIGHT:
         a0 = p[H.ALPHA]
         ts = p[H.T_SWING]
-        if t < ts:
+        if t <= ts and ts > 0.0:  # (at a kink, the value before it: driver.breakpoint_of)
             return a0 + (math.pi - 2.0 * a0) * (1.0 - t / ts), -(math.pi - 2.0 * a0) / ts
         return a0, 0.0
     if p[H.STANCE_MOTOR] == H.REPLAY:
         return replay_angle(p, aux, t)
     a0 = p[H.THETA_TD]
     ts = p[H.T_STANCE]
-    if t < ts:
+    if t <= ts and ts > 0.0:
         return a0 + (math.pi - 2.0 * a0) * t / ts, (math.pi - 2.0 * a0) / ts
     return math.pi - a0, 0.0
 

@@ -31,6 +31,7 @@ The driver's codes: an event's index (``0 ≤ code < N_EVENTS_MAX``), :data:`TIM
 from __future__ import annotations
 
 import inspect
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -61,7 +62,9 @@ S_DENSE = 7  # 1 when F holds the current step's interpolant
 S_T_BREAK = 8  # the model's kink (time from the start; -1 for none)
 S_H_WANTED = 9  # the step size the control chose before the step was cut at the kink
 S_CUT = 10  # 1 when the current step was cut to end on the kink
-N_SCALARS = 11
+S_N_STEPS = 11  # steps :func:`integrate` took (its diagnostics, like SciPy's nfev)
+S_N_REJECTED = 12  # and of them, rejected
+N_SCALARS = 13
 
 
 class Workspace(NamedTuple):
@@ -180,7 +183,10 @@ def arm(model, armed, g0):
 
 def breakpoint_of(model):
     """Time from the start where the model's inputs have a kink (-1 for none): a step
-    lands on it instead of resolving it by rejected steps."""
+    lands on it instead of resolving it by rejected steps.  The model's functions are
+    continuous from the left there (the value *at* the kink is the one before it): the
+    step that ends on it is evaluated on the left piece alone, and the driver evaluates the
+    next step's first stage just after the kink (:func:`advance`)."""
     raise NotImplementedError
 
 
@@ -388,7 +394,10 @@ def _plan(sc):
     sc[S_H_WANTED] = h
     if t < t_break < t + h:
         sc[S_CUT] = 1.0
-        sc[S_H] = t_break - t
+        h = t_break - t
+        if t + h > t_break:  # (rounded past the kink: the step's last stage would be after it)
+            h = np.nextafter(h, 0.0)
+        sc[S_H] = h
     else:
         sc[S_CUT] = 0.0
 
@@ -416,6 +425,8 @@ def begin(model, y0, t_max, rtol, atol, ws):
     sc[S_REJECTED] = 0.0
     sc[S_T_MAX] = t_max
     sc[S_T_BREAK] = breakpoint_of(model)
+    sc[S_N_STEPS] = 0.0
+    sc[S_N_REJECTED] = 0.0
     _plan(sc)
 
 
@@ -472,13 +483,16 @@ def advance(model, ws):
     K, y, y_new, y_end = ws.K, ws.y, ws.y_new, ws.y_end
     g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
     t, h_next, more = after_acceptance(sc[S_T], sc[S_H], sc[S_FACTOR], sc[S_T_MAX])
-    if sc[S_CUT] != 0.0 and sc[S_REJECTED] == 0.0:  # on from the kink at the wanted size
+    on_kink = sc[S_CUT] != 0.0 and sc[S_REJECTED] == 0.0
+    if on_kink:  # on from the kink at the wanted size
         t = sc[S_T_BREAK]
         h_next = min(max(h_next, sc[S_H_WANTED]), sc[S_T_MAX] - t)
     sc[S_T] = t
     for k in range(y.shape[0]):
         y[k] = y_new[k]
         K[0, k] = K[N_STAGES, k]
+    if on_kink and more:  # the first stage on the right piece (K[N_STAGES] is the left's)
+        derivative(model, np.nextafter(t, math.inf), y, K, 0)
     for k in range(g_old.shape[0]):
         g_old[k] = g_new[k]
     sc[S_ARMED] = 1.0 if arm(model, sc[S_ARMED] != 0.0, g_old[0]) else 0.0
@@ -526,7 +540,9 @@ def integrate(model, y0, t_max, rtol, atol, samples, ws):
     while True:
         rk_step(model, sc[S_T], y, sc[S_H], K, y_new)
         code = check(model, rtol, atol, ws)
+        sc[S_N_STEPS] += 1.0
         if code == REJECTED:
+            sc[S_N_REJECTED] += 1.0
             continue
         if code == STEP_FAILED:
             return STEP_FAILED, sc[S_T], n_samples
