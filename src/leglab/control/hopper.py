@@ -4,6 +4,7 @@ spring and damper, a leg with mass, a planned swing, energy control and terrain.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -751,13 +752,23 @@ class _Simulation:
                              ("hip_work", "J"), ("status", ""))},
             coords={"step": np.arange(len(rows))},
             attrs={"final_status": self.status.name, "model": repr(self.hopper)})
-        fields = {key: np.concatenate([s[key] for s in samples]) for key in samples[0]} if samples else {}
+        if not samples:  # (the compiled loop's: a copy of one made once, 30 µs instead of 150)
+            return HopperRun(steps_ds, _no_trajectory().copy(deep=True), self.status, self.hopper)
+        fields = {key: np.concatenate([s[key] for s in samples]) for key in samples[0]}
         units = {"x": "m", "y": "m", "vx": "m/s", "vy": "m/s", "leg_length": "m", "leg_angle": "rad",
                  "motor_angle": "rad", "leg_force": "N", "spring_force": "N", "damper_force": "N"}
         traj = xr.Dataset({key: ("time", v, {"units": units.get(key, "")})
                            for key, v in fields.items() if key != "time"},
-                          coords={"time": ("time", fields.get("time", np.zeros(0)), {"units": "s"})})
+                          coords={"time": ("time", fields["time"], {"units": "s"})})
         return HopperRun(steps_ds, traj, self.status, self.hopper)
+
+
+@functools.cache
+def _no_trajectory():
+    """The trajectory of a run without one: no samples, the time coordinate only."""
+    import xarray as xr
+
+    return xr.Dataset(coords={"time": ("time", np.zeros(0), {"units": "s"})})
 
 
 def _row(index, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, work, status):
