@@ -9,6 +9,11 @@ closed loop (``run(..., trajectory=False)``) on one thread; and a batch of 64 ho
 threads (``run_batch``), with the ratios and the largest apex difference. Best of several runs
 on each side (the machine's other tenants only add time).
 
+Then where a step's time goes: the last flight and stance of a steady run, each integrated alone
+on the phase kernel (``leglab.control._kernels.integrate_phase``) as the compiled loop does it,
+with the steps the driver tried and rejected, the stance sampled for the stance motor's table,
+and the table made from the samples (``set_replay``).
+
 Run: ``.venv/bin/python benchmarks/hopper_speed.py``
 """
 
@@ -59,6 +64,57 @@ def main():
     print(f"  leglab, batch of {len(batch)} hoppers : {n_batch / t_batch:10.0f} steps/s  "
           f"{per_ref * n_batch / t_batch:7.0f}×")
     print(f"  largest apex difference to SciPy: {diff:.1e} m")
+    phases(hopper)
+
+
+class _Recorder:
+    """Stands in for the phase kernel and keeps a copy of each call's arguments."""
+
+    def __init__(self, kernel):
+        self.kernel, self.calls = kernel, []
+
+    def __getattr__(self, name):  # (the kernel's own attributes: its compile notice asks them)
+        return getattr(self.kernel, name)
+
+    def __call__(self, *args):
+        self.calls.append([a.copy() if isinstance(a, np.ndarray) else a for a in args])
+        return self.kernel(*args)
+
+
+def phases(hopper, repeats=2000):
+    """Kernel time of the last flight and stance of a 30-step run, each called alone."""
+    from leglab.control import _kernels as k
+    from leglab.control import _layout as H
+    from leglab.control._loop import set_replay
+    from leglab.engine import driver
+
+    recorder = _Recorder(k.integrate_phase)
+    k.integrate_phase = recorder
+    try:
+        run(hopper, 0.155, 1.0, steps=STEPS, dt=1.0)
+    finally:
+        k.integrate_phase = recorder.kernel
+    flight = next(c for c in reversed(recorder.calls) if c[0][H.PHASE] == H.FLIGHT)
+    stance = next(c for c in reversed(recorder.calls) if c[0][H.PHASE] == H.STANCE)
+    ws = k.workspace()
+
+    def alone(call, sample_dt):
+        p, aux, y0, t_max, rtol, atol, _, buf_t, buf_y = call[:9]
+        out = k.integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws)
+        seconds, _ = best(lambda: [k.integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws)
+                                   for _ in range(repeats)], 3)
+        return seconds / repeats * 1e6, out[2], ws.scalars[driver.S_N_STEPS], ws.scalars[driver.S_N_REJECTED]
+
+    print("where a step's time goes (one phase alone, best of 3 x 2,000 calls from Python, about 0.5 µs each):")
+    us, _, tried, rejected = alone(flight, 0.0)
+    print(f"  flight                       : {us:6.1f} µs  ({tried:.0f} steps, {rejected:.0f} rejected)")
+    us_stance, _, tried, rejected = alone(stance, 0.0)
+    print(f"  stance                       : {us_stance:6.1f} µs  ({tried:.0f} steps, {rejected:.0f} rejected)")
+    us, n, _, _ = alone(stance, stance[6])
+    print(f"  stance sampled for the table : {us - us_stance:6.1f} µs more ({n} samples)")
+    p, aux, buf_t, buf_y = stance[0].copy(), stance[1].copy(), stance[7], stance[8]
+    seconds, _ = best(lambda: [set_replay(p, aux, buf_t, buf_y, n) for _ in range(repeats)], 3)
+    print(f"  the table from the samples   : {seconds / repeats * 1e6:6.1f} µs")
 
 
 if __name__ == "__main__":
