@@ -51,6 +51,23 @@ def flight_leg_angle(p, aux, t, theta_state):
 
 
 @njit(**KERNEL)
+def commands_at(p, aux, t, angle, rate):
+    """The motor's commanded angle and rate at the times ``t`` of the phase, into ``angle``
+    and ``rate`` (the Python loop's record: one call per phase, not one per sample)."""
+    for i in range(t.shape[0]):
+        angle[i], rate[i] = motor(p, aux, t[i])
+
+
+@njit(**KERNEL)
+def flight_legs_at(p, aux, t, theta_state, angle, length):
+    """The leg's angle (:func:`flight_leg_angle`, from the state's ``theta_state``) and
+    length at the times ``t`` of the flight, into ``angle`` and ``length``."""
+    for i in range(t.shape[0]):
+        angle[i] = flight_leg_angle(p, aux, t[i], theta_state[i])
+        length[i] = flight_length(p, t[i])
+
+
+@njit(**KERNEL)
 def events(p, aux, t, s0, s1, s2, s3, g):
     """Event functions of the phase (each crossing downward through zero, lift-off upward)."""
     if p[H.PHASE] == H.FLIGHT:

@@ -559,10 +559,9 @@ class _Simulation:
 
     def _motor(self, times):
         """Motor angles and rates at ``times`` of the current phase (NumPy arrays)."""
-        if times.size == 0:
-            return np.zeros(0), np.zeros(0)
-        commands = np.array([D.motor(self.p, self.aux, t) for t in times])
-        return commands[:, 0], commands[:, 1]
+        angle, rate = np.empty(times.size), np.empty(times.size)
+        k.commands_at(self.p, self.aux, times, angle, rate)
+        return angle, rate
 
     def flight(self, index, state, apex):
         """Flight from lift-off (or the start apex) to touchdown: the touchdown (COM, foot,
@@ -581,8 +580,8 @@ class _Simulation:
                                                  self.dt, self.buf_t, self.buf_y, self.ws)
         yf = self.ws.y_end.copy()
         tt = self.buf_t[:n].copy()
-        th = np.array([k.flight_leg_angle(p, self.aux, t, s) for t, s in zip(tt, self.buf_y[:n, 0])])
-        lens = np.array([D.flight_length(p, t) for t in tt]) if n else np.zeros(0)
+        th, lens = np.empty(n), np.empty(n)
+        k.flight_legs_at(p, self.aux, tt, self.buf_y[:n, 0].copy(), th, lens)
         cmd, _ = self._motor(tt)
         zero = np.zeros(n)
         self.samples.append(dict(time=self.time0 + tt, x=x + vx * tt, y=z + vz * tt - 0.5 * g * tt**2,

@@ -549,11 +549,11 @@ def integrate(model, y0, t_max, rtol, atol, samples, ws):
         t = sc[S_T]
         h = sc[S_H]
         if sample:
-            if sc[S_DENSE] == 0.0:
-                dense_coefficients(model, t, h, y, y_new, K, F)
-                sc[S_DENSE] = 1.0
             t_end = t + (sc[S_EVENT] if code >= 0 else 1.0) * h
             t_next = n_samples * sample_dt
+            if sc[S_DENSE] == 0.0 and t_next < t_end and n_samples < cap - 1:  # (a sample in the step)
+                dense_coefficients(model, t, h, y, y_new, K, F)
+                sc[S_DENSE] = 1.0
             while t_next < t_end and n_samples < cap - 1:
                 for k in range(n):
                     buf_y[n_samples, k] = dense_component(F, y, (t_next - t) / h, k)
