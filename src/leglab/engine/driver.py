@@ -395,8 +395,8 @@ def _plan(sc):
     if t < t_break < t + h:
         sc[S_CUT] = 1.0
         h = t_break - t
-        if t + h > t_break:  # (rounded past the kink: the step's last stage would be after it)
-            h = np.nextafter(h, 0.0)
+        if t + h > t_break:  # (rounded past the kink, its last stage would be after it: one
+            h = np.nextafter(t_break, -math.inf) - t  # ulp before it, t + h is at most t_break)
         sc[S_H] = h
     else:
         sc[S_CUT] = 0.0
