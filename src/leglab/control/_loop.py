@@ -168,7 +168,7 @@ def closed_loop(loop, state, steps, records):
     t_limit = c[C_T_LIMIT]
     cap = replay_capacity(c[C_REST_LENGTH], p[H.G], dt_stance)
     buf_t = np.empty(cap)
-    buf_y = np.empty((cap, H.STATE_SIZE))
+    buf_y = np.empty((cap, 4))  # (a stance's samples: the COM's state; not the hip's work)
     pbuf = np.empty((cap, 4))
     y0 = np.empty(H.STATE_SIZE)
     g = p[H.G]

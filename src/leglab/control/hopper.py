@@ -485,7 +485,7 @@ class _Simulation:
         self.dt_stance = min(dt, REPLAY_DT * math.sqrt(L0 / g))
         cap = _loop.replay_capacity(L0, g, self.dt_stance)
         n_buf = 1 if batch else cap
-        self.buf_t, self.buf_y = np.empty(n_buf), np.empty((n_buf, H.STATE_SIZE))
+        self.buf_t, self.buf_y = np.empty(n_buf), np.empty((n_buf, 4))  # (the COM's state: no hip work)
         self.passive_buf = np.empty((n_buf, 4))
         leg_part = table if table is not None else np.zeros(0)
         terrain_part = hopper.terrain.table()

@@ -96,7 +96,9 @@ class Interpolant(NamedTuple):
 
 class Samples(NamedTuple):
     """Where an integration writes its trajectory: the state every ``dt`` (0: no samples)
-    into the rows of ``y``, their times into ``t``, up to their capacity."""
+    into the rows of ``y``, their times into ``t``, up to their capacity.  The state's first
+    ``y.shape[1]`` components are sampled (at most the state's size: a caller that needs
+    fewer saves their arithmetic)."""
 
     dt: float
     t: np.ndarray
@@ -527,14 +529,14 @@ def integrate(model, y0, t_max, rtol, atol, samples, ws):
     K, F, y, y_new, y_end = ws.K, ws.F, ws.y, ws.y_new, ws.y_end
     sample_dt, buf_t, buf_y = samples
     sc = ws.scalars
-    n = y.shape[0]
     begin(model, y0, t_max, rtol, atol, ws)
     sample = sample_dt > 0.0
     cap = buf_t.shape[0]
+    width = min(buf_y.shape[1], y.shape[0])  # the components sampled
     n_samples = 0
     if sample and cap > 0:
         buf_t[0] = 0.0
-        for k in range(n):
+        for k in range(width):
             buf_y[0, k] = y[k]
         n_samples = 1
     while True:
@@ -555,7 +557,7 @@ def integrate(model, y0, t_max, rtol, atol, samples, ws):
                 dense_coefficients(model, t, h, y, y_new, K, F)
                 sc[S_DENSE] = 1.0
             while t_next < t_end and n_samples < cap - 1:
-                for k in range(n):
+                for k in range(width):
                     buf_y[n_samples, k] = dense_component(F, y, (t_next - t) / h, k)
                 buf_t[n_samples] = t_next
                 n_samples += 1
@@ -564,7 +566,7 @@ def integrate(model, y0, t_max, rtol, atol, samples, ws):
             t_event = end_time(ws, code)
             if sample and n_samples < cap:
                 buf_t[n_samples] = t_event
-                for k in range(n):
+                for k in range(width):
                     buf_y[n_samples, k] = y_end[k]
                 n_samples += 1
             return code, t_event, n_samples
