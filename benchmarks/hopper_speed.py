@@ -6,7 +6,8 @@ with ``solve_ivp`` (DOP853, rtol 1e-10, terminal events; ``tests/reference_hoppe
 this process for the same number of steps from the same apex. Prints steps per second of:
 SciPy; leglab's Python step loop (pluggable controllers, sampled trajectory); the compiled
 closed loop (``run(..., trajectory=False)``) on one thread; and a batch of 64 hoppers on all
-threads (``run_batch``), with the ratios and the largest apex difference. Best of several runs
+threads (``run_batch``), with the ratios and the largest apex difference; and the compiled loop
+over 200 steps, where ``run()``'s own set-up (about 0.5 ms) weighs less. Best of several runs
 on each side (the machine's other tenants only add time).
 
 Then where a step's time goes: the last flight and stance of a steady run, each integrated alone
@@ -30,6 +31,7 @@ from leglab.control import closest_seed_hopper, run, run_batch
 from reference_hopper import scipy_hopper
 
 STEPS = 30
+LONG = 200  # the compiled loop's steps per run, once more
 
 
 def best(f, repeats):
@@ -50,6 +52,7 @@ def main():
     t_py, ours = best(lambda: run(hopper, 0.155, 1.0, steps=STEPS, dt=1.0), 5)
     t_loop, loop = best(lambda: run(hopper, 0.155, 1.0, steps=STEPS, trajectory=False), 7)
     t_batch, ds = best(lambda: run_batch(batch, 0.155, 1.0, steps=STEPS), 3)
+    t_long, long = best(lambda: run(hopper, 0.155, 1.0, steps=LONG, trajectory=False), 25)
     t_ref, ref = best(lambda: scipy_hopper(hopper, 0.155, 1.0, STEPS), 2)
     n = min(ours.steps.sizes["step"], ref.size)
     diff = np.max(np.abs(ours.steps.apex_height.values[:n] - ref[:n]))
@@ -63,6 +66,9 @@ def main():
           f"(same apexes as the Python loop: {same})")
     print(f"  leglab, batch of {len(batch)} hoppers : {n_batch / t_batch:10.0f} steps/s  "
           f"{per_ref * n_batch / t_batch:7.0f}×")
+    n_long = long.steps.sizes["step"]
+    print(f"  leglab, compiled loop, {n_long} steps (run()'s own set-up shared by more steps; best of "
+          f"25): {n_long / t_long:.0f} steps/s, {per_ref * n_long / t_long:.0f}× SciPy's cost per step")
     print(f"  largest apex difference to SciPy: {diff:.1e} m")
     phases(hopper)
 
