@@ -256,10 +256,10 @@ def _flight_from_liftoff(hopper, z0, vz0, theta0, rate0, ts):
     the outcome and the touchdown time."""
     from leglab.control import _kernels as k
     from leglab.control import _layout as H
+    from leglab.control.hopper import _Simulation
 
-    p = hopper._row()
-    aux = np.concatenate([hopper.terrain.table(), np.zeros(3)])
-    p[H.N_TERRAIN], p[H.TERRAIN_AT], p[H.REPLAY_AT] = hopper.terrain.x.size, 0, aux.size - 3
+    sim = _Simulation(hopper, 0.155, 1.0, 1, 0.0, None, 0.0, 1e-10, 1e-12)  # (its row and tables)
+    p, aux = sim.p.copy(), sim.aux
     p[H.PHASE] = H.FLIGHT
     p[H.X0], p[H.Z0], p[H.VX0], p[H.VZ0] = 0.0, z0, 1.0, vz0
     p[H.T_SWING] = ts
