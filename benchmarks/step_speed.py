@@ -35,7 +35,8 @@ def main():
     compile_s = cold_compile_seconds(
         "import leglab, math; r = leglab.SpringMass(leglab.Telescopic(1.0, 2e4), 80.0, 1.2);"
         "leglab.step(r, 1.0, 5.0); leglab.steps_to_fall(r, 1.0, 5.0)")
-    print(f"first call with an empty numba cache (import + compile + one step): {compile_s:.1f} s")
+    print(f"first calls with an empty numba cache (import + compile + one step and one steps_to_fall): "
+          f"{compile_s:.1f} s")
     for name, (runner, y0, v0) in CASES.items():
         tight = reference_for(runner, y0, v0, rtol=1e-13, atol=1e-15)
         base = reference_for(runner, y0, v0, rtol=1e-10, atol=1e-12)
