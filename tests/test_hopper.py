@@ -328,3 +328,33 @@ def test_the_swing_ends_on_a_step_of_its_own(damper, liftoff):
     assert abs(ws.y_end[0] - angle_ref) < 5e-12
     assert ws.scalars[driver.S_N_STEPS] <= 40
     assert ws.scalars[driver.S_N_REJECTED] <= 8
+
+
+@pytest.mark.parametrize("spacing", [1, 7, 60])
+def test_the_replay_tables_angles_are_each_samples_atan2(spacing):
+    """The stance motor's table takes a sample's leg angle from the rotation since an anchor
+    sample (a short arctangent series) rather than atan2: every angle equals atan2(z, -x)
+    to 2 ulp, at the table's own spacing (the series throughout), 7 times coarser (the
+    series near the anchors, atan2 farther off) and 60 times (a sample's rotation past the
+    series' limit: atan2); the rates are (z vx - x vz) / r²."""
+    from leglab.control import _layout as H
+    from leglab.control._loop import SERIES_LIMIT, set_replay
+    from leglab.control.hopper import _Simulation
+
+    sim = _Simulation(closest_seed_hopper(), 0.155, 1.0, 1, 0.0, None, 0.0, 1e-10, 1e-12)
+    n0 = int(sim.p[H.REPLAY_N])
+    assert n0 > 200  # (the first stance's table: the passive runner's stance, sampled)
+    t, x, z = sim.buf_t[:n0:spacing].copy(), sim.passive_buf[:n0:spacing, 0], sim.passive_buf[:n0:spacing, 1]
+    states = np.ascontiguousarray(sim.passive_buf[:n0:spacing])
+    n = t.size
+    p, aux = sim.p.copy(), sim.aux.copy()
+    set_replay(p, aux, t, states, n)
+    o = int(p[H.REPLAY_AT])
+    angles, rates = aux[o + n:o + 2 * n], aux[o + 2 * n:o + 3 * n]
+    rotation = np.abs(np.diff(np.arctan2(z, -x)))
+    assert (rotation.max() > math.atan(SERIES_LIMIT)) == (spacing == 60)
+    np.testing.assert_array_equal(aux[o:o + n], t)
+    np.testing.assert_allclose(angles, np.arctan2(z, -x), rtol=0, atol=2 * np.spacing(np.pi))
+    assert (spacing == 60) == np.array_equal(angles, np.arctan2(z, -x))  # (the series ran, off by an ulp)
+    np.testing.assert_allclose(rates, (z * states[:, 2] - x * states[:, 3]) / (x * x + z * z), rtol=1e-15)
+    assert int(p[H.REPLAY_N]) == n

@@ -81,16 +81,45 @@ def replay_capacity(rest_length, gravity, dt_stance):
     return int(REPLAY_SPAN * math.sqrt(rest_length / gravity) / dt_stance) + 3
 
 
+#: the table's leg angles: one arctangent every ANCHOR samples, and from it each sample's angle
+#: by the arctangent series of its small rotation (a sample's atan2 was most of the table's cost)
+ANCHOR = 16
+#: the series serves rotations up to this tangent: its first left-out term, u¹⁵/15, is then
+#: below 2e-21 rad (a larger rotation, of a stance sampled coarsely, takes atan2 itself)
+SERIES_LIMIT = 0.05
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def small_atan(u):
+    """arctan(u) for |u| <= SERIES_LIMIT: its Taylor series to the u¹³ term."""
+    u2 = u * u
+    return u * (1.0 + u2 * (-1.0 / 3.0 + u2 * (1.0 / 5.0 + u2 * (-1.0 / 7.0 + u2 * (
+        1.0 / 9.0 + u2 * (-1.0 / 11.0 + u2 * (1.0 / 13.0)))))))
+
+
 @njit(**KERNEL)
 def set_replay(p, aux, t, states, n):
     """The stance motor's table in ``aux`` from ``n`` stance samples (x, z, vx, vz relative to
-    the foot, from column 0 of ``states``) at times ``t``: times, leg angles and rates."""
+    the foot, from column 0 of ``states``) at times ``t``: times, leg angles and rates.
+
+    A sample's leg angle is ``atan2(z, -x)``; between anchors (every :data:`ANCHOR` samples,
+    where it is that) it is the anchor's angle plus the rotation from the anchor's leg to the
+    sample's, ``arctan(cross / dot)`` by :func:`small_atan`: the same angle to an ulp (a test
+    compares them), and 2 µs of a step's 35 saved."""
     o = int(p[H.REPLAY_AT])
     p[H.REPLAY_DT] = t[1] - t[0] if n > 2 else t[n - 1] - t[0]  # (the sampling interval)
+    anchor, ax, az = 0.0, 1.0, 0.0  # the anchor's angle and leg direction (-x, z)
     for i in range(n):
         x, z, vx, vz = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
         aux[o + i] = t[i]
-        aux[o + n + i] = math.atan2(z, -x)
+        cross, dot = ax * z + az * x, az * z - ax * x  # the rotation from the anchor's leg
+        if i % ANCHOR != 0 and dot > 0.0 and abs(cross) <= SERIES_LIMIT * dot:
+            angle = anchor + small_atan(cross / dot)
+        else:  # (an anchor, or a rotation too large for the series)
+            angle = math.atan2(z, -x)
+            if i % ANCHOR == 0:
+                anchor, ax, az = angle, -x, z
+        aux[o + n + i] = angle
         aux[o + 2 * n + i] = (z * vx - x * vz) / (x * x + z * z)
     p[H.REPLAY_N] = n
 
