@@ -119,7 +119,7 @@ def phases(hopper, repeats=2000):
     us, n, _, _ = alone(stance, stance[6])
     print(f"  stance sampled for the table : {us - us_stance:6.1f} µs more ({n} samples)")
     p, aux, buf_t, buf_y = stance[0].copy(), stance[1].copy(), stance[7], stance[8]
-    seconds, _ = best(lambda: [set_replay(p, aux, buf_t, buf_y, n) for _ in range(repeats)], 3)
+    seconds, _ = best(lambda: [set_replay(p, aux, buf_t, buf_y, n, 1) for _ in range(repeats)], 3)
     print(f"  the table from the samples   : {seconds / repeats * 1e6:6.1f} µs")
 
 

@@ -330,13 +330,13 @@ def test_the_swing_ends_on_a_step_of_its_own(damper, liftoff):
     assert ws.scalars[driver.S_N_REJECTED] <= 8
 
 
-@pytest.mark.parametrize("spacing", [1, 7, 60])
-def test_the_replay_tables_angles_are_each_samples_atan2(spacing):
+@pytest.mark.parametrize("stride", [1, 7, 60])
+def test_the_replay_tables_angles_are_each_samples_atan2(stride):
     """The stance motor's table takes a sample's leg angle from the rotation since an anchor
     sample (a short arctangent series) rather than atan2: every angle equals atan2(z, -x)
-    to 2 ulp, at the table's own spacing (the series throughout), 7 times coarser (the
-    series near the anchors, atan2 farther off) and 60 times (a sample's rotation past the
-    series' limit: atan2); the rates are (z vx - x vz) / r²."""
+    to 2 ulp, at the table's own spacing (the series throughout), every 7th sample (the
+    series near the anchors, atan2 farther off) and every 60th (a rotation past the series'
+    limit: atan2); the rates are (z vx - x vz) / r², and the lift-off's sample ends the table."""
     from leglab.control import _layout as H
     from leglab.control._loop import SERIES_LIMIT, set_replay
     from leglab.control.hopper import _Simulation
@@ -344,17 +344,35 @@ def test_the_replay_tables_angles_are_each_samples_atan2(spacing):
     sim = _Simulation(closest_seed_hopper(), 0.155, 1.0, 1, 0.0, None, 0.0, 1e-10, 1e-12)
     n0 = int(sim.p[H.REPLAY_N])
     assert n0 > 200  # (the first stance's table: the passive runner's stance, sampled)
-    t, x, z = sim.buf_t[:n0:spacing].copy(), sim.passive_buf[:n0:spacing, 0], sim.passive_buf[:n0:spacing, 1]
-    states = np.ascontiguousarray(sim.passive_buf[:n0:spacing])
-    n = t.size
+    every = np.r_[np.arange(0, n0 - 1, stride), n0 - 1]
+    t, states = sim.buf_t[every], sim.passive_buf[every]
+    x, z = states[:, 0], states[:, 1]
     p, aux = sim.p.copy(), sim.aux.copy()
-    set_replay(p, aux, t, states, n)
-    o = int(p[H.REPLAY_AT])
+    set_replay(p, aux, sim.buf_t, sim.passive_buf, n0, stride)
+    n, o = int(p[H.REPLAY_N]), int(p[H.REPLAY_AT])
+    assert n == every.size
     angles, rates = aux[o + n:o + 2 * n], aux[o + 2 * n:o + 3 * n]
     rotation = np.abs(np.diff(np.arctan2(z, -x)))
-    assert (rotation.max() > math.atan(SERIES_LIMIT)) == (spacing == 60)
+    assert (rotation[:-1].max() > math.atan(SERIES_LIMIT)) == (stride == 60)
     np.testing.assert_array_equal(aux[o:o + n], t)
     np.testing.assert_allclose(angles, np.arctan2(z, -x), rtol=0, atol=2 * np.spacing(np.pi))
-    assert (spacing == 60) == np.array_equal(angles, np.arctan2(z, -x))  # (the series ran, off by an ulp)
+    assert (stride == 60) == np.array_equal(angles, np.arctan2(z, -x))  # (the series ran, off by an ulp)
     np.testing.assert_allclose(rates, (z * states[:, 2] - x * states[:, 3]) / (x * x + z * z), rtol=1e-15)
-    assert int(p[H.REPLAY_N]) == n
+    assert p[H.REPLAY_DT] == t[1] - t[0]
+
+
+def test_the_record_s_sampling_leaves_the_run_unchanged():
+    """The stance motor's table keeps its own spacing whatever the trajectory's ``dt``: a
+    record finer than the table samples the stance at the table's spacing divided by a power
+    of two, and the table takes the samples at its own times, so the run is the same to the
+    bit (before, the table took the record's spacing, and the apexes moved by 1e-10 m)."""
+    hopper = closest_seed_hopper()
+    T = math.sqrt(hopper.leg.rest_length / hopper.gravity)
+    base = run(hopper, 0.155, 1.0, steps=30)
+    compiled = run(hopper, 0.155, 1.0, steps=30, dt=T / 1000, trajectory=False)
+    for dt in (T / 800, T / 1000, 1e-4):
+        fine = run(hopper, 0.155, 1.0, steps=30, dt=dt)
+        assert np.diff(fine.trajectory.time.values[fine.trajectory.phase.values == 1][:3]).max() <= dt * (1 + 1e-9)
+        np.testing.assert_array_equal(fine.steps.apex_height.values, base.steps.apex_height.values)
+        np.testing.assert_array_equal(fine.steps.hip_work.values, base.steps.hip_work.values)
+    np.testing.assert_array_equal(compiled.steps.apex_height.values, base.steps.apex_height.values)

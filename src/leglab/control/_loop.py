@@ -42,7 +42,7 @@ C_UNTIL_X = 12  # stop once the COM passes this x (inf: never)
 C_KICK_STEP = 13  # the apex at which the kinetic energy changes (-1: none)
 C_KICK_ENERGY = 14  # by this much (J)
 C_GROUND0 = 15  # ground height under the start
-C_DT_STANCE = 16  # the stance's sampling interval for the replay table
+C_DT_STANCE = 16  # the stance's sampling interval: the replay table's spacing
 C_T_LIMIT = 17  # phase time limit
 C_PASSIVE_TD = 18  # the passive runner's touchdown height
 C_FIRST_REPLAY = 19  # 1: set up the first stance's table from the passive runner here
@@ -98,30 +98,35 @@ def small_atan(u):
 
 
 @njit(**KERNEL)
-def set_replay(p, aux, t, states, n):
+def set_replay(p, aux, t, states, n, stride):
     """The stance motor's table in ``aux`` from ``n`` stance samples (x, z, vx, vz relative to
-    the foot, from column 0 of ``states``) at times ``t``: times, leg angles and rates.
+    the foot, from column 0 of ``states``) at times ``t``: times, leg angles and rates of every
+    ``stride``-th sample and of the last (the lift-off).  (The Python loop samples a stance more
+    finely than the table where its trajectory asks for it, by a power of two: its table's
+    samples are then those of the table's own spacing, to the bit.)
 
-    A sample's leg angle is ``atan2(z, -x)``; between anchors (every :data:`ANCHOR` samples,
+    A sample's leg angle is ``atan2(z, -x)``; between anchors (every :data:`ANCHOR` entries,
     where it is that) it is the anchor's angle plus the rotation from the anchor's leg to the
     sample's, ``arctan(cross / dot)`` by :func:`small_atan`: the same angle to an ulp (a test
     compares them), and 2 µs of a step's 35 saved."""
     o = int(p[H.REPLAY_AT])
-    p[H.REPLAY_DT] = t[1] - t[0] if n > 2 else t[n - 1] - t[0]  # (the sampling interval)
+    n_out = (n - 2) // stride + 2 if n > 1 else n  # entries 0, stride, 2 stride, ... before the last
     anchor, ax, az = 0.0, 1.0, 0.0  # the anchor's angle and leg direction (-x, z)
-    for i in range(n):
+    for j in range(n_out):
+        i = j * stride if j < n_out - 1 else n - 1
         x, z, vx, vz = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
-        aux[o + i] = t[i]
+        aux[o + j] = t[i]
         cross, dot = ax * z + az * x, az * z - ax * x  # the rotation from the anchor's leg
-        if i % ANCHOR != 0 and dot > 0.0 and abs(cross) <= SERIES_LIMIT * dot:
+        if j % ANCHOR != 0 and dot > 0.0 and abs(cross) <= SERIES_LIMIT * dot:
             angle = anchor + small_atan(cross / dot)
         else:  # (an anchor, or a rotation too large for the series)
             angle = math.atan2(z, -x)
-            if i % ANCHOR == 0:
+            if j % ANCHOR == 0:
                 anchor, ax, az = angle, -x, z
-        aux[o + n + i] = angle
-        aux[o + 2 * n + i] = (z * vx - x * vz) / (x * x + z * z)
-    p[H.REPLAY_N] = n
+        aux[o + n_out + j] = angle
+        aux[o + 2 * n_out + j] = (z * vx - x * vz) / (x * x + z * z)
+    p[H.REPLAY_DT] = aux[o + 1] - aux[o] if n_out > 2 else aux[o + n_out - 1] - aux[o]  # (the spacing)
+    p[H.REPLAY_N] = n_out
 
 
 @njit(**KERNEL)
@@ -216,7 +221,7 @@ def closed_loop(loop, state, steps, records):
     if c[C_FIRST_REPLAY] != 0.0 and from_apex and z - ground0 >= c[C_PASSIVE_TD]:
         n_rep = passive_stance(replay, z - ground0, vx, p[H.L_TD], out, replay_samples, pws)
         if n_rep > 0:
-            set_replay(p, aux, buf_t, pbuf, n_rep)
+            set_replay(p, aux, buf_t, pbuf, n_rep, 1)
     for index in range(steps):
         if x >= c[C_UNTIL_X]:
             break
@@ -254,7 +259,7 @@ def closed_loop(loop, state, steps, records):
         if c[C_MOTOR_MODEL] != 0.0 and apex_y - ground0 >= c[C_PASSIVE_TD]:
             n_rep = passive_stance(replay, apex_y - ground0, vx, l_lo, out, replay_samples, pws)
             if n_rep > 0:
-                set_replay(p, aux, buf_t, pbuf, n_rep)
+                set_replay(p, aux, buf_t, pbuf, n_rep, 1)
         # flight
         p[H.PHASE] = H.FLIGHT
         p[H.X0] = x
@@ -307,7 +312,7 @@ def closed_loop(loop, state, steps, records):
         _record(records, n, (apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, ys[4], float(OK)))
         n += 1
         if c[C_REPLAY_LAST] != 0.0:
-            set_replay(p, aux, buf_t, buf_y, n_samples)
+            set_replay(p, aux, buf_t, buf_y, n_samples, 1)
         if c[C_PREDICT_MODEL] == 0.0:
             t_stance = t_st
             if not from_apex:

@@ -184,7 +184,7 @@ class _StepMap:
             scales += [m * g * L0] * (2 if self.integral else 1)
         self.replay = hopper.stance_motor == "replay"
         self.grid = grid  # points of the table's grid
-        self.dt = sim.dt_stance
+        self.dt = sim.dt_table
         if self.replay:
             names += ["replay_end"] + [f"replay_angle_{i}" for i in range(grid)] + \
                      [f"replay_rate_{i}" for i in range(grid)]

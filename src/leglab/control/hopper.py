@@ -299,7 +299,8 @@ def run(hopper: ControlledHopper, apex_height: float | None = None, speed: float
     energy_kick : (int, float), optional
         ``(step, ΔE)``: change the horizontal kinetic energy by ΔE (J) at that apex.
     dt : float, optional
-        Trajectory sampling interval (s); default sqrt(L0/g)/200.
+        Trajectory sampling interval (s); default sqrt(L0/g)/200.  It changes the record
+        only: the stance motor's table keeps its own spacing, sqrt(L0/g)/400.
     trajectory : bool
         Record the sampled trajectory.  Without it, a hopper with a built-in controller
         (:class:`PID`, :class:`FixedLiftoff`) runs its whole closed loop compiled
@@ -481,8 +482,14 @@ class _Simulation:
         p = self.p = hopper._row()
         table = hopper.leg.table()
         self.t_limit = 50 * math.sqrt(L0 / g)
-        # the stance is sampled finely enough for the stance motor's table, and recorded every dt
-        self.dt_stance = min(dt, REPLAY_DT * math.sqrt(L0 / g))
+        # the stance motor's table has its own spacing, whatever the record's dt; the stance is
+        # sampled at it, or where dt is finer, at it divided by a power of two (the table then
+        # takes every stride-th sample: the same times, to the bit, so the same run)
+        self.dt_table = REPLAY_DT * math.sqrt(L0 / g)
+        self.table_stride = 1
+        while self.dt_table / self.table_stride > dt:
+            self.table_stride *= 2
+        self.dt_stance = self.dt_table / self.table_stride
         cap = _loop.replay_capacity(L0, g, self.dt_stance)
         n_buf = 1 if batch else cap
         self.buf_t, self.buf_y = np.empty(n_buf), np.empty((n_buf, 4))  # (the COM's state: no hip work)
@@ -553,9 +560,9 @@ class _Simulation:
             return
         n = _loop.passive_stance(Runner(self.passive_row, self.passive.aux, float(self.rtol), float(self.atol)),
                                  float(apex_height), float(speed), float(l_lo), np.empty(OUT_WIDTH),
-                                 Samples(float(self.dt_stance), self.buf_t, self.passive_buf), self.passive_ws)
+                                 Samples(float(self.dt_table), self.buf_t, self.passive_buf), self.passive_ws)
         if n > 0:
-            _loop.set_replay(self.p, self.aux, self.buf_t, self.passive_buf, n)
+            _loop.set_replay(self.p, self.aux, self.buf_t, self.passive_buf, n, 1)
 
     def _motor(self, times):
         """Motor angles and rates at ``times`` of the current phase (NumPy arrays)."""
@@ -613,7 +620,7 @@ class _Simulation:
                                              self.dt_stance, self.buf_t, self.buf_y, self.ws)
         ys = self.ws.y_end.copy()
         full_t, full_s = self.buf_t[:n].copy(), self.buf_y[:n].copy()
-        every = max(int(round(self.dt / self.dt_stance)), 1)  # the record: every dt, and the end
+        every = max(int(self.dt / self.dt_stance * (1 + 1e-12)), 1)  # the record: at most dt apart, and the end
         keep = np.unique(np.r_[np.arange(0, n, every), n - 1]) if n else np.zeros(0, int)
         st, tt = full_s[keep], full_t[keep]
         L = np.hypot(st[:, 0], st[:, 1])
@@ -631,7 +638,7 @@ class _Simulation:
                                  phase=np.ones(tt.size, int), step=np.full(tt.size, index)))
         self.time0 += t_st
         if outcome == k.LIFTOFF and hopper.stance_motor == "replay":  # the next stance replays this
-            _loop.set_replay(p, self.aux, self.buf_t, self.buf_y, n)
+            _loop.set_replay(p, self.aux, self.buf_t, self.buf_y, n, self.table_stride)
         if outcome != k.LIFTOFF:
             self.status = StepStatus(_loop.stance_status(outcome, float(ys[0])))
             self._record(index, apex, t_st, touchdown["time"], math.nan)
@@ -670,7 +677,7 @@ class _Simulation:
         c[_loop.C_KICK_STEP] = -1 if energy_kick is None else energy_kick[0]
         c[_loop.C_KICK_ENERGY] = 0.0 if energy_kick is None else energy_kick[1]
         c[_loop.C_GROUND0] = self.ground0
-        c[_loop.C_DT_STANCE] = self.dt_stance
+        c[_loop.C_DT_STANCE] = self.dt_table  # (the compiled loop records no trajectory)
         c[_loop.C_T_LIMIT] = self.t_limit
         c[_loop.C_PASSIVE_TD] = self.passive.touchdown_height
         c[_loop.C_REST_LENGTH] = hopper.leg.rest_length
