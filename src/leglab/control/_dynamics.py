@@ -12,7 +12,7 @@ import math
 from numba import njit
 
 from .._jit import KERNEL
-from ..legs._laws import leg_force
+from ..legs._laws import LAW, leg_force_of
 from . import _layout as H
 
 
@@ -102,57 +102,84 @@ def motor(p, aux, t):
     return math.pi - a0, 0.0
 
 
-@njit(**KERNEL)
-def hip_moment(p, aux, t, theta, theta_rate):
-    """The moment of the spring and damper between motor and leg on the leg (N·m):
-    ``k_rot (θ_m - θ) + d_rot (dθ_m/dt - dθ/dt)`` with the relative damper (in series with
-    the motor, Fig. 3.1), ``k_rot (θ_m - θ) - d_rot dθ/dt`` with eq. 3.1.8 as printed; zero in
-    stance with the motor off."""
-    if p[H.PHASE] != H.FLIGHT and p[H.STANCE_MOTOR] == H.MOTOR_OFF:
-        return 0.0
-    angle, rate = motor(p, aux, t)
-    if p[H.DAMPER] == H.DAMPER_RELATIVE:
-        return p[H.K_ROT] * (angle - theta) + p[H.D_ROT] * (rate - theta_rate)
-    return p[H.K_ROT] * (angle - theta) - p[H.D_ROT] * theta_rate
+@njit(cache=True, error_model="numpy", inline="always")
+def hip_moment_of(p, o, s, angle, rate, theta, theta_rate):
+    """The moment of the spring and damper between motor and leg on the leg (N·m), from the
+    motor's commanded ``angle`` and ``rate``: ``k_rot (θ_m - θ) + d_rot (dθ_m/dt - dθ/dt)``
+    with the relative damper (in series with the motor, Fig. 3.1), ``k_rot (θ_m - θ) -
+    d_rot dθ/dt`` with eq. 3.1.8 as printed.  The row's slot ``q`` is ``p[o + q * s]``
+    (``o = 0, s = 1``: a row of its own; the SIMD lanes of :mod:`leglab.control._hopper_lanes`
+    hold their rows interleaved)."""
+    if p[o + H.DAMPER * s] == H.DAMPER_RELATIVE:
+        return p[o + H.K_ROT * s] * (angle - theta) + p[o + H.D_ROT * s] * (rate - theta_rate)
+    return p[o + H.K_ROT * s] * (angle - theta) - p[o + H.D_ROT * s] * theta_rate
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def flight_rhs_of(p, o, s, length, angle, rate, theta, theta_rate):
+    """The flight's leg rotation, ``(dθ/dt, d²θ/dt²)``, at the commanded leg length and motor
+    angle and rate (the row's slot ``q`` at ``p[o + q * s]``)."""
+    if p[o + H.IDEAL_SWING * s] != 0.0:
+        return 0.0, 0.0
+    inertia = p[o + H.LEG_MASS * s] * length * length / 3.0
+    return theta_rate, hip_moment_of(p, o, s, angle, rate, theta, theta_rate) / inertia
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def hopper_rhs(p, aux, t, s0, s1, s2, s3, s4):
     """Flight: leg rotation about the hip under the motor spring and damper.
     Stance: COM on the leg spring plus the hip torque as a force M/L normal to the leg,
-    and the hip's work on the COM as a fifth state (:func:`stance_rhs`).  The flight's few
-    operations inline into each of the Runge–Kutta step's stages; the stance is a call,
-    compiled once: inlined into each stage, with its force laws, it made the step the
-    largest part of the hopper's compile."""
+    and the hip's work on the COM as a fifth state (:func:`stance_rhs`).  Each phase's is a
+    call, compiled once: the stance's inlined into each of the Runge–Kutta step's stages,
+    with its force laws, made the step the largest part of the hopper's compile.  Both are
+    :func:`flight_rhs_of` and :func:`stance_rhs_of` with the motor's commands at ``t``, as
+    the SIMD lanes compute them too (:mod:`leglab.control._hopper_lanes`)."""
     if p[H.PHASE] == H.FLIGHT:
         if p[H.IDEAL_SWING] != 0.0:
             return 0.0, 0.0, 0.0, 0.0, 0.0
-        length = flight_length(p, t)
-        inertia = p[H.LEG_MASS] * length * length / 3.0
-        return s1, hip_moment(p, aux, t, s0, s1) / inertia, 0.0, 0.0, 0.0
+        d0, d1 = flight_rhs(p, aux, t, s0, s1)
+        return d0, d1, 0.0, 0.0, 0.0
     return stance_rhs(p, aux, t, s0, s1, s2, s3)
+
+
+@njit(**KERNEL)
+def flight_rhs(p, aux, t, theta, theta_rate):
+    """The flight's right-hand side (see :func:`hopper_rhs`), a call of its own, as the
+    stance's is."""
+    angle, rate = motor(p, aux, t)
+    return flight_rhs_of(p, 0, 1, flight_length(p, t), angle, rate, theta, theta_rate)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def stance_rhs_of(p, o, s, aux, kind, angle, rate, x, z, vx, vz):
+    """:func:`stance_rhs` with the motor's commands ``angle``, ``rate`` given and the leg's
+    law ``kind``, for a row whose slot ``q`` is ``p[o + q * s]``."""
+    l2 = x * x + z * z
+    length = math.sqrt(l2)
+    inv_length = 1.0 / length  # (three divisions instead of eight: a stance step 12 % faster)
+    inv_l2 = 1.0 / l2
+    length_rate = (x * vx + z * vz) * inv_length
+    force = leg_force_of(p, o + H.LEG * s, s, aux, length, length_rate, kind)
+    theta_rate = (z * vx - x * vz) * inv_l2
+    moment = 0.0
+    if p[o + H.STANCE_MOTOR * s] != H.MOTOR_OFF:
+        moment = hip_moment_of(p, o, s, angle, rate, math.atan2(z, -x), theta_rate)
+    inv_m = 1.0 / p[o + H.MASS * s]
+    # leg force along foot → COM; the hip torque by virtual work, δW = M δθ, θ = atan2(z, -x)
+    radial = force * inv_length
+    normal = moment * inv_l2
+    ax = (radial * x + normal * z) * inv_m
+    az = (radial * z - normal * x) * inv_m - p[o + H.G * s]
+    return vx, vz, ax, az, moment * theta_rate
 
 
 @njit(**KERNEL)
 def stance_rhs(p, aux, t, x, z, vx, vz):
     """The stance's right-hand side (see :func:`hopper_rhs`)."""
-    l2 = x * x + z * z
-    length = math.sqrt(l2)
-    inv_length = 1.0 / length  # (three divisions instead of eight: a stance step 12 % faster)
-    inv_l2 = 1.0 / l2
-    rate = (x * vx + z * vz) * inv_length
-    force = leg_force(p, H.LEG, aux, length, rate)
-    theta_rate = (z * vx - x * vz) * inv_l2
-    moment = 0.0
+    angle, rate = 0.0, 0.0
     if p[H.STANCE_MOTOR] != H.MOTOR_OFF:
-        moment = hip_moment(p, aux, t, math.atan2(z, -x), theta_rate)
-    inv_m = 1.0 / p[H.MASS]
-    # leg force along foot → COM; the hip torque by virtual work, δW = M δθ, θ = atan2(z, -x)
-    radial = force * inv_length
-    normal = moment * inv_l2
-    ax = (radial * x + normal * z) * inv_m
-    az = (radial * z - normal * x) * inv_m - p[H.G]
-    return vx, vz, ax, az, moment * theta_rate
+        angle, rate = motor(p, aux, t)
+    return stance_rhs_of(p, 0, 1, aux, int(p[H.LEG + LAW]), angle, rate, x, z, vx, vz)
 
 
 @njit(**KERNEL)
