@@ -45,6 +45,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/maps.py
 	$(BIN)/python benchmarks/leg_laws.py
 	$(BIN)/python benchmarks/hopper_speed.py
+	$(BIN)/python benchmarks/hopper_lanes.py
 	$(BIN)/python benchmarks/threads.py
 	$(BIN)/python benchmarks/gaits.py
 	$(BIN)/python benchmarks/robustness.py
