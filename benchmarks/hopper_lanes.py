@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 from _common import best_time
+from hopper_speed import _Recorder  # (keeps each call's arguments)
 from numba import njit
 
 from leglab.control import closest_seed_hopper, run
@@ -32,20 +33,6 @@ from leglab.control._dynamics import hopper_rhs_call
 
 LANES = H.LANES
 REPS = 2000
-
-
-class _Recorder:
-    """Stands in for the phase kernel and keeps each call's row, tables and start."""
-
-    def __init__(self, kernel):
-        self.kernel, self.calls = kernel, []
-
-    def __getattr__(self, name):  # (the kernel's own attributes: its compile notice asks them)
-        return getattr(self.kernel, name)
-
-    def __call__(self, p, aux, y0, *rest):
-        self.calls.append((p.copy(), aux.copy(), y0.copy()))
-        return self.kernel(p, aux, y0, *rest)
 
 
 @njit(cache=False)
