@@ -504,13 +504,13 @@ class _Simulation:
         p[H.REPLAY_AT] = leg_part.size + terrain_part.size
         if table is not None:
             p[H.LEG + TAB_AUX_START] = 0.0
-        self.ws = k.workspace()
+        self.ws = None if batch else k.workspace()  # (the Python loop's; a batch's kernel has its own)
         self.ground0 = ground0 = float(D.terrain_height(p, self.aux, x0))  # (the kernels' own)
 
         # first predictions from the passive runner
         self.passive = passive = hopper.passive()
         self.passive_row = passive._engine_row().copy()  # (its lift-off length is set per step)
-        self.passive_ws = workspace()
+        self.passive_ws = None if batch else workspace()
         first = passive_step(passive, apex_height - ground0, speed) \
             if apex_height - ground0 >= passive.touchdown_height else None
         self.t_stance = first.stance_time if first is not None and np.isfinite(first.stance_time) \
