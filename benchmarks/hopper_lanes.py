@@ -81,11 +81,7 @@ def setup(calls, phase, hopper, rng):
     K0 = np.array([hopper_rhs_call(P[i], AUX[i], t[i], *Y[i]) for i in range(LANES)])
     lin = np.zeros(H.LANE_IN.width * LANES)
     for lane in range(LANES):
-        for q in range(H.STATE_SIZE):
-            lin[(H.LIN_Y + q) * LANES + lane] = Y[lane, q]
-            lin[(H.LIN_K0 + q) * LANES + lane] = K0[lane, q]
-        lin[H.LIN_H * LANES + lane] = hs[lane]
-        lin[(H.LIN_ROW + np.arange(H.WIDTH)) * LANES + lane] = P[lane]
+        lanes.set_lane(P[lane], Y[lane], hs[lane], K0[lane], lin, lane)
     return P, AUX, Y, t, hs, K0, lin
 
 

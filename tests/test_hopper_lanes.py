@@ -72,11 +72,7 @@ def test_lanes_step_as_the_scalar_step(name, phase):
         K[0] = hopper_rhs_call(p, aux, t, *y)
         rk.rk_step(p, aux, t, y, h, K, y_new)
         expected.append((K[1:H.N_EVALS + 1].copy(), y_new.copy()))
-        for q in range(H.STATE_SIZE):
-            lin[(H.LIN_Y + q) * LANES + lane] = y[q]
-            lin[(H.LIN_K0 + q) * LANES + lane] = K[0, q]
-        lin[H.LIN_H * LANES + lane] = h
-        lin[(H.LIN_ROW + np.arange(H.WIDTH)) * LANES + lane] = p
+        lanes.set_lane(p, y, h, K[0], lin, lane)
         lanes.set_commands(p, aux, t, h, lin, lane)
     kernel = lanes.rk_lanes_flight if phase == H.FLIGHT else KERNELS[type(hopper.leg)]
     kernel(lin, lout, np.zeros(1))

@@ -19,6 +19,18 @@ from ._dynamics import flight_length, flight_rhs_of, motor, stance_rhs_of
 
 
 @njit(**KERNEL)
+def set_lane(p, y, h, k0, lin, l):
+    """Lane ``l`` of ``lin``: the hopper row ``p``, the state ``y``, the step size ``h`` and
+    f at the state, ``k0`` (the commands are :func:`set_commands`')."""
+    for q in range(H.STATE_SIZE):
+        lin[(H.LIN_Y + q) * LANES + l] = y[q]
+        lin[(H.LIN_K0 + q) * LANES + l] = k0[q]
+    lin[H.LIN_H * LANES + l] = h
+    for q in range(H.WIDTH):
+        lin[(H.LIN_ROW + q) * LANES + l] = p[q]
+
+
+@njit(**KERNEL)
 def set_commands(p, aux, t, h, lin, l):
     """The motor's commanded angle and rate and the commanded leg length at each of the
     step's times after its first, for the phase of row ``p`` (tables ``aux``) from ``t``
