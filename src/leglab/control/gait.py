@@ -54,6 +54,10 @@ NOISE_TOL = 1e4
 FALL_RESIDUAL = 1e3
 #: the table's grid holds this many more points than the guess's stance needs
 GRID_MARGIN = 1.25
+#: where Newton does not converge from the guess, it starts again from the guess moved on by
+#: this many of the hopper's own steps (their contraction takes out the fast directions, and
+#: Newton's next try starts in another place of a basin that, next to a fold, is narrow)
+RETRY_STEPS = 3
 
 #: the parameters continue_hopper_gait follows: the hopper's fields and the PID's gains
 HOPPER_PARAMETERS = ("angle_of_attack", "rotational_stiffness", "rotational_damping", "swing_fraction",
@@ -429,7 +433,9 @@ def find_hopper_gait(hopper: ControlledHopper, apex_height: float | None = None,
     Returns
     -------
     HopperGait
-        A guess from which Newton does not converge returns a gait whose status says so.
+        Newton starts from the lift-off after the first step from the guess; where it does not
+        converge, it tries once more from :data:`RETRY_STEPS` steps of the hopper further on.
+        A guess from which neither converges returns a gait whose status says so.
 
     Examples
     --------
@@ -465,8 +471,25 @@ def find_hopper_gait(hopper: ControlledHopper, apex_height: float | None = None,
     if step_map is None:
         raise ValueError(f"the hopper's first step from apex_height = {apex_height:.6g} m, speed = "
                          f"{speed:.6g} m/s falls ({first.name}): no gait can start there")
-    u, residual, iterations, status = _newton(step_map, u, max_iterations, rtol)
+    u0 = u
+    u, residual, iterations, status = _newton(step_map, u0, max_iterations, rtol)
+    if status != "converged":
+        moved = _stepped(step_map, u0, RETRY_STEPS)
+        if moved is not None:
+            retry = _newton(step_map, moved, max_iterations, rtol)
+            if retry[3] == "converged" or retry[1] < residual:
+                u, residual, status = retry[0], retry[1], retry[3]
+            iterations += retry[2]
     return _gait(hopper, step_map, u, residual, iterations, status, multipliers, rtol, atol)
+
+
+def _stepped(step_map, u, n):
+    """``P^n(u)``: the state ``n`` periods on, or None where the hopper falls on the way."""
+    for _ in range(n):
+        u = step_map(u)
+        if u is None:
+            return None
+    return u
 
 
 def _leading(step_map, u, k, h):
