@@ -236,7 +236,7 @@ def closed_loop(loop, state, steps, records):
         # apex: the controller's lift-off length, the predictions
         t_apex = max(vz, 0.0) / g
         apex_x = x + vx * t_apex
-        apex_y = z + vz * t_apex - 0.5 * g * t_apex ** 2
+        apex_y = z + vz * t_apex - 0.5 * g * t_apex * t_apex
         energy = m * (0.5 * vx ** 2 + g * apex_y)
         if c[C_PID] != 0.0:
             v_seen = vx * seen[index]
@@ -285,7 +285,7 @@ def closed_loop(loop, state, steps, records):
         theta_td = k.flight_leg_angle(p, aux, t_fl, ws.y_end[0])
         length_td = flight_length(p, t_fl)
         xc = x + vx * t_fl
-        zc = z + vz * t_fl - 0.5 * g * t_fl ** 2
+        zc = z + vz * t_fl - 0.5 * g * t_fl * t_fl
         vzc = vz - g * t_fl
         foot_x = xc + length_td * math.cos(theta_td)
         foot_z = terrain_height(p, aux, foot_x)

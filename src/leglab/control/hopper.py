@@ -537,7 +537,9 @@ class _Simulation:
         hopper, g = self.hopper, self.hopper.gravity
         t_apex = max(state.vz, 0.0) / g
         apex_x = state.x + state.vx * t_apex
-        apex_y = state.z + state.vz * t_apex - 0.5 * g * t_apex**2
+        # (t * t, as the compiled loop has it: a Python float's ** 2 is C's pow(), at times an ulp
+        # from the product, and the two loops then part after some steps)
+        apex_y = state.z + state.vz * t_apex - 0.5 * g * t_apex * t_apex
         vx = state.vx
         energy = float(hopper.energy(apex_y, vx))
         seen = vx * seen_factor
@@ -602,7 +604,7 @@ class _Simulation:
             return None
         theta_td = float(k.flight_leg_angle(p, self.aux, t_fl, yf[0]))
         length_td = float(D.flight_length(p, t_fl))
-        xc, zc = x + vx * t_fl, z + vz * t_fl - 0.5 * g * t_fl**2
+        xc, zc = x + vx * t_fl, z + vz * t_fl - 0.5 * g * t_fl * t_fl
         foot_x = xc + length_td * math.cos(theta_td)
         self.time0 += t_fl
         return {"com": (xc, zc, vx, vz - g * t_fl), "foot": (foot_x, float(D.terrain_height(p, self.aux, foot_x))),
