@@ -315,9 +315,10 @@ def test_the_swing_ends_on_a_step_of_its_own(damper, liftoff):
     moment jumps there, with the motor's rate): the integrator lands a step on it, evaluated
     on the swing's side, and starts the next on the other side.  The flight's touchdown
     matches SciPy integrating the swing and the rest as two pieces at rtol 1e-13, to 5e-13 s
-    and 5e-12 rad, in at most 40 steps, 8 of them rejected.  (Before, a step cut to end on
-    the kink saw the rest's rate at its end and was rejected, again and again on the way:
-    105 steps, 29 rejected, and touchdowns up to 1.1e-12 s off.)"""
+    and 5e-12 rad; the swing takes at most 25 steps, 5 of them rejected, and the rest none (it
+    is a closed form).  (Before the kink was landed on, a step cut to end on it saw the rest's
+    rate at its end and was rejected, again and again on the way: 105 steps, 29 rejected, and
+    touchdowns up to 1.1e-12 s off; with the rest integrated too, 40 steps, 8 rejected.)"""
     from leglab.engine import driver
 
     hopper = closest_seed_hopper(damper=damper)
@@ -326,8 +327,85 @@ def test_the_swing_ends_on_a_step_of_its_own(damper, liftoff):
     assert outcome == 0  # touchdown
     assert abs(t_td - t_ref) < 5e-13
     assert abs(ws.y_end[0] - angle_ref) < 5e-12
-    assert ws.scalars[driver.S_N_STEPS] <= 40
-    assert ws.scalars[driver.S_N_REJECTED] <= 8
+    assert ws.scalars[driver.S_N_STEPS] <= 25
+    assert ws.scalars[driver.S_N_REJECTED] <= 5
+
+
+#: the leg's damping against its critical damping 2 sqrt(k_rot I) after the swing: under,
+#: just under (C and S from their series for most of the flight, the circular form after),
+#: critical (the series throughout) and over (the hyperbolic form)
+DAMPINGS = [0.4, 0.999, 1.0, 3.0]
+
+
+@pytest.mark.parametrize("damper", ["relative", "leg"])
+@pytest.mark.parametrize("ratio", DAMPINGS)
+def test_the_flight_after_the_swing_is_the_damped_oscillator_in_closed_form(ratio, damper):
+    """Past the swing the motor holds α0 and the leg has its touchdown length: the leg is a
+    damped oscillator with constant coefficients, taken in closed form.  A flight with no
+    swing, its leg started off α0 and moving, matches SciPy integrating ``I θ'' = k_rot (α0 - θ)
+    - d_rot θ'`` at rtol 1e-13: the touchdown to 1e-13 s, the leg's angle there to 1e-12 rad,
+    and every sample of the record to 1e-12 rad and 1e-10 rad/s (the samples every 1 ms from
+    the start, the touchdown's last)."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    from leglab.control import _kernels as k
+    from leglab.control import _layout as H
+    from leglab.control.hopper import _Simulation
+
+    base = closest_seed_hopper(damper=damper)
+    inertia = base.leg_mass * base.touchdown_length ** 2 / 3
+    hopper = base.replace(rotational_damping=ratio * 2 * math.sqrt(base.rotational_stiffness * inertia))
+    a0, g, l_td = hopper.angle_of_attack, hopper.gravity, hopper.touchdown_length
+    kr, dr = hopper.rotational_stiffness, hopper.rotational_damping
+    z0, vz0, theta0, rate0 = 0.2, 0.3, a0 + 0.15, -4.0
+    sim = _Simulation(hopper, 0.155, 1.0, 1, 0.0, None, 0.0, 1e-10, 1e-12)
+    p, aux = sim.p.copy(), sim.aux
+    p[H.PHASE] = H.FLIGHT
+    p[H.X0], p[H.Z0], p[H.VX0], p[H.VZ0] = 0.0, z0, 1.0, vz0
+    p[H.T_SWING] = 0.0
+    ws, buf_t, buf_y = k.workspace(), np.empty(1000), np.empty((1000, 4))
+    outcome, t_td, n = k.integrate_phase(p, aux, np.array([theta0, rate0, 0.0, 0.0, 0.0]), 1.0, 1e-10,
+                                         1e-12, 1e-3, buf_t, buf_y, ws)
+
+    ref = solve_ivp(lambda t, s: [s[1], (kr * (a0 - s[0]) - dr * s[1]) / inertia], (0.0, 1.0),
+                    [theta0, rate0], method="DOP853", rtol=1e-13, atol=1e-15, dense_output=True)
+
+    def clearance(t):
+        return z0 + vz0 * t - 0.5 * g * t * t - l_td * math.sin(ref.sol(t)[0])
+
+    grid = np.linspace(0.0, 1.0, 4001)
+    first = np.flatnonzero(np.diff(np.sign([clearance(t) for t in grid])) < 0)[0]
+    t_ref = brentq(clearance, grid[first], grid[first + 1], xtol=1e-16)
+    assert outcome == k.TOUCHDOWN
+    assert abs(t_td - t_ref) < 1e-13
+    assert abs(ws.y_end[0] - ref.sol(t_ref)[0]) < 1e-12
+    assert n == int(t_td / 1e-3) + 2 and buf_t[n - 1] == t_td
+    np.testing.assert_array_equal(buf_t[:n - 1], np.arange(n - 1) * 1e-3)
+    expected = ref.sol(buf_t[:n])
+    np.testing.assert_allclose(buf_y[:n, 0], expected[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(buf_y[:n, 1], expected[1], rtol=0, atol=1e-10)
+
+
+def test_a_leg_held_up_lets_the_com_reach_the_ground_first():
+    """The flight's other event, in the closed form: a leg pointing up (θ = -1 rad) on a hip
+    spring too weak to bring it down in time leaves the COM to fall on the ground, at the
+    ballistic time sqrt(2 z0/g) (from rest), a fall (GROUND) and not a touchdown."""
+    from leglab.control import _kernels as k
+    from leglab.control import _layout as H
+    from leglab.control.hopper import _Simulation
+
+    hopper = closest_seed_hopper(rotational_stiffness=1e-6, rotational_damping=0.0)
+    sim = _Simulation(hopper, 0.155, 1.0, 1, 0.0, None, 0.0, 1e-10, 1e-12)
+    p, aux = sim.p.copy(), sim.aux
+    p[H.PHASE] = H.FLIGHT
+    p[H.X0], p[H.Z0], p[H.VX0], p[H.VZ0] = 0.0, 0.2, 1.0, 0.0
+    p[H.T_SWING] = 0.0
+    ws = k.workspace()
+    outcome, t_end, _ = k.integrate_phase(p, aux, np.array([-1.0, 0.0, 0.0, 0.0, 0.0]), 1.0, 1e-10, 1e-12,
+                                          0.0, np.empty(1), np.empty((1, 4)), ws)
+    assert outcome == k.GROUND
+    assert t_end == pytest.approx(math.sqrt(2 * 0.2 / 9.81), rel=1e-14)
 
 
 @pytest.mark.parametrize("stride", [1, 7, 60])

@@ -17,6 +17,7 @@ from numba import njit
 
 from .._jit import ALLOCATING, KERNEL
 from ..engine import driver
+from ..engine._roots import illinois_guess, illinois_update
 from ..engine.driver import implements
 from . import _dop853_hopper as rk
 from . import _layout as H
@@ -210,10 +211,170 @@ def _locate_event(model, step, which, g0, g1, first, s_first):
     return driver.locate(model, step, which, g0, g1), False
 
 
+#: after the swing the flight's leg is a damped oscillator about α0 (see :func:`settled_flight`),
+#: whose events are looked for at this spacing, × 1/ω0 (and at most SETTLED_SCAN_TIME
+#: sqrt(L_td/g)): 25 looks per period, as many as the integrator's steps there took
+SETTLED_SCAN = 0.25
+SETTLED_SCAN_TIME = 0.05
+#: ωd² τ² below this takes C and S from their series (critical damping and its neighbourhood,
+#: where neither the circular nor the hyperbolic form is accurate): its first left-out term is
+#: then below 1e-18
+SERIES_BELOW = 0.1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def damped_basis(beta, wd2, tau):
+    """``(e^{-βτ} C(τ), e^{-βτ} S(τ))`` of ``φ'' + 2β φ' + ω0² φ = 0`` with ``ωd² = ω0² - β²``:
+    ``C = cos(ωd τ)``, ``S = sin(ωd τ)/ωd`` (cosh and sinh of ``sqrt(-ωd²) τ`` where
+    ``ωd² < 0``, their series near ``ωd² τ² = 0``), so that ``φ(τ) = e^{-βτ} (φ0 C + (φ0' + β φ0)
+    S)``.  The overdamped products are sums of exponentials, which stay finite for any τ."""
+    x = wd2 * tau * tau
+    if abs(x) < SERIES_BELOW:
+        c = 1.0 + x * (-1.0 / 2 + x * (1.0 / 24 + x * (-1.0 / 720 + x * (1.0 / 40320 + x * (
+            -1.0 / 3628800 + x * (1.0 / 479001600 + x * (-1.0 / 87178291200)))))))
+        s = tau * (1.0 + x * (-1.0 / 6 + x * (1.0 / 120 + x * (-1.0 / 5040 + x * (1.0 / 362880 + x * (
+            -1.0 / 39916800 + x * (1.0 / 6227020800 + x * (-1.0 / 1307674368000))))))))
+        e = math.exp(-beta * tau)
+        return e * c, e * s
+    if x > 0.0:
+        w = math.sqrt(wd2)
+        e = math.exp(-beta * tau)
+        return e * math.cos(w * tau), e * math.sin(w * tau) / w
+    mu = math.sqrt(-wd2)
+    slow = math.exp((mu - beta) * tau)  # (mu < beta: both decay)
+    fast = math.exp(-(mu + beta) * tau)
+    return 0.5 * (slow + fast), 0.5 * (slow - fast) / mu
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def settled_leg(beta, wd2, alpha, phi0, rate0, tau):
+    """The leg's angle and rate ``τ`` after the swing's end, from ``θ = α + φ0`` and ``rate0``
+    there (:func:`damped_basis`)."""
+    ec, es = damped_basis(beta, wd2, tau)
+    b = rate0 + beta * phi0
+    return alpha + phi0 * ec + b * es, rate0 * ec - (beta * b + wd2 * phi0) * es
+
+
+@njit(**KERNEL)
+def settled_flight(p, aux, t1, theta1, rate1, armed, t_max, sample_dt, buf_t, buf_y, n_samples, ws):
+    """The flight after the swing, from ``t1`` (the leg at ``theta1``, ``rate1``) to its
+    first event or ``t_max``, in closed form.
+
+    Past the swing the motor holds α0 at rest and the leg has its touchdown length, so
+    ``I θ'' = k_rot (α0 - θ) - d_rot θ'`` with a constant ``I = m_leg L_td² / 3`` (both dampers
+    alike: the motor's rate is 0): a damped oscillator, ``β = d_rot / (2 I)``, ``ω0² = k_rot / I``.
+    The events (:func:`events`) are looked for every :data:`SETTLED_SCAN` / ω0, each crossing
+    between two looks located by the Illinois method; touchdown counts once armed, as the
+    driver has it (``armed``: its state at ``t1``).  The samples continue the driver's, every
+    ``sample_dt`` from the flight's start, and the event's state ends them.  Returns the
+    driver's ``(code, t_end, n_samples)``, the state at the end in ``ws.y_end``.
+    """
+    g = ws.scratch
+    inertia = p[H.LEG_MASS] * p[H.L_TD] * p[H.L_TD] / 3.0
+    beta = 0.5 * p[H.D_ROT] / inertia
+    w02 = p[H.K_ROT] / inertia
+    wd2 = w02 - beta * beta
+    alpha = p[H.ALPHA]
+    phi1 = theta1 - alpha
+    scan = SETTLED_SCAN_TIME * math.sqrt(p[H.L_TD] / p[H.G])
+    if w02 > 0.0:
+        scan = min(scan, SETTLED_SCAN / math.sqrt(w02))
+    cap = buf_t.shape[0]
+    width = min(buf_y.shape[1], H.STATE_SIZE)
+    sample = sample_dt > 0.0
+    # g_old: the event values at the last look
+    events(p, aux, t1, theta1, rate1, 0.0, 0.0, g)
+    g0_old, g1_old = g[0], g[1]
+    if not armed:
+        armed = g0_old > CLEARANCE * p[H.L_TD]
+    code = driver.TIMEOUT
+    theta, rate = theta1, rate1
+    tau_a = 0.0
+    t_end = t_max
+    while True:
+        tau_b = tau_a + scan
+        last = t1 + tau_b >= t_max
+        if last:
+            tau_b = t_max - t1
+        theta, rate = settled_leg(beta, wd2, alpha, phi1, rate1, tau_b)
+        events(p, aux, t1 + tau_b, theta, rate, 0.0, 0.0, g)
+        g0, g1 = g[0], g[1]
+        first = -1
+        s_first = 2.0
+        for which in range(2):  # (touchdown before the ground in a tie, as the driver orders them)
+            ga, gb = (g0_old, g0) if which == 0 else (g1_old, g1)
+            if not driver.crosses(False, which == 0, armed, ga, gb):
+                continue
+            s = _settled_root(p, aux, beta, wd2, alpha, phi1, rate1, t1, tau_a, tau_b, which, ga, gb, g)
+            if s < s_first:
+                s_first, first = s, which
+        t_b = t1 + tau_b
+        if first >= 0:
+            code = first
+            tau_end = tau_a + s_first * (tau_b - tau_a)
+            t_end = t1 + tau_end
+        if sample:
+            t_stop = t_end if first >= 0 else t_b
+            t_next = n_samples * sample_dt
+            while t_next < t_stop and n_samples < cap - 1:
+                th, th_rate = settled_leg(beta, wd2, alpha, phi1, rate1, t_next - t1)
+                buf_t[n_samples] = t_next
+                _put_flight_state(buf_y, n_samples, width, th, th_rate)
+                n_samples += 1
+                t_next = n_samples * sample_dt
+        if first >= 0:
+            theta, rate = settled_leg(beta, wd2, alpha, phi1, rate1, tau_end)
+            if sample and n_samples < cap:
+                buf_t[n_samples] = t_end
+                _put_flight_state(buf_y, n_samples, width, theta, rate)
+                n_samples += 1
+            break
+        if last:
+            t_end = t_max
+            break
+        armed = armed or g0 > CLEARANCE * p[H.L_TD]
+        g0_old, g1_old = g0, g1
+        tau_a = tau_b
+    y_end = ws.y_end
+    y_end[0], y_end[1] = theta, rate
+    for q in range(2, H.STATE_SIZE):
+        y_end[q] = 0.0
+    return code, t_end, n_samples
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _put_flight_state(buf_y, i, width, theta, rate):
+    for q in range(width):
+        buf_y[i, q] = theta if q == 0 else (rate if q == 1 else 0.0)
+
+
+@njit(**KERNEL)
+def _settled_root(p, aux, beta, wd2, alpha, phi1, rate1, t1, tau_a, tau_b, which, ga, gb, scratch):
+    """Where event ``which`` crosses zero between the looks at ``tau_a`` and ``tau_b`` (values
+    ``ga``, ``gb``): its fraction of the interval, by the Illinois method to 4e-16 of it (the
+    driver's resolution of a step); ``scratch`` takes the event values."""
+    if gb == 0.0:
+        return 1.0
+    a, b, side = 0.0, 1.0, 0
+    for _ in range(200):
+        c = illinois_guess(a, b, ga, gb)
+        tau = tau_a + c * (tau_b - tau_a)
+        theta, rate = settled_leg(beta, wd2, alpha, phi1, rate1, tau)
+        events(p, aux, t1 + tau, theta, rate, 0.0, 0.0, scratch)
+        gc = scratch[which]
+        if gc == 0.0:
+            return c
+        a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, gc)
+        if b - a < 4e-16:
+            break
+    return b
+
+
 @njit(**KERNEL)
 def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     """Integrate a flight (``p[PHASE] = 0``) or a stance from ``y0``:
-    :func:`leglab.engine.driver.integrate` of the :class:`HopperPhase`.
+    :func:`leglab.engine.driver.integrate` of the :class:`HopperPhase`; a flight's part
+    after the swing in closed form (:func:`settled_flight`).
 
     Returns ``(outcome, t_end, n_samples)``, the state at the end in the
     workspace's ``y_end``; with ``sample_dt > 0`` the
@@ -221,10 +382,37 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     event included).  (Its arguments are flat: the Python step loop calls it per phase,
     and numba's dispatcher types a tuple argument in Python, about 1 µs each.)
     """
-    code, t_end, n_samples = driver.integrate(HopperPhase(p, aux, ws.scratch), y0, t_max, rtol,
-                                              atol, driver.Samples(sample_dt, buf_t, buf_y), ws)
+    model = HopperPhase(p, aux, ws.scratch)
+    samples = driver.Samples(sample_dt, buf_t, buf_y)
+    if p[H.PHASE] == H.FLIGHT and p[H.IDEAL_SWING] == 0.0:
+        ts = p[H.T_SWING]
+        if ts > 0.0:  # the swing integrated, to its end
+            code, t_end, n_samples = driver.integrate(model, y0, min(ts, t_max), rtol, atol, samples, ws)
+            if code != TIMEOUT or t_end >= t_max:
+                return _flight_outcome(code), t_end, n_samples
+            code, t_end, n_samples = settled_flight(p, aux, t_end, ws.y_end[0], ws.y_end[1],
+                                                    ws.scalars[driver.S_ARMED] != 0.0, t_max, sample_dt,
+                                                    buf_t, buf_y, n_samples, ws)
+        else:  # (from the start apex: no swing)
+            n_samples = 0
+            if sample_dt > 0.0 and buf_t.shape[0] > 0:
+                buf_t[0] = 0.0
+                _put_flight_state(buf_y, 0, min(buf_y.shape[1], H.STATE_SIZE), y0[0], y0[1])
+                n_samples = 1
+            code, t_end, n_samples = settled_flight(p, aux, 0.0, y0[0], y0[1], False, t_max, sample_dt,
+                                                    buf_t, buf_y, n_samples, ws)
+        return _flight_outcome(code), t_end, n_samples
+    code, t_end, n_samples = driver.integrate(model, y0, t_max, rtol, atol, samples, ws)
     if code == TIMEOUT or code == STEP_FAILED:
         return code, t_end, n_samples
     if p[H.PHASE] == H.FLIGHT:
-        return (TOUCHDOWN if code == 0 else GROUND), t_end, n_samples
+        return _flight_outcome(code), t_end, n_samples
     return (LIFTOFF, GROUND, REVERSAL, LEG_LIMIT)[code], t_end, n_samples
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _flight_outcome(code):
+    """A flight's outcome from the driver's code."""
+    if code == TIMEOUT or code == STEP_FAILED:
+        return code
+    return TOUCHDOWN if code == 0 else GROUND
