@@ -154,6 +154,8 @@ def test_results_and_figures(tmp_path):
     (lambda: ControlledHopper(LEG, 1.2, min_length=0.16), r"min_length must be in \[0, 0\.1536\) m"),
     (lambda: ControlledHopper(LEG, 1.2, controller=object()), r"controller must have reset\(\) and liftoff_length\(\)"),
     (lambda: run(seed_hopper(), 0.1, 1.0), r"apex_height must be >= the touchdown height"),
+    (lambda: run(seed_hopper(), 0.155, 1.0, dt=1e-8),
+     r"dt must be in \[1\.2771e-06, inf\) s; got 1e-08 \(sqrt\(L0/g\)/1e5: a stance sampled finer"),
     (lambda: run(seed_hopper(controller=FixedLiftoff(0.2)), 0.155, 1.0), r"liftoff_length must be in \(0, 0\.16\] m; got 0\.2"),
 ])
 def test_bad_input(make, match):

@@ -299,8 +299,8 @@ def run(hopper: ControlledHopper, apex_height: float | None = None, speed: float
     energy_kick : (int, float), optional
         ``(step, ΔE)``: change the horizontal kinetic energy by ΔE (J) at that apex.
     dt : float, optional
-        Trajectory sampling interval (s); default sqrt(L0/g)/200.  It changes the record
-        only: the stance motor's table keeps its own spacing, sqrt(L0/g)/400.
+        Trajectory sampling interval (s); default sqrt(L0/g)/200, at least sqrt(L0/g)/1e5.  It
+        changes the record only: the stance motor's table keeps its own spacing, sqrt(L0/g)/400.
     trajectory : bool
         Record the sampled trajectory.  Without it, a hopper with a built-in controller
         (:class:`PID`, :class:`FixedLiftoff`) runs its whole closed loop compiled
@@ -456,6 +456,11 @@ def _compiled_controller(controller) -> bool:
     return type(controller) in (PID, FixedLiftoff)
 
 
+#: the finest trajectory record ``run()`` takes (× sqrt(L0/g)): a stance's sampling buffers hold
+#: 10 sqrt(L0/g) / dt samples, about 100 MB at this
+FINEST_DT = 1e-5
+
+
 class _Simulation:
     """One run's set-up, the phases of a step, and the records they leave."""
 
@@ -475,7 +480,9 @@ class _Simulation:
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
             raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
         self.sensing_error = check_interval("sensing_error", sensing_error, 0.0, 1.0, closed="left")
-        dt = math.sqrt(L0 / g) / 200 if dt is None else check_positive("dt", dt, "s")
+        dt = math.sqrt(L0 / g) / 200 if dt is None else \
+            check_interval("dt", dt, math.sqrt(L0 / g) * FINEST_DT, math.inf, closed="left", unit="s",
+                           hint="sqrt(L0/g)/1e5: a stance sampled finer needs buffers of over 100 MB")
         self.hopper, self.rtol, self.atol, self.dt = hopper, rtol, atol, dt
         self.passive_step = passive_step
 
