@@ -104,7 +104,7 @@ def looped_stage(lines, s, base, into):
     once (unrolled, it types each component's sums again), for a few nanoseconds more per
     stage (the state goes through memory), so only where a stage runs once per event."""
     x = [into.format(k=k) for k in range(4)]
-    lines += [f"    for k in range(4):",
+    lines += ["    for k in range(4):",
               f"        {into.format(k='k')} = {base}[k] + h * ({combo(c.A[s, :s], range(s), 'k')})",
               f"    ax, az = stance_accel_call(row, 0, aux, inv_mass, {', '.join(x)})",
               f"    K[{s}, 0] = {x[2]}", f"    K[{s}, 1] = {x[3]}", f"    K[{s}, 2] = ax",
@@ -222,7 +222,7 @@ def tangent_lines() -> list[str]:
             for k in range(4):
                 terms = combo(c.A[s, :s], range(s), k, "p{q}_" + f"{d}_" + "{k}") if s else "0.0"
                 out.append(f"    t{k} = P[{d}, {k}]" + (f" + h * ({terms})" if s else ""))
-            out += [f"    dq = w0 * t0 + w1 * t1 + w2 * t2 + w3 * t3",
+            out += ["    dq = w0 * t0 + w1 * t1 + w2 * t2 + w3 * t3",
                     f"    p{s}_{d}_0 = t2", f"    p{s}_{d}_1 = t3",
                     f"    p{s}_{d}_2 = dq * s0 + q * t0", f"    p{s}_{d}_3 = dq * s1 + q * t1"]
     for d in range(2):
