@@ -416,7 +416,8 @@ def test_the_replay_tables_angles_are_each_samples_atan2(stride):
     sample (a short arctangent series) rather than atan2: every angle equals atan2(z, -x)
     to 2 ulp, at the table's own spacing (the series throughout), every 7th sample (the
     series near the anchors, atan2 farther off) and every 60th (a rotation past the series'
-    limit: atan2); the rates are (z vx - x vz) / r², and the lift-off's sample ends the table."""
+    limit: atan2); the rates are (z vx - x vz) / r², the samples' COMs follow, and the
+    lift-off's sample ends the table."""
     from leglab.control import _layout as H
     from leglab.control._loop import SERIES_LIMIT, set_replay
     from leglab.control.hopper import _Simulation
@@ -438,7 +439,40 @@ def test_the_replay_tables_angles_are_each_samples_atan2(stride):
     np.testing.assert_allclose(angles, np.arctan2(z, -x), rtol=0, atol=2 * np.spacing(np.pi))
     assert (stride == 60) == np.array_equal(angles, np.arctan2(z, -x))  # (the series ran, off by an ulp)
     np.testing.assert_allclose(rates, (z * states[:, 2] - x * states[:, 3]) / (x * x + z * z), rtol=1e-15)
+    np.testing.assert_array_equal(aux[o + 3 * n:o + 4 * n], x)
+    np.testing.assert_array_equal(aux[o + 4 * n:o + 5 * n], z)
     assert p[H.REPLAY_DT] == t[1] - t[0]
+
+
+@pytest.mark.parametrize("offset", [0.0, 1e-3, 8e-3, 0.02, 0.5])
+def test_the_stance_takes_its_leg_angle_near_the_replayed_sample(offset):
+    """In stance the replaying motor's hip moment needs the leg's angle; the stance takes it as
+    the angle of the table's sample that begins the piece plus the rotation from that sample's
+    leg, by a short arctangent series (no atan2 per evaluation; a stance's leg stays within
+    about 0.004 of its sample's).  Over a whole stance, and with the leg turned off the table's
+    by ``offset`` rad (beyond NEAR_LIMIT, atan2 itself), it equals atan2(z, -x) to 2 ulp; with no
+    sample to start from (the sweep) it is atan2."""
+    from leglab.control import _layout as H
+    from leglab.control._dynamics import NEAR_LIMIT, leg_angle_near, replay_angle
+    from leglab.control.hopper import _Simulation
+
+    sim = _Simulation(closest_seed_hopper(), 0.155, 1.0, 1, 0.0, None, 0.0, 1e-10, 1e-12)
+    n, o = int(sim.p[H.REPLAY_N]), int(sim.p[H.REPLAY_AT])
+    times = np.linspace(-1e-3, sim.aux[o + n - 1] + 2e-3, 997)  # (before, in and past the table)
+    r = np.hypot(sim.passive_buf[:n, 0], sim.passive_buf[:n, 1])
+    angles = np.interp(times, sim.aux[o:o + n], sim.aux[o + n:o + 2 * n]) + offset
+    length = np.interp(times, sim.aux[o:o + n], r)
+    x, z = -length * np.cos(angles), length * np.sin(angles)
+    near, used_series = np.empty(times.size), 0
+    for i, t in enumerate(times):
+        _, _, ref, ref_x, ref_z = replay_angle(sim.p, sim.aux, t)
+        near[i] = leg_angle_near(ref, ref_x, ref_z, x[i], z[i])
+        cross, dot = ref_z * x[i] - ref_x * z[i], ref_x * x[i] + ref_z * z[i]
+        used_series += abs(cross) <= NEAR_LIMIT * dot
+    np.testing.assert_allclose(near, np.arctan2(z, -x), rtol=0, atol=2 * np.spacing(np.pi))
+    expected = "all" if offset < 5e-3 else ("none" if offset > 0.015 else "some")
+    assert expected == ("all" if used_series == times.size else "none" if used_series == 0 else "some")
+    assert leg_angle_near(0.0, 0.0, 0.0, x[5], z[5]) == math.atan2(z[5], -x[5])
 
 
 def test_the_record_s_sampling_leaves_the_run_unchanged():

@@ -333,7 +333,7 @@ def hopper_lanes_source() -> str:
            "from ..engine._layout import LANES",
            "from ..legs._laws import PANTOGRAPH, POWER_LAW, TELESCOPIC",
            "from . import _layout as H",
-           "from ._dynamics import flight_length, flight_rhs_of, motor, stance_rhs_of", "", "",
+           "from ._dynamics import flight_length, flight_rhs_of, motor, stance_commands, stance_rhs_of", "", "",
            "@njit(**KERNEL)",
            "def set_lane(p, y, h, k0, lin, l):",
            '    """Lane ``l`` of ``lin``: the hopper row ``p``, the state ``y``, the step size ``h`` and',
@@ -346,16 +346,21 @@ def hopper_lanes_source() -> str:
            "        lin[(H.LIN_ROW + q) * LANES + l] = p[q]", "", "",
            "@njit(**KERNEL)",
            "def set_commands(p, aux, t, h, lin, l):",
-           '    """The motor\'s commanded angle and rate and the commanded leg length at each of the',
-           "    step's times after its first, for the phase of row ``p`` (tables ``aux``) from ``t``",
-           '    with step ``h``, into lane ``l`` of ``lin``."""',
-           "    flight = p[H.PHASE] == H.FLIGHT",
-           "    on = flight or p[H.STANCE_MOTOR] != H.MOTOR_OFF"]
+           '    """The commands at each of the step\'s times after its first, for the phase of row ``p``',
+           "    (tables ``aux``) from ``t`` with step ``h``, into lane ``l`` of ``lin``: in flight the",
+           "    motor's angle and rate and the commanded leg length, in stance :func:`stance_commands`",
+           '    (the motor\'s angle and rate, and the leg near which the leg angle is taken)."""',
+           "    if p[H.PHASE] == H.FLIGHT:"]
     for e, tt in enumerate(times):
-        slot = H.LIN_CMD + 3 * e
-        out += ["    if on:", f"        angle, rate = motor(p, aux, {tt})",
+        slot = H.LIN_CMD + H.COMMANDS * e
+        out += [f"        angle, rate = motor(p, aux, {tt})",
                 f"        lin[{at(slot)}] = angle", f"        lin[{at(slot + 1)}] = rate",
-                "    if flight:", f"        lin[{at(slot + 2)}] = flight_length(p, {tt})"]
+                f"        lin[{at(slot + 2)}] = flight_length(p, {tt})"]
+    out += ["        return"]
+    for e, tt in enumerate(times):
+        slot = H.LIN_CMD + H.COMMANDS * e
+        out += [f"    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, {tt})"]
+        out += [f"    lin[{at(slot + q)}] = {name}" for q, name in enumerate(("angle", "rate", "ref", "ref_x", "ref_z"))]
     out += ["", ""]
 
     def kernel(kind):
@@ -379,14 +384,15 @@ def hopper_lanes_source() -> str:
             # rate, the stance's COM; the new state whole)
             used = n if last else (2 if kind is None else 4)
             lines += [f"        {v}{k} = y{k} + h * ({combo(coeffs, rows, k, 'k{q}_{k}')})" for k in range(used)]
-            cmd = H.LIN_CMD + 3 * e
+            cmd = H.LIN_CMD + H.COMMANDS * e
             if kind is None:
                 lines += [f"        k{s_}_0, k{s_}_1 = flight_rhs_of(lin, o, LANES, lin[{at(cmd + 2)}], "
                           f"lin[{at(cmd)}], lin[{at(cmd + 1)}], {v}0, {v}1)"]
                 lines += [f"        k{s_}_{k} = 0.0" for k in range(2, n)]
             else:
                 lines += [f"        {', '.join(f'k{s_}_{k}' for k in range(n))} = stance_rhs_of("
-                          f"lin, o, LANES, aux, {kind.upper()}, lin[{at(cmd)}], lin[{at(cmd + 1)}], "
+                          f"lin, o, LANES, aux, {kind.upper()}, "
+                          f"{', '.join(f'lin[{at(cmd + q)}]' for q in range(H.COMMANDS))}, "
                           f"{', '.join(f'{v}{k}' for k in range(4))})"]
             lines += [f"        lout[{at(H.LOUT_K + n * e + k)}] = k{s_}_{k}" for k in range(n)]
         lines += [f"        lout[{at(H.LOUT_Y_NEW + k)}] = n{k}" for k in range(n)]

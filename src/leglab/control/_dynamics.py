@@ -49,17 +49,60 @@ def flight_length(p, t):
     return p[H.L_TD]
 
 
+#: the arctangent series serves rotations up to this tangent: its first left-out term, u¹⁵/15,
+#: is then below 2e-21 rad (a larger rotation takes atan2 itself)
+SERIES_LIMIT = 0.05
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def small_atan(u):
+    """arctan(u) for |u| <= SERIES_LIMIT: its Taylor series to the u¹³ term."""
+    u2 = u * u
+    return u * (1.0 + u2 * (-1.0 / 3.0 + u2 * (1.0 / 5.0 + u2 * (-1.0 / 7.0 + u2 * (
+        1.0 / 9.0 + u2 * (-1.0 / 11.0 + u2 * (1.0 / 13.0)))))))
+
+
+#: the stance's leg is this close to its table sample's (a tangent; a rotation of at most dt·dθ/dt
+#: plus the difference between two stances, some 0.004 in a running gait): the series to u⁷
+#: serves it, its first left-out term u⁹/9 below 1.2e-19 rad
+NEAR_LIMIT = 0.01
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def near_atan(u):
+    """arctan(u) for |u| <= NEAR_LIMIT: its Taylor series to the u⁷ term."""
+    u2 = u * u
+    return u * (1.0 + u2 * (-1.0 / 3.0 + u2 * (1.0 / 5.0 + u2 * (-1.0 / 7.0))))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def leg_angle_near(ref, ref_x, ref_z, x, z):
+    """The leg angle ``atan2(z, -x)`` of the COM at ``(x, z)`` from the foot, as the angle
+    ``ref`` of a leg ``(ref_x, ref_z)`` close to it plus the rotation between the two,
+    ``arctan(cross / dot)`` by :func:`near_atan` (the same angle to an ulp; atan2 itself where
+    the rotation is beyond :data:`NEAR_LIMIT`, or where there is no such leg, ``(0, 0)``)."""
+    cross = ref_z * x - ref_x * z
+    dot = ref_x * x + ref_z * z
+    if dot > 0.0 and abs(cross) <= NEAR_LIMIT * dot:
+        return ref + near_atan(cross / dot)
+    return math.atan2(z, -x)
+
+
 @njit(**KERNEL)
 def replay_angle(p, aux, t):
-    """The tabulated stance trajectory at ``t``: cubic Hermite through the samples'
-    angles and rates (C¹), continued along the last sample's rate; ``(θ, dθ/dt)``."""
+    """The tabulated stance trajectory at ``t``: cubic Hermite through the samples' angles and
+    rates (C¹), continued along the last sample's rate; ``(θ, dθ/dt, θ_k, x_k, z_k)``, the last
+    three the angle and COM (from the foot) of the sample that begins the piece (the first
+    before the table, the last after it), near which :func:`leg_angle_near` takes the stance's
+    own leg angle."""
     n = int(p[H.REPLAY_N])
     o = int(p[H.REPLAY_AT])
     if t <= aux[o]:
-        return aux[o + n], aux[o + 2 * n]
+        return aux[o + n], aux[o + 2 * n], aux[o + n], aux[o + 3 * n], aux[o + 4 * n]
     if t > aux[o + n - 1]:  # (the table's own value at its end)
         rate = aux[o + 3 * n - 1]
-        return aux[o + 2 * n - 1] + rate * (t - aux[o + n - 1]), rate
+        last = aux[o + 2 * n - 1]
+        return last + rate * (t - aux[o + n - 1]), rate, last, aux[o + 4 * n - 1], aux[o + 5 * n - 1]
     # the samples lie at k·dt (the last at the stance's end): the piece by division
     lo = min(int(t / p[H.REPLAY_DT]), n - 2)
     while lo > 0 and aux[o + lo] > t:  # (rounding at a sample)
@@ -76,7 +119,7 @@ def replay_angle(p, aux, t):
     value = (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * d1
     slope = ((6 * s2 - 6 * s) * y0 + (3 * s2 - 4 * s + 1) * d0 + (-6 * s2 + 6 * s) * y1
              + (3 * s2 - 2 * s) * d1) / h
-    return value, slope
+    return value, slope, y0, aux[o + 3 * n + lo], aux[o + 4 * n + lo]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -94,12 +137,27 @@ def motor(p, aux, t):
             return a0 + (math.pi - 2.0 * a0) * (1.0 - t / ts), -(math.pi - 2.0 * a0) / ts
         return a0, 0.0
     if p[H.STANCE_MOTOR] == H.REPLAY:
-        return replay_angle(p, aux, t)
+        angle, rate, _, _, _ = replay_angle(p, aux, t)
+        return angle, rate
     a0 = p[H.THETA_TD]
     ts = p[H.T_STANCE]
     if t <= ts and ts > 0.0:  # (the value before the sweep's end at it)
         return a0 + (math.pi - 2.0 * a0) * t / ts, (math.pi - 2.0 * a0) / ts
     return math.pi - a0, 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def stance_commands(p, aux, t):
+    """The stance motor's commanded angle and rate at ``t`` and the leg near which the
+    stance's leg angle is taken, ``(θ_m, dθ_m/dt, θ_k, x_k, z_k)``: the replayed table's
+    sample (:func:`replay_angle`), or none, ``(0, 0, 0)``, for the sweep; all zero with the
+    motor off."""
+    if p[H.STANCE_MOTOR] == H.REPLAY:
+        return replay_angle(p, aux, t)
+    if p[H.STANCE_MOTOR] == H.MOTOR_OFF:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    angle, rate = motor(p, aux, t)
+    return angle, rate, 0.0, 0.0, 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -151,9 +209,10 @@ def flight_rhs(p, aux, t, theta, theta_rate):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def stance_rhs_of(p, o, s, aux, kind, angle, rate, x, z, vx, vz):
-    """:func:`stance_rhs` with the motor's commands ``angle``, ``rate`` given and the leg's
-    law ``kind``, for a row whose slot ``q`` is ``p[o + q * s]``."""
+def stance_rhs_of(p, o, s, aux, kind, angle, rate, ref, ref_x, ref_z, x, z, vx, vz):
+    """:func:`stance_rhs` with the motor's commands ``angle``, ``rate`` given (and the leg
+    ``ref``, ``ref_x``, ``ref_z`` near which the leg angle is taken: :func:`stance_commands`) and
+    the leg's law ``kind``, for a row whose slot ``q`` is ``p[o + q * s]``."""
     l2 = x * x + z * z
     length = math.sqrt(l2)
     inv_length = 1.0 / length  # (three divisions instead of eight: a stance step 12 % faster)
@@ -163,7 +222,7 @@ def stance_rhs_of(p, o, s, aux, kind, angle, rate, x, z, vx, vz):
     theta_rate = (z * vx - x * vz) * inv_l2
     moment = 0.0
     if p[o + H.STANCE_MOTOR * s] != H.MOTOR_OFF:
-        moment = hip_moment_of(p, o, s, angle, rate, math.atan2(z, -x), theta_rate)
+        moment = hip_moment_of(p, o, s, angle, rate, leg_angle_near(ref, ref_x, ref_z, x, z), theta_rate)
     inv_m = 1.0 / p[o + H.MASS * s]
     # leg force along foot → COM; the hip torque by virtual work, δW = M δθ, θ = atan2(z, -x)
     radial = force * inv_length
@@ -176,10 +235,8 @@ def stance_rhs_of(p, o, s, aux, kind, angle, rate, x, z, vx, vz):
 @njit(**KERNEL)
 def stance_rhs(p, aux, t, x, z, vx, vz):
     """The stance's right-hand side (see :func:`hopper_rhs`)."""
-    angle, rate = 0.0, 0.0
-    if p[H.STANCE_MOTOR] != H.MOTOR_OFF:
-        angle, rate = motor(p, aux, t)
-    return stance_rhs_of(p, 0, 1, aux, int(p[H.LEG + LAW]), angle, rate, x, z, vx, vz)
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t)
+    return stance_rhs_of(p, 0, 1, aux, int(p[H.LEG + LAW]), angle, rate, ref, ref_x, ref_z, x, z, vx, vz)
 
 
 @njit(**KERNEL)

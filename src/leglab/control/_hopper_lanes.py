@@ -15,7 +15,7 @@ from .._jit import KERNEL
 from ..engine._layout import LANES
 from ..legs._laws import PANTOGRAPH, POWER_LAW, TELESCOPIC
 from . import _layout as H
-from ._dynamics import flight_length, flight_rhs_of, motor, stance_rhs_of
+from ._dynamics import flight_length, flight_rhs_of, motor, stance_commands, stance_rhs_of
 
 
 @njit(**KERNEL)
@@ -32,83 +32,132 @@ def set_lane(p, y, h, k0, lin, l):
 
 @njit(**KERNEL)
 def set_commands(p, aux, t, h, lin, l):
-    """The motor's commanded angle and rate and the commanded leg length at each of the
-    step's times after its first, for the phase of row ``p`` (tables ``aux``) from ``t``
-    with step ``h``, into lane ``l`` of ``lin``."""
-    flight = p[H.PHASE] == H.FLIGHT
-    on = flight or p[H.STANCE_MOTOR] != H.MOTOR_OFF
-    if on:
+    """The commands at each of the step's times after its first, for the phase of row ``p``
+    (tables ``aux``) from ``t`` with step ``h``, into lane ``l`` of ``lin``: in flight the
+    motor's angle and rate and the commanded leg length, in stance :func:`stance_commands`
+    (the motor's angle and rate, and the leg near which the leg angle is taken)."""
+    if p[H.PHASE] == H.FLIGHT:
         angle, rate = motor(p, aux, t + 0.05260015195876773 * h)
         lin[176 + l] = angle
         lin[192 + l] = rate
-    if flight:
         lin[208 + l] = flight_length(p, t + 0.05260015195876773 * h)
-    if on:
         angle, rate = motor(p, aux, t + 0.0789002279381516 * h)
-        lin[224 + l] = angle
-        lin[240 + l] = rate
-    if flight:
-        lin[256 + l] = flight_length(p, t + 0.0789002279381516 * h)
-    if on:
+        lin[256 + l] = angle
+        lin[272 + l] = rate
+        lin[288 + l] = flight_length(p, t + 0.0789002279381516 * h)
         angle, rate = motor(p, aux, t + 0.1183503419072274 * h)
-        lin[272 + l] = angle
-        lin[288 + l] = rate
-    if flight:
-        lin[304 + l] = flight_length(p, t + 0.1183503419072274 * h)
-    if on:
+        lin[336 + l] = angle
+        lin[352 + l] = rate
+        lin[368 + l] = flight_length(p, t + 0.1183503419072274 * h)
         angle, rate = motor(p, aux, t + 0.2816496580927726 * h)
-        lin[320 + l] = angle
-        lin[336 + l] = rate
-    if flight:
-        lin[352 + l] = flight_length(p, t + 0.2816496580927726 * h)
-    if on:
-        angle, rate = motor(p, aux, t + 0.3333333333333333 * h)
-        lin[368 + l] = angle
-        lin[384 + l] = rate
-    if flight:
-        lin[400 + l] = flight_length(p, t + 0.3333333333333333 * h)
-    if on:
-        angle, rate = motor(p, aux, t + 0.25 * h)
         lin[416 + l] = angle
         lin[432 + l] = rate
-    if flight:
-        lin[448 + l] = flight_length(p, t + 0.25 * h)
-    if on:
+        lin[448 + l] = flight_length(p, t + 0.2816496580927726 * h)
+        angle, rate = motor(p, aux, t + 0.3333333333333333 * h)
+        lin[496 + l] = angle
+        lin[512 + l] = rate
+        lin[528 + l] = flight_length(p, t + 0.3333333333333333 * h)
+        angle, rate = motor(p, aux, t + 0.25 * h)
+        lin[576 + l] = angle
+        lin[592 + l] = rate
+        lin[608 + l] = flight_length(p, t + 0.25 * h)
         angle, rate = motor(p, aux, t + 0.3076923076923077 * h)
-        lin[464 + l] = angle
-        lin[480 + l] = rate
-    if flight:
-        lin[496 + l] = flight_length(p, t + 0.3076923076923077 * h)
-    if on:
-        angle, rate = motor(p, aux, t + 0.6512820512820513 * h)
-        lin[512 + l] = angle
-        lin[528 + l] = rate
-    if flight:
-        lin[544 + l] = flight_length(p, t + 0.6512820512820513 * h)
-    if on:
-        angle, rate = motor(p, aux, t + 0.6 * h)
-        lin[560 + l] = angle
-        lin[576 + l] = rate
-    if flight:
-        lin[592 + l] = flight_length(p, t + 0.6 * h)
-    if on:
-        angle, rate = motor(p, aux, t + 0.8571428571428571 * h)
-        lin[608 + l] = angle
-        lin[624 + l] = rate
-    if flight:
-        lin[640 + l] = flight_length(p, t + 0.8571428571428571 * h)
-    if on:
-        angle, rate = motor(p, aux, t + 1.0 * h)
         lin[656 + l] = angle
         lin[672 + l] = rate
-    if flight:
-        lin[688 + l] = flight_length(p, t + 1.0 * h)
-    if on:
+        lin[688 + l] = flight_length(p, t + 0.3076923076923077 * h)
+        angle, rate = motor(p, aux, t + 0.6512820512820513 * h)
+        lin[736 + l] = angle
+        lin[752 + l] = rate
+        lin[768 + l] = flight_length(p, t + 0.6512820512820513 * h)
+        angle, rate = motor(p, aux, t + 0.6 * h)
+        lin[816 + l] = angle
+        lin[832 + l] = rate
+        lin[848 + l] = flight_length(p, t + 0.6 * h)
+        angle, rate = motor(p, aux, t + 0.8571428571428571 * h)
+        lin[896 + l] = angle
+        lin[912 + l] = rate
+        lin[928 + l] = flight_length(p, t + 0.8571428571428571 * h)
+        angle, rate = motor(p, aux, t + 1.0 * h)
+        lin[976 + l] = angle
+        lin[992 + l] = rate
+        lin[1008 + l] = flight_length(p, t + 1.0 * h)
         angle, rate = motor(p, aux, t + h)
-        lin[704 + l] = angle
-        lin[720 + l] = rate
-    if flight:
-        lin[736 + l] = flight_length(p, t + h)
+        lin[1056 + l] = angle
+        lin[1072 + l] = rate
+        lin[1088 + l] = flight_length(p, t + h)
+        return
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.05260015195876773 * h)
+    lin[176 + l] = angle
+    lin[192 + l] = rate
+    lin[208 + l] = ref
+    lin[224 + l] = ref_x
+    lin[240 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.0789002279381516 * h)
+    lin[256 + l] = angle
+    lin[272 + l] = rate
+    lin[288 + l] = ref
+    lin[304 + l] = ref_x
+    lin[320 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.1183503419072274 * h)
+    lin[336 + l] = angle
+    lin[352 + l] = rate
+    lin[368 + l] = ref
+    lin[384 + l] = ref_x
+    lin[400 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.2816496580927726 * h)
+    lin[416 + l] = angle
+    lin[432 + l] = rate
+    lin[448 + l] = ref
+    lin[464 + l] = ref_x
+    lin[480 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.3333333333333333 * h)
+    lin[496 + l] = angle
+    lin[512 + l] = rate
+    lin[528 + l] = ref
+    lin[544 + l] = ref_x
+    lin[560 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.25 * h)
+    lin[576 + l] = angle
+    lin[592 + l] = rate
+    lin[608 + l] = ref
+    lin[624 + l] = ref_x
+    lin[640 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.3076923076923077 * h)
+    lin[656 + l] = angle
+    lin[672 + l] = rate
+    lin[688 + l] = ref
+    lin[704 + l] = ref_x
+    lin[720 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.6512820512820513 * h)
+    lin[736 + l] = angle
+    lin[752 + l] = rate
+    lin[768 + l] = ref
+    lin[784 + l] = ref_x
+    lin[800 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.6 * h)
+    lin[816 + l] = angle
+    lin[832 + l] = rate
+    lin[848 + l] = ref
+    lin[864 + l] = ref_x
+    lin[880 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 0.8571428571428571 * h)
+    lin[896 + l] = angle
+    lin[912 + l] = rate
+    lin[928 + l] = ref
+    lin[944 + l] = ref_x
+    lin[960 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + 1.0 * h)
+    lin[976 + l] = angle
+    lin[992 + l] = rate
+    lin[1008 + l] = ref
+    lin[1024 + l] = ref_x
+    lin[1040 + l] = ref_z
+    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t + h)
+    lin[1056 + l] = angle
+    lin[1072 + l] = rate
+    lin[1088 + l] = ref
+    lin[1104 + l] = ref_x
+    lin[1120 + l] = ref_z
 
 
 @njit(**KERNEL)
@@ -117,7 +166,7 @@ def rk_lanes_flight(lin, lout, aux):
     times after its first and the new state into ``lout``."""
     for l in range(LANES):
         h = lin[80 + l]
-        o = 752 + l
+        o = 1136 + l
         y0 = lin[l]
         y1 = lin[16 + l]
         y2 = lin[32 + l]
@@ -141,7 +190,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[64 + l] = k1_4
         s0 = y0 + h * (0.0197250569845379 * k0_0 + 0.0591751709536137 * k1_0)
         s1 = y1 + h * (0.0197250569845379 * k0_1 + 0.0591751709536137 * k1_1)
-        k2_0, k2_1 = flight_rhs_of(lin, o, LANES, lin[256 + l], lin[224 + l], lin[240 + l], s0, s1)
+        k2_0, k2_1 = flight_rhs_of(lin, o, LANES, lin[288 + l], lin[256 + l], lin[272 + l], s0, s1)
         k2_2 = 0.0
         k2_3 = 0.0
         k2_4 = 0.0
@@ -152,7 +201,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[144 + l] = k2_4
         s0 = y0 + h * (0.02958758547680685 * k0_0 + 0.08876275643042054 * k2_0)
         s1 = y1 + h * (0.02958758547680685 * k0_1 + 0.08876275643042054 * k2_1)
-        k3_0, k3_1 = flight_rhs_of(lin, o, LANES, lin[304 + l], lin[272 + l], lin[288 + l], s0, s1)
+        k3_0, k3_1 = flight_rhs_of(lin, o, LANES, lin[368 + l], lin[336 + l], lin[352 + l], s0, s1)
         k3_2 = 0.0
         k3_3 = 0.0
         k3_4 = 0.0
@@ -163,7 +212,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[224 + l] = k3_4
         s0 = y0 + h * (0.2413651341592667 * k0_0 + -0.8845494793282861 * k2_0 + 0.924834003261792 * k3_0)
         s1 = y1 + h * (0.2413651341592667 * k0_1 + -0.8845494793282861 * k2_1 + 0.924834003261792 * k3_1)
-        k4_0, k4_1 = flight_rhs_of(lin, o, LANES, lin[352 + l], lin[320 + l], lin[336 + l], s0, s1)
+        k4_0, k4_1 = flight_rhs_of(lin, o, LANES, lin[448 + l], lin[416 + l], lin[432 + l], s0, s1)
         k4_2 = 0.0
         k4_3 = 0.0
         k4_4 = 0.0
@@ -174,7 +223,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[304 + l] = k4_4
         s0 = y0 + h * (0.037037037037037035 * k0_0 + 0.17082860872947386 * k3_0 + 0.12546768756682242 * k4_0)
         s1 = y1 + h * (0.037037037037037035 * k0_1 + 0.17082860872947386 * k3_1 + 0.12546768756682242 * k4_1)
-        k5_0, k5_1 = flight_rhs_of(lin, o, LANES, lin[400 + l], lin[368 + l], lin[384 + l], s0, s1)
+        k5_0, k5_1 = flight_rhs_of(lin, o, LANES, lin[528 + l], lin[496 + l], lin[512 + l], s0, s1)
         k5_2 = 0.0
         k5_3 = 0.0
         k5_4 = 0.0
@@ -185,7 +234,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[384 + l] = k5_4
         s0 = y0 + h * (0.037109375 * k0_0 + 0.17025221101954405 * k3_0 + 0.06021653898045596 * k4_0 + -0.017578125 * k5_0)
         s1 = y1 + h * (0.037109375 * k0_1 + 0.17025221101954405 * k3_1 + 0.06021653898045596 * k4_1 + -0.017578125 * k5_1)
-        k6_0, k6_1 = flight_rhs_of(lin, o, LANES, lin[448 + l], lin[416 + l], lin[432 + l], s0, s1)
+        k6_0, k6_1 = flight_rhs_of(lin, o, LANES, lin[608 + l], lin[576 + l], lin[592 + l], s0, s1)
         k6_2 = 0.0
         k6_3 = 0.0
         k6_4 = 0.0
@@ -196,7 +245,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[464 + l] = k6_4
         s0 = y0 + h * (0.03709200011850479 * k0_0 + 0.17038392571223998 * k3_0 + 0.10726203044637328 * k4_0 + -0.015319437748624402 * k5_0 + 0.008273789163814023 * k6_0)
         s1 = y1 + h * (0.03709200011850479 * k0_1 + 0.17038392571223998 * k3_1 + 0.10726203044637328 * k4_1 + -0.015319437748624402 * k5_1 + 0.008273789163814023 * k6_1)
-        k7_0, k7_1 = flight_rhs_of(lin, o, LANES, lin[496 + l], lin[464 + l], lin[480 + l], s0, s1)
+        k7_0, k7_1 = flight_rhs_of(lin, o, LANES, lin[688 + l], lin[656 + l], lin[672 + l], s0, s1)
         k7_2 = 0.0
         k7_3 = 0.0
         k7_4 = 0.0
@@ -207,7 +256,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[544 + l] = k7_4
         s0 = y0 + h * (0.6241109587160757 * k0_0 + -3.3608926294469414 * k3_0 + -0.868219346841726 * k4_0 + 27.59209969944671 * k5_0 + 20.154067550477894 * k6_0 + -43.48988418106996 * k7_0)
         s1 = y1 + h * (0.6241109587160757 * k0_1 + -3.3608926294469414 * k3_1 + -0.868219346841726 * k4_1 + 27.59209969944671 * k5_1 + 20.154067550477894 * k6_1 + -43.48988418106996 * k7_1)
-        k8_0, k8_1 = flight_rhs_of(lin, o, LANES, lin[544 + l], lin[512 + l], lin[528 + l], s0, s1)
+        k8_0, k8_1 = flight_rhs_of(lin, o, LANES, lin[768 + l], lin[736 + l], lin[752 + l], s0, s1)
         k8_2 = 0.0
         k8_3 = 0.0
         k8_4 = 0.0
@@ -218,7 +267,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[624 + l] = k8_4
         s0 = y0 + h * (0.47766253643826434 * k0_0 + -2.4881146199716677 * k3_0 + -0.590290826836843 * k4_0 + 21.230051448181193 * k5_0 + 15.279233632882423 * k6_0 + -33.28821096898486 * k7_0 + -0.020331201708508627 * k8_0)
         s1 = y1 + h * (0.47766253643826434 * k0_1 + -2.4881146199716677 * k3_1 + -0.590290826836843 * k4_1 + 21.230051448181193 * k5_1 + 15.279233632882423 * k6_1 + -33.28821096898486 * k7_1 + -0.020331201708508627 * k8_1)
-        k9_0, k9_1 = flight_rhs_of(lin, o, LANES, lin[592 + l], lin[560 + l], lin[576 + l], s0, s1)
+        k9_0, k9_1 = flight_rhs_of(lin, o, LANES, lin[848 + l], lin[816 + l], lin[832 + l], s0, s1)
         k9_2 = 0.0
         k9_3 = 0.0
         k9_4 = 0.0
@@ -229,7 +278,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[704 + l] = k9_4
         s0 = y0 + h * (-0.9371424300859873 * k0_0 + 5.186372428844064 * k3_0 + 1.0914373489967295 * k4_0 + -8.149787010746927 * k5_0 + -18.52006565999696 * k6_0 + 22.739487099350505 * k7_0 + 2.4936055526796523 * k8_0 + -3.0467644718982196 * k9_0)
         s1 = y1 + h * (-0.9371424300859873 * k0_1 + 5.186372428844064 * k3_1 + 1.0914373489967295 * k4_1 + -8.149787010746927 * k5_1 + -18.52006565999696 * k6_1 + 22.739487099350505 * k7_1 + 2.4936055526796523 * k8_1 + -3.0467644718982196 * k9_1)
-        k10_0, k10_1 = flight_rhs_of(lin, o, LANES, lin[640 + l], lin[608 + l], lin[624 + l], s0, s1)
+        k10_0, k10_1 = flight_rhs_of(lin, o, LANES, lin[928 + l], lin[896 + l], lin[912 + l], s0, s1)
         k10_2 = 0.0
         k10_3 = 0.0
         k10_4 = 0.0
@@ -240,7 +289,7 @@ def rk_lanes_flight(lin, lout, aux):
         lout[784 + l] = k10_4
         s0 = y0 + h * (2.273310147516538 * k0_0 + -10.53449546673725 * k3_0 + -2.0008720582248625 * k4_0 + -17.9589318631188 * k5_0 + 27.94888452941996 * k6_0 + -2.8589982771350235 * k7_0 + -8.87285693353063 * k8_0 + 12.360567175794303 * k9_0 + 0.6433927460157636 * k10_0)
         s1 = y1 + h * (2.273310147516538 * k0_1 + -10.53449546673725 * k3_1 + -2.0008720582248625 * k4_1 + -17.9589318631188 * k5_1 + 27.94888452941996 * k6_1 + -2.8589982771350235 * k7_1 + -8.87285693353063 * k8_1 + 12.360567175794303 * k9_1 + 0.6433927460157636 * k10_1)
-        k11_0, k11_1 = flight_rhs_of(lin, o, LANES, lin[688 + l], lin[656 + l], lin[672 + l], s0, s1)
+        k11_0, k11_1 = flight_rhs_of(lin, o, LANES, lin[1008 + l], lin[976 + l], lin[992 + l], s0, s1)
         k11_2 = 0.0
         k11_3 = 0.0
         k11_4 = 0.0
@@ -254,7 +303,7 @@ def rk_lanes_flight(lin, lout, aux):
         n2 = y2 + h * (0.054293734116568765 * k0_2 + 4.450312892752409 * k5_2 + 1.8915178993145003 * k6_2 + -5.801203960010585 * k7_2 + 0.3111643669578199 * k8_2 + -0.1521609496625161 * k9_2 + 0.20136540080403034 * k10_2 + 0.04471061572777259 * k11_2)
         n3 = y3 + h * (0.054293734116568765 * k0_3 + 4.450312892752409 * k5_3 + 1.8915178993145003 * k6_3 + -5.801203960010585 * k7_3 + 0.3111643669578199 * k8_3 + -0.1521609496625161 * k9_3 + 0.20136540080403034 * k10_3 + 0.04471061572777259 * k11_3)
         n4 = y4 + h * (0.054293734116568765 * k0_4 + 4.450312892752409 * k5_4 + 1.8915178993145003 * k6_4 + -5.801203960010585 * k7_4 + 0.3111643669578199 * k8_4 + -0.1521609496625161 * k9_4 + 0.20136540080403034 * k10_4 + 0.04471061572777259 * k11_4)
-        k12_0, k12_1 = flight_rhs_of(lin, o, LANES, lin[736 + l], lin[704 + l], lin[720 + l], n0, n1)
+        k12_0, k12_1 = flight_rhs_of(lin, o, LANES, lin[1088 + l], lin[1056 + l], lin[1072 + l], n0, n1)
         k12_2 = 0.0
         k12_3 = 0.0
         k12_4 = 0.0
@@ -276,7 +325,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
     times after its first and the new state into ``lout``."""
     for l in range(LANES):
         h = lin[80 + l]
-        o = 752 + l
+        o = 1136 + l
         y0 = lin[l]
         y1 = lin[16 + l]
         y2 = lin[32 + l]
@@ -291,7 +340,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (0.05260015195876773 * k0_1)
         s2 = y2 + h * (0.05260015195876773 * k0_2)
         s3 = y3 + h * (0.05260015195876773 * k0_3)
-        k1_0, k1_1, k1_2, k1_3, k1_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[176 + l], lin[192 + l], s0, s1, s2, s3)
+        k1_0, k1_1, k1_2, k1_3, k1_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[176 + l], lin[192 + l], lin[208 + l], lin[224 + l], lin[240 + l], s0, s1, s2, s3)
         lout[l] = k1_0
         lout[16 + l] = k1_1
         lout[32 + l] = k1_2
@@ -301,7 +350,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (0.0197250569845379 * k0_1 + 0.0591751709536137 * k1_1)
         s2 = y2 + h * (0.0197250569845379 * k0_2 + 0.0591751709536137 * k1_2)
         s3 = y3 + h * (0.0197250569845379 * k0_3 + 0.0591751709536137 * k1_3)
-        k2_0, k2_1, k2_2, k2_3, k2_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[224 + l], lin[240 + l], s0, s1, s2, s3)
+        k2_0, k2_1, k2_2, k2_3, k2_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[256 + l], lin[272 + l], lin[288 + l], lin[304 + l], lin[320 + l], s0, s1, s2, s3)
         lout[80 + l] = k2_0
         lout[96 + l] = k2_1
         lout[112 + l] = k2_2
@@ -311,7 +360,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (0.02958758547680685 * k0_1 + 0.08876275643042054 * k2_1)
         s2 = y2 + h * (0.02958758547680685 * k0_2 + 0.08876275643042054 * k2_2)
         s3 = y3 + h * (0.02958758547680685 * k0_3 + 0.08876275643042054 * k2_3)
-        k3_0, k3_1, k3_2, k3_3, k3_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[272 + l], lin[288 + l], s0, s1, s2, s3)
+        k3_0, k3_1, k3_2, k3_3, k3_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[336 + l], lin[352 + l], lin[368 + l], lin[384 + l], lin[400 + l], s0, s1, s2, s3)
         lout[160 + l] = k3_0
         lout[176 + l] = k3_1
         lout[192 + l] = k3_2
@@ -321,7 +370,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (0.2413651341592667 * k0_1 + -0.8845494793282861 * k2_1 + 0.924834003261792 * k3_1)
         s2 = y2 + h * (0.2413651341592667 * k0_2 + -0.8845494793282861 * k2_2 + 0.924834003261792 * k3_2)
         s3 = y3 + h * (0.2413651341592667 * k0_3 + -0.8845494793282861 * k2_3 + 0.924834003261792 * k3_3)
-        k4_0, k4_1, k4_2, k4_3, k4_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[320 + l], lin[336 + l], s0, s1, s2, s3)
+        k4_0, k4_1, k4_2, k4_3, k4_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[416 + l], lin[432 + l], lin[448 + l], lin[464 + l], lin[480 + l], s0, s1, s2, s3)
         lout[240 + l] = k4_0
         lout[256 + l] = k4_1
         lout[272 + l] = k4_2
@@ -331,7 +380,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (0.037037037037037035 * k0_1 + 0.17082860872947386 * k3_1 + 0.12546768756682242 * k4_1)
         s2 = y2 + h * (0.037037037037037035 * k0_2 + 0.17082860872947386 * k3_2 + 0.12546768756682242 * k4_2)
         s3 = y3 + h * (0.037037037037037035 * k0_3 + 0.17082860872947386 * k3_3 + 0.12546768756682242 * k4_3)
-        k5_0, k5_1, k5_2, k5_3, k5_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[368 + l], lin[384 + l], s0, s1, s2, s3)
+        k5_0, k5_1, k5_2, k5_3, k5_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[496 + l], lin[512 + l], lin[528 + l], lin[544 + l], lin[560 + l], s0, s1, s2, s3)
         lout[320 + l] = k5_0
         lout[336 + l] = k5_1
         lout[352 + l] = k5_2
@@ -341,7 +390,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (0.037109375 * k0_1 + 0.17025221101954405 * k3_1 + 0.06021653898045596 * k4_1 + -0.017578125 * k5_1)
         s2 = y2 + h * (0.037109375 * k0_2 + 0.17025221101954405 * k3_2 + 0.06021653898045596 * k4_2 + -0.017578125 * k5_2)
         s3 = y3 + h * (0.037109375 * k0_3 + 0.17025221101954405 * k3_3 + 0.06021653898045596 * k4_3 + -0.017578125 * k5_3)
-        k6_0, k6_1, k6_2, k6_3, k6_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[416 + l], lin[432 + l], s0, s1, s2, s3)
+        k6_0, k6_1, k6_2, k6_3, k6_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[576 + l], lin[592 + l], lin[608 + l], lin[624 + l], lin[640 + l], s0, s1, s2, s3)
         lout[400 + l] = k6_0
         lout[416 + l] = k6_1
         lout[432 + l] = k6_2
@@ -351,7 +400,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (0.03709200011850479 * k0_1 + 0.17038392571223998 * k3_1 + 0.10726203044637328 * k4_1 + -0.015319437748624402 * k5_1 + 0.008273789163814023 * k6_1)
         s2 = y2 + h * (0.03709200011850479 * k0_2 + 0.17038392571223998 * k3_2 + 0.10726203044637328 * k4_2 + -0.015319437748624402 * k5_2 + 0.008273789163814023 * k6_2)
         s3 = y3 + h * (0.03709200011850479 * k0_3 + 0.17038392571223998 * k3_3 + 0.10726203044637328 * k4_3 + -0.015319437748624402 * k5_3 + 0.008273789163814023 * k6_3)
-        k7_0, k7_1, k7_2, k7_3, k7_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[464 + l], lin[480 + l], s0, s1, s2, s3)
+        k7_0, k7_1, k7_2, k7_3, k7_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[656 + l], lin[672 + l], lin[688 + l], lin[704 + l], lin[720 + l], s0, s1, s2, s3)
         lout[480 + l] = k7_0
         lout[496 + l] = k7_1
         lout[512 + l] = k7_2
@@ -361,7 +410,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (0.6241109587160757 * k0_1 + -3.3608926294469414 * k3_1 + -0.868219346841726 * k4_1 + 27.59209969944671 * k5_1 + 20.154067550477894 * k6_1 + -43.48988418106996 * k7_1)
         s2 = y2 + h * (0.6241109587160757 * k0_2 + -3.3608926294469414 * k3_2 + -0.868219346841726 * k4_2 + 27.59209969944671 * k5_2 + 20.154067550477894 * k6_2 + -43.48988418106996 * k7_2)
         s3 = y3 + h * (0.6241109587160757 * k0_3 + -3.3608926294469414 * k3_3 + -0.868219346841726 * k4_3 + 27.59209969944671 * k5_3 + 20.154067550477894 * k6_3 + -43.48988418106996 * k7_3)
-        k8_0, k8_1, k8_2, k8_3, k8_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[512 + l], lin[528 + l], s0, s1, s2, s3)
+        k8_0, k8_1, k8_2, k8_3, k8_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[736 + l], lin[752 + l], lin[768 + l], lin[784 + l], lin[800 + l], s0, s1, s2, s3)
         lout[560 + l] = k8_0
         lout[576 + l] = k8_1
         lout[592 + l] = k8_2
@@ -371,7 +420,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (0.47766253643826434 * k0_1 + -2.4881146199716677 * k3_1 + -0.590290826836843 * k4_1 + 21.230051448181193 * k5_1 + 15.279233632882423 * k6_1 + -33.28821096898486 * k7_1 + -0.020331201708508627 * k8_1)
         s2 = y2 + h * (0.47766253643826434 * k0_2 + -2.4881146199716677 * k3_2 + -0.590290826836843 * k4_2 + 21.230051448181193 * k5_2 + 15.279233632882423 * k6_2 + -33.28821096898486 * k7_2 + -0.020331201708508627 * k8_2)
         s3 = y3 + h * (0.47766253643826434 * k0_3 + -2.4881146199716677 * k3_3 + -0.590290826836843 * k4_3 + 21.230051448181193 * k5_3 + 15.279233632882423 * k6_3 + -33.28821096898486 * k7_3 + -0.020331201708508627 * k8_3)
-        k9_0, k9_1, k9_2, k9_3, k9_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[560 + l], lin[576 + l], s0, s1, s2, s3)
+        k9_0, k9_1, k9_2, k9_3, k9_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[816 + l], lin[832 + l], lin[848 + l], lin[864 + l], lin[880 + l], s0, s1, s2, s3)
         lout[640 + l] = k9_0
         lout[656 + l] = k9_1
         lout[672 + l] = k9_2
@@ -381,7 +430,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (-0.9371424300859873 * k0_1 + 5.186372428844064 * k3_1 + 1.0914373489967295 * k4_1 + -8.149787010746927 * k5_1 + -18.52006565999696 * k6_1 + 22.739487099350505 * k7_1 + 2.4936055526796523 * k8_1 + -3.0467644718982196 * k9_1)
         s2 = y2 + h * (-0.9371424300859873 * k0_2 + 5.186372428844064 * k3_2 + 1.0914373489967295 * k4_2 + -8.149787010746927 * k5_2 + -18.52006565999696 * k6_2 + 22.739487099350505 * k7_2 + 2.4936055526796523 * k8_2 + -3.0467644718982196 * k9_2)
         s3 = y3 + h * (-0.9371424300859873 * k0_3 + 5.186372428844064 * k3_3 + 1.0914373489967295 * k4_3 + -8.149787010746927 * k5_3 + -18.52006565999696 * k6_3 + 22.739487099350505 * k7_3 + 2.4936055526796523 * k8_3 + -3.0467644718982196 * k9_3)
-        k10_0, k10_1, k10_2, k10_3, k10_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[608 + l], lin[624 + l], s0, s1, s2, s3)
+        k10_0, k10_1, k10_2, k10_3, k10_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[896 + l], lin[912 + l], lin[928 + l], lin[944 + l], lin[960 + l], s0, s1, s2, s3)
         lout[720 + l] = k10_0
         lout[736 + l] = k10_1
         lout[752 + l] = k10_2
@@ -391,7 +440,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         s1 = y1 + h * (2.273310147516538 * k0_1 + -10.53449546673725 * k3_1 + -2.0008720582248625 * k4_1 + -17.9589318631188 * k5_1 + 27.94888452941996 * k6_1 + -2.8589982771350235 * k7_1 + -8.87285693353063 * k8_1 + 12.360567175794303 * k9_1 + 0.6433927460157636 * k10_1)
         s2 = y2 + h * (2.273310147516538 * k0_2 + -10.53449546673725 * k3_2 + -2.0008720582248625 * k4_2 + -17.9589318631188 * k5_2 + 27.94888452941996 * k6_2 + -2.8589982771350235 * k7_2 + -8.87285693353063 * k8_2 + 12.360567175794303 * k9_2 + 0.6433927460157636 * k10_2)
         s3 = y3 + h * (2.273310147516538 * k0_3 + -10.53449546673725 * k3_3 + -2.0008720582248625 * k4_3 + -17.9589318631188 * k5_3 + 27.94888452941996 * k6_3 + -2.8589982771350235 * k7_3 + -8.87285693353063 * k8_3 + 12.360567175794303 * k9_3 + 0.6433927460157636 * k10_3)
-        k11_0, k11_1, k11_2, k11_3, k11_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[656 + l], lin[672 + l], s0, s1, s2, s3)
+        k11_0, k11_1, k11_2, k11_3, k11_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[976 + l], lin[992 + l], lin[1008 + l], lin[1024 + l], lin[1040 + l], s0, s1, s2, s3)
         lout[800 + l] = k11_0
         lout[816 + l] = k11_1
         lout[832 + l] = k11_2
@@ -402,7 +451,7 @@ def rk_lanes_stance_telescopic(lin, lout, aux):
         n2 = y2 + h * (0.054293734116568765 * k0_2 + 4.450312892752409 * k5_2 + 1.8915178993145003 * k6_2 + -5.801203960010585 * k7_2 + 0.3111643669578199 * k8_2 + -0.1521609496625161 * k9_2 + 0.20136540080403034 * k10_2 + 0.04471061572777259 * k11_2)
         n3 = y3 + h * (0.054293734116568765 * k0_3 + 4.450312892752409 * k5_3 + 1.8915178993145003 * k6_3 + -5.801203960010585 * k7_3 + 0.3111643669578199 * k8_3 + -0.1521609496625161 * k9_3 + 0.20136540080403034 * k10_3 + 0.04471061572777259 * k11_3)
         n4 = y4 + h * (0.054293734116568765 * k0_4 + 4.450312892752409 * k5_4 + 1.8915178993145003 * k6_4 + -5.801203960010585 * k7_4 + 0.3111643669578199 * k8_4 + -0.1521609496625161 * k9_4 + 0.20136540080403034 * k10_4 + 0.04471061572777259 * k11_4)
-        k12_0, k12_1, k12_2, k12_3, k12_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[704 + l], lin[720 + l], n0, n1, n2, n3)
+        k12_0, k12_1, k12_2, k12_3, k12_4 = stance_rhs_of(lin, o, LANES, aux, TELESCOPIC, lin[1056 + l], lin[1072 + l], lin[1088 + l], lin[1104 + l], lin[1120 + l], n0, n1, n2, n3)
         lout[880 + l] = k12_0
         lout[896 + l] = k12_1
         lout[912 + l] = k12_2
@@ -421,7 +470,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
     times after its first and the new state into ``lout``."""
     for l in range(LANES):
         h = lin[80 + l]
-        o = 752 + l
+        o = 1136 + l
         y0 = lin[l]
         y1 = lin[16 + l]
         y2 = lin[32 + l]
@@ -436,7 +485,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (0.05260015195876773 * k0_1)
         s2 = y2 + h * (0.05260015195876773 * k0_2)
         s3 = y3 + h * (0.05260015195876773 * k0_3)
-        k1_0, k1_1, k1_2, k1_3, k1_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[176 + l], lin[192 + l], s0, s1, s2, s3)
+        k1_0, k1_1, k1_2, k1_3, k1_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[176 + l], lin[192 + l], lin[208 + l], lin[224 + l], lin[240 + l], s0, s1, s2, s3)
         lout[l] = k1_0
         lout[16 + l] = k1_1
         lout[32 + l] = k1_2
@@ -446,7 +495,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (0.0197250569845379 * k0_1 + 0.0591751709536137 * k1_1)
         s2 = y2 + h * (0.0197250569845379 * k0_2 + 0.0591751709536137 * k1_2)
         s3 = y3 + h * (0.0197250569845379 * k0_3 + 0.0591751709536137 * k1_3)
-        k2_0, k2_1, k2_2, k2_3, k2_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[224 + l], lin[240 + l], s0, s1, s2, s3)
+        k2_0, k2_1, k2_2, k2_3, k2_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[256 + l], lin[272 + l], lin[288 + l], lin[304 + l], lin[320 + l], s0, s1, s2, s3)
         lout[80 + l] = k2_0
         lout[96 + l] = k2_1
         lout[112 + l] = k2_2
@@ -456,7 +505,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (0.02958758547680685 * k0_1 + 0.08876275643042054 * k2_1)
         s2 = y2 + h * (0.02958758547680685 * k0_2 + 0.08876275643042054 * k2_2)
         s3 = y3 + h * (0.02958758547680685 * k0_3 + 0.08876275643042054 * k2_3)
-        k3_0, k3_1, k3_2, k3_3, k3_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[272 + l], lin[288 + l], s0, s1, s2, s3)
+        k3_0, k3_1, k3_2, k3_3, k3_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[336 + l], lin[352 + l], lin[368 + l], lin[384 + l], lin[400 + l], s0, s1, s2, s3)
         lout[160 + l] = k3_0
         lout[176 + l] = k3_1
         lout[192 + l] = k3_2
@@ -466,7 +515,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (0.2413651341592667 * k0_1 + -0.8845494793282861 * k2_1 + 0.924834003261792 * k3_1)
         s2 = y2 + h * (0.2413651341592667 * k0_2 + -0.8845494793282861 * k2_2 + 0.924834003261792 * k3_2)
         s3 = y3 + h * (0.2413651341592667 * k0_3 + -0.8845494793282861 * k2_3 + 0.924834003261792 * k3_3)
-        k4_0, k4_1, k4_2, k4_3, k4_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[320 + l], lin[336 + l], s0, s1, s2, s3)
+        k4_0, k4_1, k4_2, k4_3, k4_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[416 + l], lin[432 + l], lin[448 + l], lin[464 + l], lin[480 + l], s0, s1, s2, s3)
         lout[240 + l] = k4_0
         lout[256 + l] = k4_1
         lout[272 + l] = k4_2
@@ -476,7 +525,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (0.037037037037037035 * k0_1 + 0.17082860872947386 * k3_1 + 0.12546768756682242 * k4_1)
         s2 = y2 + h * (0.037037037037037035 * k0_2 + 0.17082860872947386 * k3_2 + 0.12546768756682242 * k4_2)
         s3 = y3 + h * (0.037037037037037035 * k0_3 + 0.17082860872947386 * k3_3 + 0.12546768756682242 * k4_3)
-        k5_0, k5_1, k5_2, k5_3, k5_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[368 + l], lin[384 + l], s0, s1, s2, s3)
+        k5_0, k5_1, k5_2, k5_3, k5_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[496 + l], lin[512 + l], lin[528 + l], lin[544 + l], lin[560 + l], s0, s1, s2, s3)
         lout[320 + l] = k5_0
         lout[336 + l] = k5_1
         lout[352 + l] = k5_2
@@ -486,7 +535,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (0.037109375 * k0_1 + 0.17025221101954405 * k3_1 + 0.06021653898045596 * k4_1 + -0.017578125 * k5_1)
         s2 = y2 + h * (0.037109375 * k0_2 + 0.17025221101954405 * k3_2 + 0.06021653898045596 * k4_2 + -0.017578125 * k5_2)
         s3 = y3 + h * (0.037109375 * k0_3 + 0.17025221101954405 * k3_3 + 0.06021653898045596 * k4_3 + -0.017578125 * k5_3)
-        k6_0, k6_1, k6_2, k6_3, k6_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[416 + l], lin[432 + l], s0, s1, s2, s3)
+        k6_0, k6_1, k6_2, k6_3, k6_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[576 + l], lin[592 + l], lin[608 + l], lin[624 + l], lin[640 + l], s0, s1, s2, s3)
         lout[400 + l] = k6_0
         lout[416 + l] = k6_1
         lout[432 + l] = k6_2
@@ -496,7 +545,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (0.03709200011850479 * k0_1 + 0.17038392571223998 * k3_1 + 0.10726203044637328 * k4_1 + -0.015319437748624402 * k5_1 + 0.008273789163814023 * k6_1)
         s2 = y2 + h * (0.03709200011850479 * k0_2 + 0.17038392571223998 * k3_2 + 0.10726203044637328 * k4_2 + -0.015319437748624402 * k5_2 + 0.008273789163814023 * k6_2)
         s3 = y3 + h * (0.03709200011850479 * k0_3 + 0.17038392571223998 * k3_3 + 0.10726203044637328 * k4_3 + -0.015319437748624402 * k5_3 + 0.008273789163814023 * k6_3)
-        k7_0, k7_1, k7_2, k7_3, k7_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[464 + l], lin[480 + l], s0, s1, s2, s3)
+        k7_0, k7_1, k7_2, k7_3, k7_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[656 + l], lin[672 + l], lin[688 + l], lin[704 + l], lin[720 + l], s0, s1, s2, s3)
         lout[480 + l] = k7_0
         lout[496 + l] = k7_1
         lout[512 + l] = k7_2
@@ -506,7 +555,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (0.6241109587160757 * k0_1 + -3.3608926294469414 * k3_1 + -0.868219346841726 * k4_1 + 27.59209969944671 * k5_1 + 20.154067550477894 * k6_1 + -43.48988418106996 * k7_1)
         s2 = y2 + h * (0.6241109587160757 * k0_2 + -3.3608926294469414 * k3_2 + -0.868219346841726 * k4_2 + 27.59209969944671 * k5_2 + 20.154067550477894 * k6_2 + -43.48988418106996 * k7_2)
         s3 = y3 + h * (0.6241109587160757 * k0_3 + -3.3608926294469414 * k3_3 + -0.868219346841726 * k4_3 + 27.59209969944671 * k5_3 + 20.154067550477894 * k6_3 + -43.48988418106996 * k7_3)
-        k8_0, k8_1, k8_2, k8_3, k8_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[512 + l], lin[528 + l], s0, s1, s2, s3)
+        k8_0, k8_1, k8_2, k8_3, k8_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[736 + l], lin[752 + l], lin[768 + l], lin[784 + l], lin[800 + l], s0, s1, s2, s3)
         lout[560 + l] = k8_0
         lout[576 + l] = k8_1
         lout[592 + l] = k8_2
@@ -516,7 +565,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (0.47766253643826434 * k0_1 + -2.4881146199716677 * k3_1 + -0.590290826836843 * k4_1 + 21.230051448181193 * k5_1 + 15.279233632882423 * k6_1 + -33.28821096898486 * k7_1 + -0.020331201708508627 * k8_1)
         s2 = y2 + h * (0.47766253643826434 * k0_2 + -2.4881146199716677 * k3_2 + -0.590290826836843 * k4_2 + 21.230051448181193 * k5_2 + 15.279233632882423 * k6_2 + -33.28821096898486 * k7_2 + -0.020331201708508627 * k8_2)
         s3 = y3 + h * (0.47766253643826434 * k0_3 + -2.4881146199716677 * k3_3 + -0.590290826836843 * k4_3 + 21.230051448181193 * k5_3 + 15.279233632882423 * k6_3 + -33.28821096898486 * k7_3 + -0.020331201708508627 * k8_3)
-        k9_0, k9_1, k9_2, k9_3, k9_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[560 + l], lin[576 + l], s0, s1, s2, s3)
+        k9_0, k9_1, k9_2, k9_3, k9_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[816 + l], lin[832 + l], lin[848 + l], lin[864 + l], lin[880 + l], s0, s1, s2, s3)
         lout[640 + l] = k9_0
         lout[656 + l] = k9_1
         lout[672 + l] = k9_2
@@ -526,7 +575,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (-0.9371424300859873 * k0_1 + 5.186372428844064 * k3_1 + 1.0914373489967295 * k4_1 + -8.149787010746927 * k5_1 + -18.52006565999696 * k6_1 + 22.739487099350505 * k7_1 + 2.4936055526796523 * k8_1 + -3.0467644718982196 * k9_1)
         s2 = y2 + h * (-0.9371424300859873 * k0_2 + 5.186372428844064 * k3_2 + 1.0914373489967295 * k4_2 + -8.149787010746927 * k5_2 + -18.52006565999696 * k6_2 + 22.739487099350505 * k7_2 + 2.4936055526796523 * k8_2 + -3.0467644718982196 * k9_2)
         s3 = y3 + h * (-0.9371424300859873 * k0_3 + 5.186372428844064 * k3_3 + 1.0914373489967295 * k4_3 + -8.149787010746927 * k5_3 + -18.52006565999696 * k6_3 + 22.739487099350505 * k7_3 + 2.4936055526796523 * k8_3 + -3.0467644718982196 * k9_3)
-        k10_0, k10_1, k10_2, k10_3, k10_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[608 + l], lin[624 + l], s0, s1, s2, s3)
+        k10_0, k10_1, k10_2, k10_3, k10_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[896 + l], lin[912 + l], lin[928 + l], lin[944 + l], lin[960 + l], s0, s1, s2, s3)
         lout[720 + l] = k10_0
         lout[736 + l] = k10_1
         lout[752 + l] = k10_2
@@ -536,7 +585,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         s1 = y1 + h * (2.273310147516538 * k0_1 + -10.53449546673725 * k3_1 + -2.0008720582248625 * k4_1 + -17.9589318631188 * k5_1 + 27.94888452941996 * k6_1 + -2.8589982771350235 * k7_1 + -8.87285693353063 * k8_1 + 12.360567175794303 * k9_1 + 0.6433927460157636 * k10_1)
         s2 = y2 + h * (2.273310147516538 * k0_2 + -10.53449546673725 * k3_2 + -2.0008720582248625 * k4_2 + -17.9589318631188 * k5_2 + 27.94888452941996 * k6_2 + -2.8589982771350235 * k7_2 + -8.87285693353063 * k8_2 + 12.360567175794303 * k9_2 + 0.6433927460157636 * k10_2)
         s3 = y3 + h * (2.273310147516538 * k0_3 + -10.53449546673725 * k3_3 + -2.0008720582248625 * k4_3 + -17.9589318631188 * k5_3 + 27.94888452941996 * k6_3 + -2.8589982771350235 * k7_3 + -8.87285693353063 * k8_3 + 12.360567175794303 * k9_3 + 0.6433927460157636 * k10_3)
-        k11_0, k11_1, k11_2, k11_3, k11_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[656 + l], lin[672 + l], s0, s1, s2, s3)
+        k11_0, k11_1, k11_2, k11_3, k11_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[976 + l], lin[992 + l], lin[1008 + l], lin[1024 + l], lin[1040 + l], s0, s1, s2, s3)
         lout[800 + l] = k11_0
         lout[816 + l] = k11_1
         lout[832 + l] = k11_2
@@ -547,7 +596,7 @@ def rk_lanes_stance_pantograph(lin, lout, aux):
         n2 = y2 + h * (0.054293734116568765 * k0_2 + 4.450312892752409 * k5_2 + 1.8915178993145003 * k6_2 + -5.801203960010585 * k7_2 + 0.3111643669578199 * k8_2 + -0.1521609496625161 * k9_2 + 0.20136540080403034 * k10_2 + 0.04471061572777259 * k11_2)
         n3 = y3 + h * (0.054293734116568765 * k0_3 + 4.450312892752409 * k5_3 + 1.8915178993145003 * k6_3 + -5.801203960010585 * k7_3 + 0.3111643669578199 * k8_3 + -0.1521609496625161 * k9_3 + 0.20136540080403034 * k10_3 + 0.04471061572777259 * k11_3)
         n4 = y4 + h * (0.054293734116568765 * k0_4 + 4.450312892752409 * k5_4 + 1.8915178993145003 * k6_4 + -5.801203960010585 * k7_4 + 0.3111643669578199 * k8_4 + -0.1521609496625161 * k9_4 + 0.20136540080403034 * k10_4 + 0.04471061572777259 * k11_4)
-        k12_0, k12_1, k12_2, k12_3, k12_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[704 + l], lin[720 + l], n0, n1, n2, n3)
+        k12_0, k12_1, k12_2, k12_3, k12_4 = stance_rhs_of(lin, o, LANES, aux, PANTOGRAPH, lin[1056 + l], lin[1072 + l], lin[1088 + l], lin[1104 + l], lin[1120 + l], n0, n1, n2, n3)
         lout[880 + l] = k12_0
         lout[896 + l] = k12_1
         lout[912 + l] = k12_2
@@ -566,7 +615,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
     times after its first and the new state into ``lout``."""
     for l in range(LANES):
         h = lin[80 + l]
-        o = 752 + l
+        o = 1136 + l
         y0 = lin[l]
         y1 = lin[16 + l]
         y2 = lin[32 + l]
@@ -581,7 +630,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (0.05260015195876773 * k0_1)
         s2 = y2 + h * (0.05260015195876773 * k0_2)
         s3 = y3 + h * (0.05260015195876773 * k0_3)
-        k1_0, k1_1, k1_2, k1_3, k1_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[176 + l], lin[192 + l], s0, s1, s2, s3)
+        k1_0, k1_1, k1_2, k1_3, k1_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[176 + l], lin[192 + l], lin[208 + l], lin[224 + l], lin[240 + l], s0, s1, s2, s3)
         lout[l] = k1_0
         lout[16 + l] = k1_1
         lout[32 + l] = k1_2
@@ -591,7 +640,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (0.0197250569845379 * k0_1 + 0.0591751709536137 * k1_1)
         s2 = y2 + h * (0.0197250569845379 * k0_2 + 0.0591751709536137 * k1_2)
         s3 = y3 + h * (0.0197250569845379 * k0_3 + 0.0591751709536137 * k1_3)
-        k2_0, k2_1, k2_2, k2_3, k2_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[224 + l], lin[240 + l], s0, s1, s2, s3)
+        k2_0, k2_1, k2_2, k2_3, k2_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[256 + l], lin[272 + l], lin[288 + l], lin[304 + l], lin[320 + l], s0, s1, s2, s3)
         lout[80 + l] = k2_0
         lout[96 + l] = k2_1
         lout[112 + l] = k2_2
@@ -601,7 +650,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (0.02958758547680685 * k0_1 + 0.08876275643042054 * k2_1)
         s2 = y2 + h * (0.02958758547680685 * k0_2 + 0.08876275643042054 * k2_2)
         s3 = y3 + h * (0.02958758547680685 * k0_3 + 0.08876275643042054 * k2_3)
-        k3_0, k3_1, k3_2, k3_3, k3_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[272 + l], lin[288 + l], s0, s1, s2, s3)
+        k3_0, k3_1, k3_2, k3_3, k3_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[336 + l], lin[352 + l], lin[368 + l], lin[384 + l], lin[400 + l], s0, s1, s2, s3)
         lout[160 + l] = k3_0
         lout[176 + l] = k3_1
         lout[192 + l] = k3_2
@@ -611,7 +660,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (0.2413651341592667 * k0_1 + -0.8845494793282861 * k2_1 + 0.924834003261792 * k3_1)
         s2 = y2 + h * (0.2413651341592667 * k0_2 + -0.8845494793282861 * k2_2 + 0.924834003261792 * k3_2)
         s3 = y3 + h * (0.2413651341592667 * k0_3 + -0.8845494793282861 * k2_3 + 0.924834003261792 * k3_3)
-        k4_0, k4_1, k4_2, k4_3, k4_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[320 + l], lin[336 + l], s0, s1, s2, s3)
+        k4_0, k4_1, k4_2, k4_3, k4_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[416 + l], lin[432 + l], lin[448 + l], lin[464 + l], lin[480 + l], s0, s1, s2, s3)
         lout[240 + l] = k4_0
         lout[256 + l] = k4_1
         lout[272 + l] = k4_2
@@ -621,7 +670,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (0.037037037037037035 * k0_1 + 0.17082860872947386 * k3_1 + 0.12546768756682242 * k4_1)
         s2 = y2 + h * (0.037037037037037035 * k0_2 + 0.17082860872947386 * k3_2 + 0.12546768756682242 * k4_2)
         s3 = y3 + h * (0.037037037037037035 * k0_3 + 0.17082860872947386 * k3_3 + 0.12546768756682242 * k4_3)
-        k5_0, k5_1, k5_2, k5_3, k5_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[368 + l], lin[384 + l], s0, s1, s2, s3)
+        k5_0, k5_1, k5_2, k5_3, k5_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[496 + l], lin[512 + l], lin[528 + l], lin[544 + l], lin[560 + l], s0, s1, s2, s3)
         lout[320 + l] = k5_0
         lout[336 + l] = k5_1
         lout[352 + l] = k5_2
@@ -631,7 +680,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (0.037109375 * k0_1 + 0.17025221101954405 * k3_1 + 0.06021653898045596 * k4_1 + -0.017578125 * k5_1)
         s2 = y2 + h * (0.037109375 * k0_2 + 0.17025221101954405 * k3_2 + 0.06021653898045596 * k4_2 + -0.017578125 * k5_2)
         s3 = y3 + h * (0.037109375 * k0_3 + 0.17025221101954405 * k3_3 + 0.06021653898045596 * k4_3 + -0.017578125 * k5_3)
-        k6_0, k6_1, k6_2, k6_3, k6_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[416 + l], lin[432 + l], s0, s1, s2, s3)
+        k6_0, k6_1, k6_2, k6_3, k6_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[576 + l], lin[592 + l], lin[608 + l], lin[624 + l], lin[640 + l], s0, s1, s2, s3)
         lout[400 + l] = k6_0
         lout[416 + l] = k6_1
         lout[432 + l] = k6_2
@@ -641,7 +690,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (0.03709200011850479 * k0_1 + 0.17038392571223998 * k3_1 + 0.10726203044637328 * k4_1 + -0.015319437748624402 * k5_1 + 0.008273789163814023 * k6_1)
         s2 = y2 + h * (0.03709200011850479 * k0_2 + 0.17038392571223998 * k3_2 + 0.10726203044637328 * k4_2 + -0.015319437748624402 * k5_2 + 0.008273789163814023 * k6_2)
         s3 = y3 + h * (0.03709200011850479 * k0_3 + 0.17038392571223998 * k3_3 + 0.10726203044637328 * k4_3 + -0.015319437748624402 * k5_3 + 0.008273789163814023 * k6_3)
-        k7_0, k7_1, k7_2, k7_3, k7_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[464 + l], lin[480 + l], s0, s1, s2, s3)
+        k7_0, k7_1, k7_2, k7_3, k7_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[656 + l], lin[672 + l], lin[688 + l], lin[704 + l], lin[720 + l], s0, s1, s2, s3)
         lout[480 + l] = k7_0
         lout[496 + l] = k7_1
         lout[512 + l] = k7_2
@@ -651,7 +700,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (0.6241109587160757 * k0_1 + -3.3608926294469414 * k3_1 + -0.868219346841726 * k4_1 + 27.59209969944671 * k5_1 + 20.154067550477894 * k6_1 + -43.48988418106996 * k7_1)
         s2 = y2 + h * (0.6241109587160757 * k0_2 + -3.3608926294469414 * k3_2 + -0.868219346841726 * k4_2 + 27.59209969944671 * k5_2 + 20.154067550477894 * k6_2 + -43.48988418106996 * k7_2)
         s3 = y3 + h * (0.6241109587160757 * k0_3 + -3.3608926294469414 * k3_3 + -0.868219346841726 * k4_3 + 27.59209969944671 * k5_3 + 20.154067550477894 * k6_3 + -43.48988418106996 * k7_3)
-        k8_0, k8_1, k8_2, k8_3, k8_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[512 + l], lin[528 + l], s0, s1, s2, s3)
+        k8_0, k8_1, k8_2, k8_3, k8_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[736 + l], lin[752 + l], lin[768 + l], lin[784 + l], lin[800 + l], s0, s1, s2, s3)
         lout[560 + l] = k8_0
         lout[576 + l] = k8_1
         lout[592 + l] = k8_2
@@ -661,7 +710,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (0.47766253643826434 * k0_1 + -2.4881146199716677 * k3_1 + -0.590290826836843 * k4_1 + 21.230051448181193 * k5_1 + 15.279233632882423 * k6_1 + -33.28821096898486 * k7_1 + -0.020331201708508627 * k8_1)
         s2 = y2 + h * (0.47766253643826434 * k0_2 + -2.4881146199716677 * k3_2 + -0.590290826836843 * k4_2 + 21.230051448181193 * k5_2 + 15.279233632882423 * k6_2 + -33.28821096898486 * k7_2 + -0.020331201708508627 * k8_2)
         s3 = y3 + h * (0.47766253643826434 * k0_3 + -2.4881146199716677 * k3_3 + -0.590290826836843 * k4_3 + 21.230051448181193 * k5_3 + 15.279233632882423 * k6_3 + -33.28821096898486 * k7_3 + -0.020331201708508627 * k8_3)
-        k9_0, k9_1, k9_2, k9_3, k9_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[560 + l], lin[576 + l], s0, s1, s2, s3)
+        k9_0, k9_1, k9_2, k9_3, k9_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[816 + l], lin[832 + l], lin[848 + l], lin[864 + l], lin[880 + l], s0, s1, s2, s3)
         lout[640 + l] = k9_0
         lout[656 + l] = k9_1
         lout[672 + l] = k9_2
@@ -671,7 +720,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (-0.9371424300859873 * k0_1 + 5.186372428844064 * k3_1 + 1.0914373489967295 * k4_1 + -8.149787010746927 * k5_1 + -18.52006565999696 * k6_1 + 22.739487099350505 * k7_1 + 2.4936055526796523 * k8_1 + -3.0467644718982196 * k9_1)
         s2 = y2 + h * (-0.9371424300859873 * k0_2 + 5.186372428844064 * k3_2 + 1.0914373489967295 * k4_2 + -8.149787010746927 * k5_2 + -18.52006565999696 * k6_2 + 22.739487099350505 * k7_2 + 2.4936055526796523 * k8_2 + -3.0467644718982196 * k9_2)
         s3 = y3 + h * (-0.9371424300859873 * k0_3 + 5.186372428844064 * k3_3 + 1.0914373489967295 * k4_3 + -8.149787010746927 * k5_3 + -18.52006565999696 * k6_3 + 22.739487099350505 * k7_3 + 2.4936055526796523 * k8_3 + -3.0467644718982196 * k9_3)
-        k10_0, k10_1, k10_2, k10_3, k10_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[608 + l], lin[624 + l], s0, s1, s2, s3)
+        k10_0, k10_1, k10_2, k10_3, k10_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[896 + l], lin[912 + l], lin[928 + l], lin[944 + l], lin[960 + l], s0, s1, s2, s3)
         lout[720 + l] = k10_0
         lout[736 + l] = k10_1
         lout[752 + l] = k10_2
@@ -681,7 +730,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         s1 = y1 + h * (2.273310147516538 * k0_1 + -10.53449546673725 * k3_1 + -2.0008720582248625 * k4_1 + -17.9589318631188 * k5_1 + 27.94888452941996 * k6_1 + -2.8589982771350235 * k7_1 + -8.87285693353063 * k8_1 + 12.360567175794303 * k9_1 + 0.6433927460157636 * k10_1)
         s2 = y2 + h * (2.273310147516538 * k0_2 + -10.53449546673725 * k3_2 + -2.0008720582248625 * k4_2 + -17.9589318631188 * k5_2 + 27.94888452941996 * k6_2 + -2.8589982771350235 * k7_2 + -8.87285693353063 * k8_2 + 12.360567175794303 * k9_2 + 0.6433927460157636 * k10_2)
         s3 = y3 + h * (2.273310147516538 * k0_3 + -10.53449546673725 * k3_3 + -2.0008720582248625 * k4_3 + -17.9589318631188 * k5_3 + 27.94888452941996 * k6_3 + -2.8589982771350235 * k7_3 + -8.87285693353063 * k8_3 + 12.360567175794303 * k9_3 + 0.6433927460157636 * k10_3)
-        k11_0, k11_1, k11_2, k11_3, k11_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[656 + l], lin[672 + l], s0, s1, s2, s3)
+        k11_0, k11_1, k11_2, k11_3, k11_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[976 + l], lin[992 + l], lin[1008 + l], lin[1024 + l], lin[1040 + l], s0, s1, s2, s3)
         lout[800 + l] = k11_0
         lout[816 + l] = k11_1
         lout[832 + l] = k11_2
@@ -692,7 +741,7 @@ def rk_lanes_stance_power_law(lin, lout, aux):
         n2 = y2 + h * (0.054293734116568765 * k0_2 + 4.450312892752409 * k5_2 + 1.8915178993145003 * k6_2 + -5.801203960010585 * k7_2 + 0.3111643669578199 * k8_2 + -0.1521609496625161 * k9_2 + 0.20136540080403034 * k10_2 + 0.04471061572777259 * k11_2)
         n3 = y3 + h * (0.054293734116568765 * k0_3 + 4.450312892752409 * k5_3 + 1.8915178993145003 * k6_3 + -5.801203960010585 * k7_3 + 0.3111643669578199 * k8_3 + -0.1521609496625161 * k9_3 + 0.20136540080403034 * k10_3 + 0.04471061572777259 * k11_3)
         n4 = y4 + h * (0.054293734116568765 * k0_4 + 4.450312892752409 * k5_4 + 1.8915178993145003 * k6_4 + -5.801203960010585 * k7_4 + 0.3111643669578199 * k8_4 + -0.1521609496625161 * k9_4 + 0.20136540080403034 * k10_4 + 0.04471061572777259 * k11_4)
-        k12_0, k12_1, k12_2, k12_3, k12_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[704 + l], lin[720 + l], n0, n1, n2, n3)
+        k12_0, k12_1, k12_2, k12_3, k12_4 = stance_rhs_of(lin, o, LANES, aux, POWER_LAW, lin[1056 + l], lin[1072 + l], lin[1088 + l], lin[1104 + l], lin[1120 + l], n0, n1, n2, n3)
         lout[880 + l] = k12_0
         lout[896 + l] = k12_1
         lout[912 + l] = k12_2

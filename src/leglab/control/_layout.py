@@ -29,10 +29,15 @@ TERRAIN_AT = G + 21  # offset of the terrain knots in aux: x..., then heights...
 MIN_LENGTH = G + 22
 THETA_TD = G + 23  # leg angle at this stance's touchdown
 DAMPER = G + 24  # DAMPER_LEG (eq. 3.1.8 as printed) or DAMPER_RELATIVE
-REPLAY_AT = G + 25  # offset in aux of the stance motor's table: times..., angles..., rates...
+REPLAY_AT = G + 25  # offset in aux of the stance motor's table: times..., angles..., rates...,
+#                     then each sample's COM relative to the foot, x..., z... (REPLAY_COLUMNS)
 REPLAY_N = G + 26  # its number of samples
 REPLAY_DT = G + 27  # their spacing (s): sample k at k·dt, the last at the stance's end
 WIDTH = G + 28
+
+#: the stance motor's table holds this many values per sample: time, leg angle and rate, and
+#: the COM's x and z relative to the foot (whose leg the stance's own leg angle is taken near)
+REPLAY_COLUMNS = 5
 
 # stance motor codes (STANCE_MOTOR)
 MOTOR_OFF = 0
@@ -51,10 +56,14 @@ STATE_SIZE = 5  # flight: (θ, dθ/dt, 0, 0, 0); stance: (x, z, vx, vz, hip work
 LANES, N_STAGES, Layout = _engine.LANES, _engine.N_STAGES, _engine.Layout
 #: the step's right-hand sides after the first: its other 11 stages and the one at the new state
 N_EVALS = N_STAGES
-#: the lanes' input: state, step size, f at the state, the motor's commanded angle and rate
-#: and the commanded leg length at each of the step's N_EVALS times (they depend on time
-#: only, so they are computed before the step, lane by lane), the lane's hopper row
-LANE_IN = Layout(y=STATE_SIZE, h=1, k0=STATE_SIZE, cmd=3 * N_EVALS, row=WIDTH)
+#: the commands at each of the step's times: in flight the motor's angle and rate and the
+#: commanded leg length, in stance the motor's angle and rate and the table's sample near which
+#: the leg angle is taken (its angle, x and z: _dynamics.stance_commands)
+COMMANDS = 5
+#: the lanes' input: state, step size, f at the state, the commands at each of the step's
+#: N_EVALS times (they depend on time only, so they are computed before the step, lane by
+#: lane), the lane's hopper row
+LANE_IN = Layout(y=STATE_SIZE, h=1, k0=STATE_SIZE, cmd=COMMANDS * N_EVALS, row=WIDTH)
 LIN_Y, LIN_H, LIN_K0, LIN_CMD, LIN_ROW = LANE_IN.offsets("y", "h", "k0", "cmd", "row")
 #: the lanes' output: f at each of the N_EVALS times (stage after stage), the new state
 LANE_OUT = Layout(k=STATE_SIZE * N_EVALS, y_new=STATE_SIZE)

@@ -26,7 +26,7 @@ from ..engine.step import (FELL_OVERRAN, FELL_SLOWED, INTEGRATION_FAILED, LIFTOF
 from ..engine.status import StepStatus
 from . import _kernels as k
 from . import _layout as H
-from ._dynamics import flight_length, terrain_height
+from ._dynamics import SERIES_LIMIT, flight_length, small_atan, terrain_height
 
 # the run's settings, a float row
 C_PID = 0  # 1: PID on the apex energy, 0: a fixed lift-off length
@@ -84,24 +84,11 @@ def replay_capacity(rest_length, gravity, dt_stance):
 #: the table's leg angles: one arctangent every ANCHOR samples, and from it each sample's angle
 #: by the arctangent series of its small rotation (a sample's atan2 was most of the table's cost)
 ANCHOR = 16
-#: the series serves rotations up to this tangent: its first left-out term, u¹⁵/15, is then
-#: below 2e-21 rad (a larger rotation, of a stance sampled coarsely, takes atan2 itself)
-SERIES_LIMIT = 0.05
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def small_atan(u):
-    """arctan(u) for |u| <= SERIES_LIMIT: its Taylor series to the u¹³ term."""
-    u2 = u * u
-    return u * (1.0 + u2 * (-1.0 / 3.0 + u2 * (1.0 / 5.0 + u2 * (-1.0 / 7.0 + u2 * (
-        1.0 / 9.0 + u2 * (-1.0 / 11.0 + u2 * (1.0 / 13.0)))))))
-
-
 @njit(**KERNEL)
 def set_replay(p, aux, t, states, n, stride):
     """The stance motor's table in ``aux`` from ``n`` stance samples (x, z, vx, vz relative to
     the foot, from column 0 of ``states``) at times ``t``: times, leg angles and rates of every
-    ``stride``-th sample and of the last (the lift-off).  (The Python loop samples a stance more
+    ``stride``-th sample and of the last (the lift-off), and their COMs (x, z).  (The Python loop samples a stance more
     finely than the table where its trajectory asks for it, by a power of two: its table's
     samples are then those of the table's own spacing, to the bit.)
 
@@ -125,6 +112,8 @@ def set_replay(p, aux, t, states, n, stride):
                 anchor, ax, az = angle, -x, z
         aux[o + n_out + j] = angle
         aux[o + 2 * n_out + j] = (z * vx - x * vz) / (x * x + z * z)
+        aux[o + 3 * n_out + j] = x
+        aux[o + 4 * n_out + j] = z
     p[H.REPLAY_DT] = aux[o + 1] - aux[o] if n_out > 2 else aux[o + n_out - 1] - aux[o]  # (the spacing)
     p[H.REPLAY_N] = n_out
 
@@ -364,7 +353,7 @@ def _batch(batch, chunk, n_chunks):
         p = P[i].copy()
         cap = replay_capacity(C[i, C_REST_LENGTH], p[H.G], C[i, C_DT_STANCE])
         at = int(p[H.REPLAY_AT])
-        aux = np.zeros(at + 3 * cap)
+        aux = np.zeros(at + H.REPLAY_COLUMNS * cap)
         aux[:at] = batch.AUX[i, :at]
         loop = Loop(p, aux, batch.PASSIVE[i].copy(), batch.PAUX[i], C[i], batch.SEEN[i],
                     batch.rtol, batch.atol)

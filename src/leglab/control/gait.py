@@ -255,7 +255,7 @@ class _StepMap:
             return None
         p, aux = self.p.copy(), self.aux.copy()
         if table is not None:
-            if 3 * table[0].size > aux.size - int(p[H.REPLAY_AT]):
+            if H.REPLAY_COLUMNS * table[0].size > aux.size - int(p[H.REPLAY_AT]):
                 return None
             write_replay_table(p, aux, *table)
         count, status = _loop.closed_loop(self.sim.loop(self.c, self.seen, p, aux, self.passive.copy()),

@@ -208,9 +208,11 @@ def replay_table(p, aux):
 
 def write_replay_table(p, aux, times, angles, rates):
     """Put a stance motor's table (times, angles, rates: samples every ``times[1]`` s, the last
-    at the stance's end) into ``aux`` and ``p``, as ``_loop.set_replay`` does from a stance."""
+    at the stance's end) into ``aux`` and ``p``, as ``_loop.set_replay`` does from a stance (each
+    sample's COM as the unit leg of its angle: the stance takes its leg angle near it)."""
     n, o = times.size, int(p[H.REPLAY_AT])
     aux[o:o + n], aux[o + n:o + 2 * n], aux[o + 2 * n:o + 3 * n] = times, angles, rates
+    aux[o + 3 * n:o + 4 * n], aux[o + 4 * n:o + 5 * n] = -np.cos(angles), np.sin(angles)
     p[H.REPLAY_N] = n
     p[H.REPLAY_DT] = times[1] - times[0] if n > 2 else times[-1] - times[0]
 
@@ -505,7 +507,7 @@ class _Simulation:
         terrain_part = hopper.terrain.table()
         # aux: the leg's table, the terrain's, then room for the stance motor's table
         # (a batch's kernel makes the table's room for each run itself)
-        self.aux = np.concatenate([leg_part, terrain_part, np.zeros(1 if batch else 3 * cap)])
+        self.aux = np.concatenate([leg_part, terrain_part, np.zeros(1 if batch else H.REPLAY_COLUMNS * cap)])
         p[H.N_TERRAIN] = hopper.terrain.x.size
         p[H.TERRAIN_AT] = leg_part.size
         p[H.REPLAY_AT] = leg_part.size + terrain_part.size
@@ -706,7 +708,7 @@ class _Simulation:
                 raise ValueError("start has no replay table, and this hopper's stance motor replays")
             times, angles, rates = (np.asarray(a, float) for a in state.replay)
             n = times.size
-            room = (self.aux.size - int(self.p[H.REPLAY_AT])) // 3
+            room = (self.aux.size - int(self.p[H.REPLAY_AT])) // H.REPLAY_COLUMNS
             if not 2 <= n <= room or angles.size != n or rates.size != n:
                 raise ValueError(f"start.replay must hold 2 to {room} samples of times, angles and rates "
                                  f"alike; got {times.size}, {angles.size}, {rates.size}")
