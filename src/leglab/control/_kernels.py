@@ -246,7 +246,7 @@ def damped_basis(beta, wd2, tau):
     return 0.5 * (slow + fast), 0.5 * (slow - fast) / mu
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(**KERNEL)
 def settled_leg(beta, wd2, alpha, phi0, rate0, tau):
     """The leg's angle and rate ``τ`` after the swing's end, from ``θ = α + φ0`` and ``rate0``
     there (:func:`damped_basis`)."""
