@@ -748,26 +748,27 @@ class _Simulation:
         if status == _loop.KICK_TOO_LARGE:
             raise ValueError(f"energy_kick removes more than the kinetic energy at step {energy_kick[0]}")
         self.status = StepStatus(status)
-        for r in records[:n]:
-            self.rows.append(_row(len(self.rows), r[_loop.R_APEX_X], r[_loop.R_APEX_Y], r[_loop.R_SPEED],
-                                  r[_loop.R_ENERGY], r[_loop.R_L_LO], r[_loop.R_T_ST], r[_loop.R_T_FL],
-                                  r[_loop.R_WORK], StepStatus(int(r[_loop.R_STATUS]))))
-        return self.result()
+        done = records[:n]
+        columns = {name: done[:, col] for name, col in _RECORD_COLUMNS}
+        columns["status"] = done[:, _loop.R_STATUS].astype(np.int64)
+        return self.result(columns)
 
     def _record(self, index, apex, t_st, t_fl, work, status=None):
         self.rows.append(_row(index, apex["x"], apex["y"], apex["vx"], apex["energy"], apex["l_lo"],
                               t_st, t_fl, work, self.status if status is None else status))
 
-    def result(self) -> HopperRun:
+    def result(self, columns=None) -> HopperRun:
+        """The run's HopperRun: its steps from ``columns`` (each field's values, the compiled
+        loop's records) or from the Python loop's rows."""
         import xarray as xr
 
         rows, samples = self.rows, self.samples
+        if columns is None:
+            columns = {name: np.array([r[name] for r in rows]) for name, _ in _STEP_UNITS}
+            columns["status"] = columns["status"].astype(np.int64)
         steps_ds = xr.Dataset(
-            {name: ("step", np.array([r[name] for r in rows]), {"units": u})
-             for name, u in (("apex_x", "m"), ("apex_height", "m"), ("speed", "m/s"), ("energy", "J"),
-                             ("liftoff_length", "m"), ("stance_time", "s"), ("flight_time", "s"),
-                             ("hip_work", "J"), ("status", ""))},
-            coords={"step": np.arange(len(rows))},
+            {name: ("step", columns[name], {"units": u}) for name, u in _STEP_UNITS},
+            coords={"step": np.arange(columns["status"].size)},
             attrs={"final_status": self.status.name, "model": repr(self.hopper)})
         if not samples:  # (the compiled loop's: a copy of one made once, 30 µs instead of 150)
             return HopperRun(steps_ds, _no_trajectory().copy(deep=True), self.status, self.hopper)
@@ -778,6 +779,16 @@ class _Simulation:
                            for key, v in fields.items() if key != "time"},
                           coords={"time": ("time", fields["time"], {"units": "s"})})
         return HopperRun(steps_ds, traj, self.status, self.hopper)
+
+
+#: the steps' fields and their units
+_STEP_UNITS = (("apex_x", "m"), ("apex_height", "m"), ("speed", "m/s"), ("energy", "J"),
+               ("liftoff_length", "m"), ("stance_time", "s"), ("flight_time", "s"), ("hip_work", "J"),
+               ("status", ""))
+#: the compiled loop's record columns of the fields (the status apart: an integer)
+_RECORD_COLUMNS = (("apex_x", _loop.R_APEX_X), ("apex_height", _loop.R_APEX_Y), ("speed", _loop.R_SPEED),
+                   ("energy", _loop.R_ENERGY), ("liftoff_length", _loop.R_L_LO),
+                   ("stance_time", _loop.R_T_ST), ("flight_time", _loop.R_T_FL), ("hip_work", _loop.R_WORK))
 
 
 @functools.cache
