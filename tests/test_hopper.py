@@ -354,6 +354,7 @@ def test_the_flight_after_the_swing_is_the_damped_oscillator_in_closed_form(rati
     from leglab.control import _kernels as k
     from leglab.control import _layout as H
     from leglab.control.hopper import _Simulation
+    from leglab.engine import driver
 
     base = closest_seed_hopper(damper=damper)
     inertia = base.leg_mass * base.touchdown_length ** 2 / 3
@@ -367,6 +368,7 @@ def test_the_flight_after_the_swing_is_the_damped_oscillator_in_closed_form(rati
     p[H.X0], p[H.Z0], p[H.VX0], p[H.VZ0] = 0.0, z0, 1.0, vz0
     p[H.T_SWING] = 0.0
     ws, buf_t, buf_y = k.workspace(), np.empty(1000), np.empty((1000, 4))
+    ws.scalars[driver.S_N_STEPS] = 99.0  # (a previous phase's count)
     outcome, t_td, n = k.integrate_phase(p, aux, np.array([theta0, rate0, 0.0, 0.0, 0.0]), 1.0, 1e-10,
                                          1e-12, 1e-3, buf_t, buf_y, ws)
 
@@ -380,6 +382,7 @@ def test_the_flight_after_the_swing_is_the_damped_oscillator_in_closed_form(rati
     first = np.flatnonzero(np.diff(np.sign([clearance(t) for t in grid])) < 0)[0]
     t_ref = brentq(clearance, grid[first], grid[first + 1], xtol=1e-16)
     assert outcome == k.TOUCHDOWN
+    assert ws.scalars[driver.S_N_STEPS] == 0  # (no integrator step at all)
     assert abs(t_td - t_ref) < 1e-13
     assert abs(ws.y_end[0] - ref.sol(t_ref)[0]) < 1e-12
     assert n == int(t_td / 1e-3) + 2 and buf_t[n - 1] == t_td

@@ -344,6 +344,7 @@ def settled_flight(p, aux, t1, theta1, rate1, armed, t_max, sample_dt, buf_t, bu
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _put_flight_state(buf_y, i, width, theta, rate):
+    """Row ``i`` of a flight's samples: the leg's angle and rate, the rest of the state zero."""
     for q in range(width):
         buf_y[i, q] = theta if q == 0 else (rate if q == 1 else 0.0)
 
@@ -393,7 +394,9 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
             code, t_end, n_samples = settled_flight(p, aux, t_end, ws.y_end[0], ws.y_end[1],
                                                     ws.scalars[driver.S_ARMED] != 0.0, t_max, sample_dt,
                                                     buf_t, buf_y, n_samples, ws)
-        else:  # (from the start apex: no swing)
+        else:  # (from the start apex: no swing, and no integrator steps to count)
+            ws.scalars[driver.S_N_STEPS] = 0.0
+            ws.scalars[driver.S_N_REJECTED] = 0.0
             n_samples = 0
             if sample_dt > 0.0 and buf_t.shape[0] > 0:
                 buf_t[0] = 0.0
