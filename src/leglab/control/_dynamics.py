@@ -76,13 +76,20 @@ def near_atan(u):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def rotation_between(ref_x, ref_z, x, z):
+    """``(cross, dot)`` of the legs from the foot to the COMs ``(ref_x, ref_z)`` and ``(x, z)``
+    (directions ``(-x, z)``): the rotation from the first leg to the second is
+    ``atan2(cross, dot)``."""
+    return ref_z * x - ref_x * z, ref_x * x + ref_z * z
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def leg_angle_near(ref, ref_x, ref_z, x, z):
     """The leg angle ``atan2(z, -x)`` of the COM at ``(x, z)`` from the foot, as the angle
     ``ref`` of a leg ``(ref_x, ref_z)`` close to it plus the rotation between the two,
     ``arctan(cross / dot)`` by :func:`near_atan` (the same angle to an ulp; atan2 itself where
     the rotation is beyond :data:`NEAR_LIMIT`, or where there is no such leg, ``(0, 0)``)."""
-    cross = ref_z * x - ref_x * z
-    dot = ref_x * x + ref_z * z
+    cross, dot = rotation_between(ref_x, ref_z, x, z)
     if dot > 0.0 and abs(cross) <= NEAR_LIMIT * dot:
         return ref + near_atan(cross / dot)
     return math.atan2(z, -x)

@@ -39,6 +39,13 @@ N = H.STATE_SIZE
 CLEARANCE = 1e-6
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def touchdown_armed(p, g0):
+    """Whether a flight's touchdown may count, from the foot's clearance ``g0``: once the foot
+    has left the ground by :data:`CLEARANCE` × L_td."""
+    return g0 > CLEARANCE * p[H.L_TD]
+
+
 @njit(**KERNEL)
 def flight_com(p, t):
     """Ballistic COM at time t of the flight."""
@@ -197,7 +204,7 @@ def _arm(model, armed, g0):
     if armed:
         return True
     if model.p[H.PHASE] == H.FLIGHT:
-        return g0 > CLEARANCE * model.p[H.L_TD]
+        return touchdown_armed(model.p, g0)
     return g0 < 0.0
 
 
@@ -286,7 +293,7 @@ def settled_flight(p, aux, t1, theta1, rate1, armed, t_max, sample_dt, buf_t, bu
     events(p, aux, t1, theta1, rate1, 0.0, 0.0, g)
     g0_old, g1_old = g[0], g[1]
     if not armed:
-        armed = g0_old > CLEARANCE * p[H.L_TD]
+        armed = touchdown_armed(p, g0_old)
     code = driver.TIMEOUT
     theta, rate = theta1, rate1
     tau_a = 0.0
@@ -332,7 +339,7 @@ def settled_flight(p, aux, t1, theta1, rate1, armed, t_max, sample_dt, buf_t, bu
         if last:
             t_end = t_max
             break
-        armed = armed or g0 > CLEARANCE * p[H.L_TD]
+        armed = armed or touchdown_armed(p, g0)
         g0_old, g1_old = g0, g1
         tau_a = tau_b
     y_end = ws.y_end

@@ -26,7 +26,7 @@ from ..engine.step import (FELL_OVERRAN, FELL_SLOWED, INTEGRATION_FAILED, LIFTOF
 from ..engine.status import StepStatus
 from . import _kernels as k
 from . import _layout as H
-from ._dynamics import SERIES_LIMIT, flight_length, small_atan, terrain_height
+from ._dynamics import SERIES_LIMIT, flight_length, rotation_between, small_atan, terrain_height
 
 # the run's settings, a float row
 C_PID = 0  # 1: PID on the apex energy, 0: a fixed lift-off length
@@ -84,6 +84,8 @@ def replay_capacity(rest_length, gravity, dt_stance):
 #: the table's leg angles: one arctangent every ANCHOR samples, and from it each sample's angle
 #: by the arctangent series of its small rotation (a sample's atan2 was most of the table's cost)
 ANCHOR = 16
+
+
 @njit(**KERNEL)
 def set_replay(p, aux, t, states, n, stride):
     """The stance motor's table in ``aux`` from ``n`` stance samples (x, z, vx, vz relative to
@@ -98,18 +100,18 @@ def set_replay(p, aux, t, states, n, stride):
     compares them), which takes 2 µs off a step's 35."""
     o = int(p[H.REPLAY_AT])
     n_out = (n - 2) // stride + 2 if n > 1 else n  # entries 0, stride, 2 stride, ... before the last
-    anchor, ax, az = 0.0, 1.0, 0.0  # the anchor's angle and leg direction (-x, z)
+    anchor, ax, az = 0.0, -1.0, 0.0  # the anchor's angle and COM
     for j in range(n_out):
         i = j * stride if j < n_out - 1 else n - 1
         x, z, vx, vz = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
         aux[o + j] = t[i]
-        cross, dot = ax * z + az * x, az * z - ax * x  # the rotation from the anchor's leg
+        cross, dot = rotation_between(ax, az, x, z)  # the rotation from the anchor's leg
         if j % ANCHOR != 0 and dot > 0.0 and abs(cross) <= SERIES_LIMIT * dot:
             angle = anchor + small_atan(cross / dot)
         else:  # (an anchor, or a rotation too large for the series)
             angle = math.atan2(z, -x)
             if j % ANCHOR == 0:
-                anchor, ax, az = angle, -x, z
+                anchor, ax, az = angle, x, z
         aux[o + n_out + j] = angle
         aux[o + 2 * n_out + j] = (z * vx - x * vz) / (x * x + z * z)
         aux[o + 3 * n_out + j] = x

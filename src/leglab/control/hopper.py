@@ -421,11 +421,7 @@ def run_batch(hoppers, apex_height, speed, *, steps: int = 20, until_x: float | 
                                             float(rtol), float(atol), records, count, status))
     st = records[..., _loop.R_STATUS]
     st = np.where(np.isnan(st), int(StepStatus.NOT_RUN), st).astype(np.int8)
-    names = (("apex_x", _loop.R_APEX_X, "m"), ("apex_height", _loop.R_APEX_Y, "m"),
-             ("speed", _loop.R_SPEED, "m/s"), ("energy", _loop.R_ENERGY, "J"),
-             ("liftoff_length", _loop.R_L_LO, "m"), ("stance_time", _loop.R_T_ST, "s"),
-             ("flight_time", _loop.R_T_FL, "s"), ("hip_work", _loop.R_WORK, "J"))
-    data = {name: (("run", "step"), records[..., col], {"units": unit}) for name, col, unit in names}
+    data = {name: (("run", "step"), records[..., col], {"units": unit}) for name, col, unit in _STEP_FIELDS}
     data["status"] = (("run", "step"), st)
     data["steps"] = ("run", (st == int(StepStatus.OK)).sum(axis=1))
     data["final_status"] = ("run", status.astype(np.int8))
@@ -749,7 +745,7 @@ class _Simulation:
             raise ValueError(f"energy_kick removes more than the kinetic energy at step {energy_kick[0]}")
         self.status = StepStatus(status)
         done = records[:n]
-        columns = {name: done[:, col] for name, col in _RECORD_COLUMNS}
+        columns = {name: done[:, col] for name, col, _ in _STEP_FIELDS}
         columns["status"] = done[:, _loop.R_STATUS].astype(np.int64)
         return self.result(columns)
 
@@ -764,10 +760,11 @@ class _Simulation:
 
         rows, samples = self.rows, self.samples
         if columns is None:
-            columns = {name: np.array([r[name] for r in rows]) for name, _ in _STEP_UNITS}
-            columns["status"] = columns["status"].astype(np.int64)
+            columns = {name: np.array([r[name] for r in rows]) for name, _, _ in _STEP_FIELDS}
+            columns["status"] = np.array([r["status"] for r in rows], dtype=np.int64)
+        units = [(name, unit) for name, _, unit in _STEP_FIELDS] + [("status", "")]
         steps_ds = xr.Dataset(
-            {name: ("step", columns[name], {"units": u}) for name, u in _STEP_UNITS},
+            {name: ("step", columns[name], {"units": u}) for name, u in units},
             coords={"step": np.arange(columns["status"].size)},
             attrs={"final_status": self.status.name, "model": repr(self.hopper)})
         if not samples:  # (the compiled loop's: a copy of one made once, 30 µs instead of 150)
@@ -781,14 +778,12 @@ class _Simulation:
         return HopperRun(steps_ds, traj, self.status, self.hopper)
 
 
-#: the steps' fields and their units
-_STEP_UNITS = (("apex_x", "m"), ("apex_height", "m"), ("speed", "m/s"), ("energy", "J"),
-               ("liftoff_length", "m"), ("stance_time", "s"), ("flight_time", "s"), ("hip_work", "J"),
-               ("status", ""))
-#: the compiled loop's record columns of the fields (the status apart: an integer)
-_RECORD_COLUMNS = (("apex_x", _loop.R_APEX_X), ("apex_height", _loop.R_APEX_Y), ("speed", _loop.R_SPEED),
-                   ("energy", _loop.R_ENERGY), ("liftoff_length", _loop.R_L_LO),
-                   ("stance_time", _loop.R_T_ST), ("flight_time", _loop.R_T_FL), ("hip_work", _loop.R_WORK))
+#: the steps' fields: name, column of the compiled loop's records, unit (and the status apart,
+#: an integer)
+_STEP_FIELDS = (("apex_x", _loop.R_APEX_X, "m"), ("apex_height", _loop.R_APEX_Y, "m"),
+                ("speed", _loop.R_SPEED, "m/s"), ("energy", _loop.R_ENERGY, "J"),
+                ("liftoff_length", _loop.R_L_LO, "m"), ("stance_time", _loop.R_T_ST, "s"),
+                ("flight_time", _loop.R_T_FL, "s"), ("hip_work", _loop.R_WORK, "J"))
 
 
 @functools.cache
