@@ -252,10 +252,11 @@ def test_a_flight_that_shrinks_to_nothing_is_a_fall_of_its_own():
 
 
 
-def _flight_from_liftoff(hopper, z0, vz0, theta0, rate0, ts):
+def _flight_from_liftoff(hopper, z0, vz0, theta0, rate0, ts, sample_dt=0.0):
     """One flight of ``hopper`` from a lift-off (COM at x = 0 with speed 1 m/s, the leg's
     angle and rate, the swing over ``ts``) on the hopper's phase kernel: the workspace,
-    the outcome and the touchdown time."""
+    the outcome and the touchdown time (and with ``sample_dt``, the record's times and
+    states)."""
     from leglab.control import _kernels as k
     from leglab.control import _layout as H
     from leglab.control.hopper import _Simulation
@@ -266,14 +267,18 @@ def _flight_from_liftoff(hopper, z0, vz0, theta0, rate0, ts):
     p[H.X0], p[H.Z0], p[H.VX0], p[H.VZ0] = 0.0, z0, 1.0, vz0
     p[H.T_SWING] = ts
     ws = k.workspace()
-    outcome, t_td, _ = k.integrate_phase(p, aux, np.array([theta0, rate0, 0.0, 0.0, 0.0]), 1.0, 1e-10,
-                                         1e-12, 0.0, np.empty(1), np.empty((1, 5)), ws)
+    buf_t, buf_y = np.empty(1000), np.empty((1000, 5))
+    outcome, t_td, n = k.integrate_phase(p, aux, np.array([theta0, rate0, 0.0, 0.0, 0.0]), 1.0, 1e-10,
+                                         1e-12, sample_dt, buf_t, buf_y, ws)
+    if sample_dt:
+        return ws, outcome, t_td, buf_t[:n], buf_y[:n]
     return ws, outcome, t_td
 
 
 def _scipy_flight(hopper, z0, vz0, theta0, rate0, ts):
     """The same flight with solve_ivp at rtol 1e-13, the swing and the rest integrated as two
-    pieces (no step crosses the kink): the touchdown time and leg angle."""
+    pieces (no step crosses the kink): the touchdown time and leg angle, and the leg's angle
+    and rate as a function of time."""
     from scipy.integrate import solve_ivp
     from scipy.optimize import brentq
 
@@ -295,8 +300,11 @@ def _scipy_flight(hopper, z0, vz0, theta0, rate0, ts):
     rest = solve_ivp(rhs(False), (ts, 1.0), swing.y[:, -1], method="DOP853", rtol=1e-13, atol=1e-15,
                      dense_output=True)
 
+    def leg(t):
+        return swing.sol(t) if t <= ts else rest.sol(t)
+
     def angle(t):
-        return (swing.sol(t) if t <= ts else rest.sol(t))[0]
+        return leg(t)[0]
 
     def clearance(t):
         return z0 + vz0 * t - 0.5 * g * t * t - length(t) * math.sin(angle(t))
@@ -304,7 +312,7 @@ def _scipy_flight(hopper, z0, vz0, theta0, rate0, ts):
     grid = np.linspace(0.005, 1.0, 4001)
     first = np.flatnonzero(np.diff(np.sign([clearance(t) for t in grid])) < 0)[0]
     t_td = brentq(clearance, grid[first], grid[first + 1], xtol=1e-16)
-    return t_td, angle(t_td)
+    return t_td, angle(t_td), leg
 
 
 LIFTOFFS = [(0.14, 0.45, 1.86, 5.2, 0.057), (0.14, 0.5, 1.86, 5.2, 0.057), (0.15, 0.5, 1.9, 3.0, 0.05)]
@@ -312,25 +320,28 @@ LIFTOFFS = [(0.14, 0.45, 1.86, 5.2, 0.057), (0.14, 0.5, 1.86, 5.2, 0.057), (0.15
 
 @pytest.mark.parametrize("damper", ["relative", "leg"])
 @pytest.mark.parametrize("liftoff", LIFTOFFS)
-def test_the_swing_ends_on_a_step_of_its_own(damper, liftoff):
-    """The swing's end is a kink of the motor's commands (with the relative damper the hip
-    moment jumps there, with the motor's rate): the integrator lands a step on it, evaluated
-    on the swing's side, and starts the next on the other side.  The flight's touchdown
-    matches SciPy integrating the swing and the rest as two pieces at rtol 1e-13, to 5e-13 s
-    and 5e-12 rad; the swing takes at most 25 steps, 5 of them rejected, and the rest none (it
-    is a closed form).  (Before the kink was landed on, a step cut to end on it saw the rest's
-    rate at its end and was rejected, again and again on the way: 105 steps, 29 rejected, and
-    touchdowns up to 1.1e-12 s off; with the rest integrated too, 40 steps, 8 rejected.)"""
+def test_the_swing_is_its_taylor_series(damper, liftoff):
+    """The swing's equation is linear in the leg, with the inertia m_leg L(t)²/3 and the motor's
+    angle in closed form: it is taken by its Taylor series, step by step, and the rest of the
+    flight in closed form.  The flight's touchdown matches SciPy integrating the swing and the
+    rest as two pieces at rtol 1e-13 to 2e-14 s and 1e-13 rad (measured: at most 1e-15 s and
+    1e-14 rad; the Runge–Kutta swing at rtol 1e-10 was within 5e-13 s and 5e-12 rad), and every
+    sample of the record (every 1 ms from the start, the touchdown's last) to 1e-12 rad and
+    1e-10 rad/s.  The series takes at most 12 steps (8 here), none rejected."""
     from leglab.engine import driver
 
     hopper = closest_seed_hopper(damper=damper)
-    ws, outcome, t_td = _flight_from_liftoff(hopper, *liftoff)
-    t_ref, angle_ref = _scipy_flight(hopper, *liftoff)
+    ws, outcome, t_td, times, states = _flight_from_liftoff(hopper, *liftoff, sample_dt=1e-3)
+    t_ref, angle_ref, leg = _scipy_flight(hopper, *liftoff)
     assert outcome == 0  # touchdown
-    assert abs(t_td - t_ref) < 5e-13
-    assert abs(ws.y_end[0] - angle_ref) < 5e-12
-    assert ws.scalars[driver.S_N_STEPS] <= 25
-    assert ws.scalars[driver.S_N_REJECTED] <= 5
+    assert abs(t_td - t_ref) < 2e-14
+    assert abs(ws.y_end[0] - angle_ref) < 1e-13
+    assert ws.scalars[driver.S_N_STEPS] <= 12
+    assert ws.scalars[driver.S_N_REJECTED] == 0
+    assert times[-1] == t_td and times.size == int(t_td / 1e-3) + 2
+    expected = np.array([leg(t) for t in times]).T
+    np.testing.assert_allclose(states[:, 0], expected[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(states[:, 1], expected[1], rtol=0, atol=1e-10)
 
 
 #: the leg's damping against its critical damping 2 sqrt(k_rot I) after the swing: under,

@@ -98,10 +98,11 @@ def events(p, aux, t, s0, s1, s2, s3, g):
 @njit(**KERNEL)
 def breakpoint(p, aux):
     """Where the phase's commands have a kink (s from the phase's start; -1 for none): the
-    swing's end in flight, the sweep's or the replayed table's end in stance.  The
-    integrator lands a step on it instead of resolving it by rejected steps."""
+    sweep's or the replayed table's end in stance.  The integrator lands a step on it
+    instead of resolving it by rejected steps.  (The integrator's flights are ideal swings,
+    without one: the others are :func:`flight`'s.)"""
     if p[H.PHASE] == H.FLIGHT:
-        return p[H.T_SWING] if p[H.T_SWING] > 0.0 and p[H.IDEAL_SWING] == 0.0 else -1.0
+        return -1.0
     if p[H.STANCE_MOTOR] == H.SWEEP:
         return p[H.T_STANCE]
     if p[H.STANCE_MOTOR] == H.REPLAY:
@@ -116,12 +117,6 @@ class HopperPhase(NamedTuple):
     p: np.ndarray
     aux: np.ndarray
     scratch: np.ndarray
-
-
-@njit(**ALLOCATING)
-def workspace():
-    """A fresh driver workspace for the hopper's phases."""
-    return driver.workspace(N, N_EVENTS)
 
 
 # ---------------------------------------------------------------------------------------
@@ -218,7 +213,7 @@ def _locate_event(model, step, which, g0, g1, first, s_first):
     return driver.locate(model, step, which, g0, g1), False
 
 
-#: after the swing the flight's leg is a damped oscillator about α0 (see :func:`settled_flight`),
+#: after the swing the flight's leg is a damped oscillator about α0 (see :func:`flight`),
 #: whose events are looked for at this spacing, × 1/ω0 (and at most SETTLED_SCAN_TIME
 #: sqrt(L_td/g)): 25 looks per period, as many as the integrator's steps there took
 SETTLED_SCAN = 0.25
@@ -227,6 +222,26 @@ SETTLED_SCAN_TIME = 0.05
 #: where neither the circular nor the hyperbolic form is accurate): its first left-out term is
 #: then below 1e-18
 SERIES_BELOW = 0.1
+#: the swing's Taylor series (:func:`swing_series`): its order, and the local error each of its
+#: steps is held to, × max(1, |θ|) rad (the step size by Jorba & Zou's rule from the last two
+#: coefficients, at most SWING_REACH × the distance to the nearest pole of 1/L(t)²)
+SWING_ORDER = 20
+SWING_EPS = 1e-15
+SWING_REACH = 0.5
+# the hopper's scratch (the workspace's): the event values, then the swing's series: the leg
+# angle's coefficients, the inertia's, those of I θ'', and two tables of the inertia's
+SC_C = N_EVENTS
+SC_I = SC_C + SWING_ORDER + 1
+SC_D = SC_I + SWING_ORDER + 1
+SC_A = SC_D + SWING_ORDER + 1
+SC_B = SC_A + SWING_ORDER + 1
+N_SCRATCH = SC_B + SWING_ORDER + 1
+
+
+@njit(**ALLOCATING)
+def workspace():
+    """A fresh driver workspace for the hopper's phases (its scratch holds the swing's series)."""
+    return driver.workspace_with_scratch(N, N_EVENTS, N_SCRATCH)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -263,89 +278,241 @@ def settled_leg(beta, wd2, alpha, phi0, rate0, tau):
 
 
 @njit(**KERNEL)
-def settled_flight(p, aux, t1, theta1, rate1, armed, t_max, sample_dt, buf_t, buf_y, n_samples, ws):
-    """The flight after the swing, from ``t1`` (the leg at ``theta1``, ``rate1``) to its
-    first event or ``t_max``, in closed form.
+def swing_tables(p, sc):
+    """The swing's constant parts of the inertia's Taylor coefficients, into the scratch ``sc``:
+    with ``I = m_leg L² / 3``, ``L = L_td - L_ret sin(ωt)``, ``ω = π / T_swing``,
+    ``I = m_leg / 3 (L_td² - 2 L_td L_ret sin(ωt) + L_ret² (1 - cos(2ωt)) / 2)``: its n-th
+    coefficient about any time is ``A_n`` × a derivative of sin(ωt) plus ``B_n`` × one of
+    cos(2ωt), ``A_n = -2 m_leg/3 L_td L_ret ω^n / n!``, ``B_n = -m_leg/6 L_ret² (2ω)^n / n!``."""
+    m3 = p[H.LEG_MASS] / 3.0
+    w = math.pi / p[H.T_SWING]
+    a = -2.0 * m3 * p[H.L_TD] * p[H.L_RET]
+    b = -0.5 * m3 * p[H.L_RET] * p[H.L_RET]
+    for n in range(1, SWING_ORDER + 1):
+        a *= w / n
+        b *= 2.0 * w / n
+        sc[SC_A + n] = a
+        sc[SC_B + n] = b
 
-    Past the swing the motor holds α0 at rest and the leg has its touchdown length, so
-    ``I θ'' = k_rot (α0 - θ) - d_rot θ'`` with a constant ``I = m_leg L_td² / 3`` (both dampers
-    alike: the motor's rate is 0): a damped oscillator, ``β = d_rot / (2 I)``, ``ω0² = k_rot / I``.
-    The events (:func:`events`) are looked for every :data:`SETTLED_SCAN` / ω0, each crossing
-    between two looks located by the Illinois method; touchdown counts once armed, as the
-    driver has it (``armed``: its state at ``t1``).  The samples continue the driver's, every
-    ``sample_dt`` from the flight's start, and the event's state ends them.  Returns the
-    driver's ``(code, t_end, n_samples)``, the state at the end in ``ws.y_end``.
+
+@njit(**KERNEL)
+def swing_series(p, sc, t, theta, rate):
+    """The Taylor coefficients, to order :data:`SWING_ORDER`, of the swinging leg's angle about
+    ``t`` (the leg at ``theta``, ``rate``), into ``sc[SC_C:]`` (:func:`swing_tables` first).
+
+    The swing's equation is linear in the leg: ``I(t) θ'' = k_rot (ψ - θ) + d_rot (ψ' - θ')``
+    (relative damper; ``- d_rot θ'`` for eq. 3.1.8 as printed), the motor's ``ψ`` linear in t.
+    With ``D_n = (n + 2)(n + 1) θ_{n+2}``, the coefficients of θ'', the n-th coefficient of the
+    equation solves for the next: ``I_0 D_n = r_n - Σ_{j=1..n} I_j D_{n-j}``, ``r_n`` the
+    right-hand side's (``k_rot ψ_n + d_rot (n + 1) ψ_{n+1} - k_rot θ_n - d_rot (n + 1) θ_{n+1}``)."""
+    ts = p[H.T_SWING]
+    w = math.pi / ts
+    S = math.sin(w * t)
+    C = math.cos(w * t)
+    C2 = C * C - S * S
+    S2 = 2.0 * S * C
+    length = p[H.L_TD] - p[H.L_RET] * S
+    sc[SC_I] = p[H.LEG_MASS] * length * length / 3.0
+    for n in range(1, SWING_ORDER + 1):  # (the n-th derivatives of sin and cos, over n!)
+        r = n & 3
+        if r == 1:
+            sc[SC_I + n] = sc[SC_A + n] * C - sc[SC_B + n] * S2
+        elif r == 2:
+            sc[SC_I + n] = -sc[SC_A + n] * S - sc[SC_B + n] * C2
+        elif r == 3:
+            sc[SC_I + n] = -sc[SC_A + n] * C + sc[SC_B + n] * S2
+        else:
+            sc[SC_I + n] = sc[SC_A + n] * S + sc[SC_B + n] * C2
+    a0 = p[H.ALPHA]
+    slope = -(math.pi - 2.0 * a0) / ts
+    kr = p[H.K_ROT]
+    dr = p[H.D_ROT]
+    r0 = kr * (a0 + (math.pi - 2.0 * a0) * (1.0 - t / ts))
+    if p[H.DAMPER] == H.DAMPER_RELATIVE:
+        r0 += dr * slope
+    r1 = kr * slope
+    sc[SC_C] = theta
+    sc[SC_C + 1] = rate
+    inv = 1.0 / sc[SC_I]
+    for n in range(SWING_ORDER - 1):
+        acc = -kr * sc[SC_C + n] - dr * (n + 1) * sc[SC_C + n + 1]
+        if n == 0:
+            acc += r0
+        elif n == 1:
+            acc += r1
+        # the sum in four parts, each every fourth term (their additions overlap), the newest
+        # term (j = 1) last: the older ones add up while it is computed
+        s0 = s1 = s2 = s3 = 0.0
+        j = n
+        while j >= 4:
+            s0 += sc[SC_I + j] * sc[SC_D + n - j]
+            s1 += sc[SC_I + j - 1] * sc[SC_D + n - j + 1]
+            s2 += sc[SC_I + j - 2] * sc[SC_D + n - j + 2]
+            s3 += sc[SC_I + j - 3] * sc[SC_D + n - j + 3]
+            j -= 4
+        while j >= 1:
+            s0 += sc[SC_I + j] * sc[SC_D + n - j]
+            j -= 1
+        d = (acc - ((s0 + s1) + (s2 + s3))) * inv
+        sc[SC_D + n] = d
+        sc[SC_C + n + 2] = d / ((n + 2) * (n + 1))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def swing_step(sc, theta):
+    """The series' step size, by Jorba & Zou's rule: its last two terms at most the local
+    error :data:`SWING_EPS` × max(1, |θ|) (infinite where both coefficients vanish)."""
+    e = SWING_EPS * max(1.0, abs(theta))
+    a = abs(sc[SC_C + SWING_ORDER - 1])
+    b = abs(sc[SC_C + SWING_ORDER])
+    h = math.inf
+    if a > 0.0:
+        h = (e / a) ** (1.0 / (SWING_ORDER - 1))
+    if b > 0.0:
+        h = min(h, (e / b) ** (1.0 / SWING_ORDER))
+    return h
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def series_leg(sc, tau):
+    """The leg's angle and rate ``τ`` into the swing's series step (Horner)."""
+    theta = sc[SC_C + SWING_ORDER]
+    rate = SWING_ORDER * sc[SC_C + SWING_ORDER]
+    for n in range(SWING_ORDER - 1, 0, -1):
+        theta = theta * tau + sc[SC_C + n]
+        rate = rate * tau + n * sc[SC_C + n]
+    return theta * tau + sc[SC_C], rate
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def flight_leg(swinging, sc, settled, tau):
+    """The flight's leg ``τ`` into the current piece: the swing's series step, or the closed
+    form after the swing (``settled``: β, ωd², α0 and the leg's offset and rate at the swing's
+    end)."""
+    if swinging:
+        return series_leg(sc, tau)
+    beta, wd2, alpha, phi1, rate1 = settled
+    return settled_leg(beta, wd2, alpha, phi1, rate1, tau)
+
+
+@njit(**KERNEL)
+def flight(p, aux, theta0, rate0, t_max, sample_dt, buf_t, buf_y, ws):
+    """A flight (not an ideal swing) from its start, the leg at ``theta0``, ``rate0``, to its
+    first event or ``t_max``.
+
+    The swing by its Taylor series (:func:`swing_series`), step by step; past the swing the
+    motor holds α0 at rest and the leg has its touchdown length, so ``I θ'' = k_rot (α0 - θ) -
+    d_rot θ'`` with a constant ``I = m_leg L_td² / 3`` (both dampers alike: the motor's rate is
+    0), a damped oscillator (``β = d_rot / (2 I)``, ``ω0² = k_rot / I``) taken in closed form
+    (:func:`settled_leg`) and looked at every :data:`SETTLED_SCAN` / ω0.  The events
+    (:func:`events`) are looked for at each step's end and each look; a crossing between two is
+    located by the Illinois method; touchdown counts once armed, as the driver has it.  With
+    ``sample_dt > 0`` the leg is written every ``sample_dt`` into ``buf_t``/``buf_y`` (the start
+    and the event included).  Returns ``(code, t_end, n_samples)`` in the driver's codes
+    (the event's index, or TIMEOUT), the state at the end in ``ws.y_end``; the series' steps
+    are the driver's step count (none rejected).
     """
-    g = ws.scratch
+    sc = ws.scratch
+    ts = p[H.T_SWING]
+    swinging = ts > 0.0
+    t_swing = min(ts, t_max) if swinging else 0.0
+    reach = math.inf
+    if swinging:
+        swing_tables(p, sc)
+        ratio = p[H.L_TD] / p[H.L_RET] if p[H.L_RET] > 0.0 else math.inf
+        if ratio > 1.0:  # (1/L² has its poles where sin(ωt) = L_td/L_ret: acosh of it over ω off the axis)
+            reach = SWING_REACH * math.acosh(ratio) * ts / math.pi
     inertia = p[H.LEG_MASS] * p[H.L_TD] * p[H.L_TD] / 3.0
     beta = 0.5 * p[H.D_ROT] / inertia
     w02 = p[H.K_ROT] / inertia
     wd2 = w02 - beta * beta
     alpha = p[H.ALPHA]
-    phi1 = theta1 - alpha
     scan = SETTLED_SCAN_TIME * math.sqrt(p[H.L_TD] / p[H.G])
     if w02 > 0.0:
         scan = min(scan, SETTLED_SCAN / math.sqrt(w02))
+    settled = (beta, wd2, alpha, theta0 - alpha, rate0)
     cap = buf_t.shape[0]
     width = min(buf_y.shape[1], H.STATE_SIZE)
     sample = sample_dt > 0.0
-    # g_old: the event values at the last look
-    events(p, aux, t1, theta1, rate1, 0.0, 0.0, g)
-    g0_old, g1_old = g[0], g[1]
-    if not armed:
-        armed = touchdown_armed(p, g0_old)
+    n_samples = 0
+    if sample and cap > 0:
+        buf_t[0] = 0.0
+        _put_flight_state(buf_y, 0, width, theta0, rate0)
+        n_samples = 1
+    events(p, aux, 0.0, theta0, rate0, 0.0, 0.0, sc)
+    g0_old, g1_old = sc[0], sc[1]
+    armed = touchdown_armed(p, g0_old)
     code = driver.TIMEOUT
-    theta, rate = theta1, rate1
-    tau_a = 0.0
+    theta, rate = theta0, rate0
+    t_ref = 0.0  # the current piece's origin: the series step's start, or the swing's end
+    tau_a = 0.0  # the last look, from t_ref
     t_end = t_max
+    steps = 0
     while True:
-        tau_b = tau_a + scan
-        last = t1 + tau_b >= t_max
-        if last:
-            tau_b = t_max - t1
-        theta, rate = settled_leg(beta, wd2, alpha, phi1, rate1, tau_b)
-        events(p, aux, t1 + tau_b, theta, rate, 0.0, 0.0, g)
-        g0, g1 = g[0], g[1]
+        if swinging:
+            swing_series(p, sc, t_ref, theta, rate)
+            steps += 1
+            tau_b = min(swing_step(sc, theta), reach)
+            last = t_ref + tau_b >= t_swing
+            if last:
+                tau_b = t_swing - t_ref
+        else:
+            tau_b = tau_a + scan
+            last = t_ref + tau_b >= t_max
+            if last:
+                tau_b = t_max - t_ref
+        theta, rate = flight_leg(swinging, sc, settled, tau_b)
+        t_b = t_ref + tau_b
+        events(p, aux, t_b, theta, rate, 0.0, 0.0, sc)
+        g0, g1 = sc[0], sc[1]
         first = -1
         s_first = 2.0
         for which in range(2):  # (touchdown before the ground in a tie, as the driver orders them)
             ga, gb = (g0_old, g0) if which == 0 else (g1_old, g1)
             if not driver.crosses(False, which == 0, armed, ga, gb):
                 continue
-            s = _settled_root(p, aux, beta, wd2, alpha, phi1, rate1, t1, tau_a, tau_b, which, ga, gb, g)
+            s = _flight_root(p, aux, swinging, sc, settled, t_ref, tau_a, tau_b, which, ga, gb)
             if s < s_first:
                 s_first, first = s, which
-        t_b = t1 + tau_b
         if first >= 0:
             code = first
             tau_end = tau_a + s_first * (tau_b - tau_a)
-            t_end = t1 + tau_end
+            t_end = t_ref + tau_end
         if sample:
             t_stop = t_end if first >= 0 else t_b
             t_next = n_samples * sample_dt
             while t_next < t_stop and n_samples < cap - 1:
-                th, th_rate = settled_leg(beta, wd2, alpha, phi1, rate1, t_next - t1)
+                th, th_rate = flight_leg(swinging, sc, settled, t_next - t_ref)
                 buf_t[n_samples] = t_next
                 _put_flight_state(buf_y, n_samples, width, th, th_rate)
                 n_samples += 1
                 t_next = n_samples * sample_dt
         if first >= 0:
-            theta, rate = settled_leg(beta, wd2, alpha, phi1, rate1, tau_end)
+            theta, rate = flight_leg(swinging, sc, settled, tau_end)
             if sample and n_samples < cap:
                 buf_t[n_samples] = t_end
                 _put_flight_state(buf_y, n_samples, width, theta, rate)
                 n_samples += 1
             break
-        if last:
-            t_end = t_max
-            break
         armed = armed or touchdown_armed(p, g0)
         g0_old, g1_old = g0, g1
-        tau_a = tau_b
+        if last and (not swinging or t_swing >= t_max):
+            t_end = t_max
+            break
+        if swinging:
+            t_ref = t_swing if last else t_b
+            tau_a = 0.0
+            if last:  # the swing's end: the closed form from here on
+                swinging = False
+                settled = (beta, wd2, alpha, theta - alpha, rate)
+        else:
+            tau_a = tau_b
     y_end = ws.y_end
     y_end[0], y_end[1] = theta, rate
     for q in range(2, H.STATE_SIZE):
         y_end[q] = 0.0
+    ws.scalars[driver.S_N_STEPS] = steps
+    ws.scalars[driver.S_N_REJECTED] = 0.0
     return code, t_end, n_samples
 
 
@@ -357,19 +524,20 @@ def _put_flight_state(buf_y, i, width, theta, rate):
 
 
 @njit(**KERNEL)
-def _settled_root(p, aux, beta, wd2, alpha, phi1, rate1, t1, tau_a, tau_b, which, ga, gb, scratch):
-    """Where event ``which`` crosses zero between the looks at ``tau_a`` and ``tau_b`` (values
-    ``ga``, ``gb``): its fraction of the interval, by the Illinois method to 4e-16 of it (the
-    driver's resolution of a step); ``scratch`` takes the event values."""
+def _flight_root(p, aux, swinging, sc, settled, t_ref, tau_a, tau_b, which, ga, gb):
+    """Where event ``which`` crosses zero between the looks at ``tau_a`` and ``tau_b`` into the
+    flight's current piece (values ``ga``, ``gb``; :func:`flight_leg`): its fraction of the
+    interval, by the Illinois method to 4e-16 of it (the driver's resolution of a step); the
+    scratch ``sc`` takes the event values."""
     if gb == 0.0:
         return 1.0
     a, b, side = 0.0, 1.0, 0
     for _ in range(200):
         c = illinois_guess(a, b, ga, gb)
         tau = tau_a + c * (tau_b - tau_a)
-        theta, rate = settled_leg(beta, wd2, alpha, phi1, rate1, tau)
-        events(p, aux, t1 + tau, theta, rate, 0.0, 0.0, scratch)
-        gc = scratch[which]
+        theta, rate = flight_leg(swinging, sc, settled, tau)
+        events(p, aux, t_ref + tau, theta, rate, 0.0, 0.0, sc)
+        gc = sc[which]
         if gc == 0.0:
             return c
         a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, gc)
@@ -381,8 +549,8 @@ def _settled_root(p, aux, beta, wd2, alpha, phi1, rate1, t1, tau_a, tau_b, which
 @njit(**KERNEL)
 def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     """Integrate a flight (``p[PHASE] = 0``) or a stance from ``y0``:
-    :func:`leglab.engine.driver.integrate` of the :class:`HopperPhase`; a flight's part
-    after the swing in closed form (:func:`settled_flight`).
+    :func:`leglab.engine.driver.integrate` of the :class:`HopperPhase`; a flight whose leg
+    swings by :func:`flight` (its swing by a Taylor series, the rest in closed form).
 
     Returns ``(outcome, t_end, n_samples)``, the state at the end in the
     workspace's ``y_end``; with ``sample_dt > 0`` the
@@ -390,28 +558,11 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     event included).  (Its arguments are flat: the Python step loop calls it per phase,
     and numba's dispatcher types a tuple argument in Python, about 1 µs each.)
     """
+    if p[H.PHASE] == H.FLIGHT and p[H.IDEAL_SWING] == 0.0:
+        code, t_end, n_samples = flight(p, aux, y0[0], y0[1], t_max, sample_dt, buf_t, buf_y, ws)
+        return _flight_outcome(code), t_end, n_samples
     model = HopperPhase(p, aux, ws.scratch)
     samples = driver.Samples(sample_dt, buf_t, buf_y)
-    if p[H.PHASE] == H.FLIGHT and p[H.IDEAL_SWING] == 0.0:
-        ts = p[H.T_SWING]
-        if ts > 0.0:  # the swing integrated, to its end
-            code, t_end, n_samples = driver.integrate(model, y0, min(ts, t_max), rtol, atol, samples, ws)
-            if code != TIMEOUT or t_end >= t_max:
-                return _flight_outcome(code), t_end, n_samples
-            code, t_end, n_samples = settled_flight(p, aux, t_end, ws.y_end[0], ws.y_end[1],
-                                                    ws.scalars[driver.S_ARMED] != 0.0, t_max, sample_dt,
-                                                    buf_t, buf_y, n_samples, ws)
-        else:  # (from the start apex: no swing, and no integrator steps to count)
-            ws.scalars[driver.S_N_STEPS] = 0.0
-            ws.scalars[driver.S_N_REJECTED] = 0.0
-            n_samples = 0
-            if sample_dt > 0.0 and buf_t.shape[0] > 0:
-                buf_t[0] = 0.0
-                _put_flight_state(buf_y, 0, min(buf_y.shape[1], H.STATE_SIZE), y0[0], y0[1])
-                n_samples = 1
-            code, t_end, n_samples = settled_flight(p, aux, 0.0, y0[0], y0[1], False, t_max, sample_dt,
-                                                    buf_t, buf_y, n_samples, ws)
-        return _flight_outcome(code), t_end, n_samples
     code, t_end, n_samples = driver.integrate(model, y0, t_max, rtol, atol, samples, ws)
     if code == TIMEOUT or code == STEP_FAILED:
         return code, t_end, n_samples

@@ -78,7 +78,7 @@ class Workspace(NamedTuple):
     g_old: np.ndarray  # event values at y
     g_new: np.ndarray  # and at y_new
     y0: np.ndarray  # the caller's start state (the passive step's touchdown state)
-    scratch: np.ndarray  # the model's scratch (the hopper's event search)
+    scratch: np.ndarray  # the model's scratch (the hopper's event search and swing series)
     scalars: np.ndarray  # the driver's scalars, slots S_*
 
 
@@ -108,9 +108,15 @@ class Samples(NamedTuple):
 @njit(**ALLOCATING)
 def workspace(n_state, n_events):
     """A fresh :class:`Workspace` for a model of ``n_state`` states and ``n_events`` events."""
+    return workspace_with_scratch(n_state, n_events, n_events)
+
+
+@njit(**ALLOCATING)
+def workspace_with_scratch(n_state, n_events, n_scratch):
+    """:func:`workspace` with a model's scratch of ``n_scratch`` values (at least ``n_events``)."""
     return Workspace(np.empty((N_EXT, n_state)), np.empty((N_DENSE, n_state)), np.empty(n_state),
                      np.empty(n_state), np.empty(n_state), np.empty(n_events), np.empty(n_events),
-                     np.empty(n_state), np.empty(n_events), np.zeros(N_SCALARS))
+                     np.empty(n_state), np.empty(max(n_scratch, n_events)), np.zeros(N_SCALARS))
 
 
 # ---------------------------------------------------------------------------------------
