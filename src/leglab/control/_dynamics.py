@@ -97,6 +97,13 @@ def leg_angle_near(ref, ref_x, ref_z, x, z):
 
 @njit(**KERNEL)
 def replay_angle(p, aux, t):
+    """:func:`replay_angle_of`, a call of its own (the commands of the SIMD lanes and the
+    sweep's and flight's paths; the stance's right-hand side inlines it)."""
+    return replay_angle_of(p, aux, t)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def replay_angle_of(p, aux, t):
     """The tabulated stance trajectory at ``t``: cubic Hermite through the samples' angles and
     rates (C¹), continued along the last sample's rate; ``(θ, dθ/dt, θ_k, x_k, z_k)``, the last
     three the angle and COM (from the foot) of the sample that begins the piece (the first
@@ -242,7 +249,10 @@ def stance_rhs_of(p, o, s, aux, kind, angle, rate, ref, ref_x, ref_z, x, z, vx, 
 @njit(**KERNEL)
 def stance_rhs(p, aux, t, x, z, vx, vz):
     """The stance's right-hand side (see :func:`hopper_rhs`)."""
-    angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t)
+    if p[H.STANCE_MOTOR] == H.REPLAY:  # (inlined: a call, and the spills of its caller's registers
+        angle, rate, ref, ref_x, ref_z = replay_angle_of(p, aux, t)  # around it, cost more)
+    else:
+        angle, rate, ref, ref_x, ref_z = stance_commands(p, aux, t)
     return stance_rhs_of(p, 0, 1, aux, int(p[H.LEG + LAW]), angle, rate, ref, ref_x, ref_z, x, z, vx, vz)
 
 
