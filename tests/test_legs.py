@@ -111,6 +111,23 @@ LEGS = st.one_of(
 )
 
 
+@settings(max_examples=50, deadline=None)
+@given(leg=LEGS)
+def test_a_leg_packs_once_and_hands_out_copies(leg):
+    """A leg is packed at its first ``pack()`` and keeps the row (every runner and hopper built
+    on it packs it): each call returns a copy equal to packing the law afresh, so a caller that
+    writes its row (a batch sets slots per run) cannot change the leg's."""
+    from leglab.legs._laws import pack_law
+
+    first = leg.pack()
+    kind, params = leg._law()
+    np.testing.assert_array_equal(first, pack_law(kind, **params))
+    first[:] = -1.0
+    again = leg.pack()
+    np.testing.assert_array_equal(again, pack_law(kind, **params))
+    assert again is not leg.pack()
+
+
 @settings(max_examples=200, deadline=None)
 @given(leg=LEGS, frac=st.floats(0.0, 1.0), damping=st.floats(0.0, 1e3), rate=st.floats(-10.0, 10.0))
 def test_compiled_force_equals_the_python_force_of_every_law(leg, frac, damping, rate):

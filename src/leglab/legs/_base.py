@@ -90,6 +90,12 @@ class AbstractLeg(abc.ABC):
         return None
 
     def pack(self) -> np.ndarray:
-        """The leg as a ``LEG_WIDTH`` float row for the compiled engine."""
-        kind, params = self._law()
-        return pack_law(kind, **params)
+        """The leg as a ``LEG_WIDTH`` float row for the compiled engine (a copy of the row
+        packed at the first call: a leg is immutable, and every runner and hopper built on
+        it packs it)."""
+        row = self.__dict__.get("_packed")
+        if row is None:
+            kind, params = self._law()
+            row = pack_law(kind, **params)
+            object.__setattr__(self, "_packed", row)
+        return row.copy()
