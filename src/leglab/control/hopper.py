@@ -379,6 +379,8 @@ def run_batch(hoppers, apex_height, speed, *, steps: int = 20, until_x: float | 
     """
     import xarray as xr
 
+    from ..stepping import step as passive_step
+
     single = isinstance(hoppers, ControlledHopper)
     hoppers = [hoppers] if single else list(hoppers)
     if not hoppers or not all(isinstance(h, ControlledHopper) for h in hoppers):
@@ -398,6 +400,15 @@ def run_batch(hoppers, apex_height, speed, *, steps: int = 20, until_x: float | 
     sims = [_Simulation(hoppers[i], float(yy), float(vv), steps, 0.0, None, sensing_error, rtol, atol,
                         batch=True) for i, yy, vv in zip(index, y, v)]
     n = len(sims)
+    predicted = [s for s in sims if s.predicts()]  # the first steps' predictions, in one batch
+    if predicted:
+        first = passive_step([s.passive for s in predicted], np.array([s.start[1] - s.ground0 for s in predicted]),
+                             np.array([s.start[2] for s in predicted]))
+        for s, t_stance, t_flight in zip(predicted, first.stance_time, first.flight_time):
+            s.predict(float(t_stance), float(t_flight))
+    for s in sims:
+        if not s.predicts():
+            s.predict(math.nan, math.nan)
     settings = np.stack([s.settings(until_x, None) for s in sims])
     settings[:, _loop.C_FIRST_REPLAY] = [float(s.hopper.stance_motor == "replay") for s in sims]
     seen = np.stack([s.seen_factors(steps, seed + i) for i, s in enumerate(sims)])
@@ -516,19 +527,31 @@ class _Simulation:
         self.passive = passive = hopper.passive()
         self.passive_row = passive._engine_row().copy()  # (its lift-off length is set per step)
         self.passive_ws = None if batch else workspace()
-        first = passive_step(passive, apex_height - ground0, speed) \
-            if apex_height - ground0 >= passive.touchdown_height else None
-        self.t_stance = first.stance_time if first is not None and np.isfinite(first.stance_time) \
-            else math.pi * math.sqrt(m / max(hopper.leg.k10, 1e-9))
-        self.t_flight = first.flight_time if first is not None and np.isfinite(first.flight_time) \
-            else 2 * math.sqrt(2 * L0 / g)
         self.start = (x0, apex_height, speed)
+        if not batch:  # (a batch predicts all its first steps at once: run_batch)
+            first = passive_step(passive, apex_height - ground0, speed) if self.predicts() else None
+            self.predict(math.nan if first is None else first.stance_time,
+                         math.nan if first is None else first.flight_time)
         if hopper.stance_motor == "replay" and not batch:  # the first stance replays the passive runner's
             self._replay_passive(apex_height - ground0, speed, hopper.touchdown_length)
         hopper.controller.reset(float(hopper.energy(apex_height, speed)))
         self.rows, self.samples = [], []
         self.status = StepStatus.OK
         self.time0 = 0.0
+
+    def predicts(self):
+        """Whether the passive runner predicts the first step (its start apex is above the
+        runner's touchdown height)."""
+        return self.start[1] - self.ground0 >= self.passive.touchdown_height
+
+    def predict(self, stance_time, flight_time):
+        """The first step's predicted durations: the passive runner's from the start apex;
+        where it has none (NaN), the leg spring's half period and the fall from L0 and back."""
+        hopper = self.hopper
+        L0 = hopper.leg.rest_length
+        self.t_stance = stance_time if np.isfinite(stance_time) else \
+            math.pi * math.sqrt(hopper.mass / max(hopper.leg.k10, 1e-9))
+        self.t_flight = flight_time if np.isfinite(flight_time) else 2 * math.sqrt(2 * L0 / hopper.gravity)
 
     def seen_factors(self, steps, seed):
         """The factor on the apex speed the controller sees at each step (sensing error)."""
