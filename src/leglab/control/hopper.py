@@ -479,7 +479,7 @@ class _Simulation:
 
         if not isinstance(hopper, ControlledHopper):
             raise ValueError(f"hopper must be a leglab.ControlledHopper; got {hopper!r}")
-        L0, g, m = hopper.leg.rest_length, hopper.gravity, hopper.mass
+        L0, g = hopper.leg.rest_length, hopper.gravity
         check_positive("speed", speed, "m/s")
         under = float(hopper.terrain.height(x0))  # (checked before anything is packed)
         if not apex_height - under >= hopper.touchdown_length * math.sin(hopper.angle_of_attack):
