@@ -8,7 +8,7 @@ import math
 from numba import njit
 
 from .._jit import KERNEL
-from ._dynamics import hopper_rhs_call, hopper_rhs
+from ._dynamics import hopper_rhs
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -167,7 +167,7 @@ def dense_coefficients(row, aux, t, h, y_old, y_new, K, F):
     """The 7th-order interpolant of the last step into ``F[7, 5]``."""
     for k in range(5):
         F[0, k] = y_old[k] + h * (0.056167502283047954 * K[0, k] + 0.25350021021662483 * K[6, k] + -0.2462390374708025 * K[7, k] + -0.12419142326381637 * K[8, k] + 0.15329179827876568 * K[9, k] + 0.00820105229563469 * K[10, k] + 0.007567897660545699 * K[11, k] + -0.008298 * K[12, k])
-    d0, d1, d2, d3, d4 = hopper_rhs_call(row, aux, t + 0.1 * h, F[0, 0], F[0, 1], F[0, 2], F[0, 3], F[0, 4])
+    d0, d1, d2, d3, d4 = hopper_rhs(row, aux, t + 0.1 * h, F[0, 0], F[0, 1], F[0, 2], F[0, 3], F[0, 4])
     K[13, 0] = d0
     K[13, 1] = d1
     K[13, 2] = d2
@@ -175,7 +175,7 @@ def dense_coefficients(row, aux, t, h, y_old, y_new, K, F):
     K[13, 4] = d4
     for k in range(5):
         F[0, k] = y_old[k] + h * (0.03183464816350214 * K[0, k] + 0.028300909672366776 * K[5, k] + 0.053541988307438566 * K[6, k] + -0.05492374857139099 * K[7, k] + -0.00010834732869724932 * K[10, k] + 0.0003825710908356584 * K[11, k] + -0.00034046500868740456 * K[12, k] + 0.1413124436746325 * K[13, k])
-    d0, d1, d2, d3, d4 = hopper_rhs_call(row, aux, t + 0.2 * h, F[0, 0], F[0, 1], F[0, 2], F[0, 3], F[0, 4])
+    d0, d1, d2, d3, d4 = hopper_rhs(row, aux, t + 0.2 * h, F[0, 0], F[0, 1], F[0, 2], F[0, 3], F[0, 4])
     K[14, 0] = d0
     K[14, 1] = d1
     K[14, 2] = d2
@@ -183,7 +183,7 @@ def dense_coefficients(row, aux, t, h, y_old, y_new, K, F):
     K[14, 4] = d4
     for k in range(5):
         F[0, k] = y_old[k] + h * (-0.42889630158379194 * K[0, k] + -4.697621415361164 * K[5, k] + 7.683421196062599 * K[6, k] + 4.06898981839711 * K[7, k] + 0.3567271874552811 * K[8, k] + -0.0013990241651590145 * K[12, k] + 2.9475147891527724 * K[13, k] + -9.15095847217987 * K[14, k])
-    d0, d1, d2, d3, d4 = hopper_rhs_call(row, aux, t + 0.7777777777777778 * h, F[0, 0], F[0, 1], F[0, 2], F[0, 3], F[0, 4])
+    d0, d1, d2, d3, d4 = hopper_rhs(row, aux, t + 0.7777777777777778 * h, F[0, 0], F[0, 1], F[0, 2], F[0, 3], F[0, 4])
     K[15, 0] = d0
     K[15, 1] = d1
     K[15, 2] = d2
