@@ -325,7 +325,7 @@ def test_the_swing_is_its_taylor_series(damper, liftoff):
     angle in closed form: it is taken by its Taylor series, step by step, and the rest of the
     flight in closed form.  The flight's touchdown matches SciPy integrating the swing and the
     rest as two pieces at rtol 1e-13 to 2e-14 s and 1e-13 rad (measured: at most 1e-15 s and
-    1e-14 rad; the Runge–Kutta swing at rtol 1e-10 was within 5e-13 s and 5e-12 rad), and every
+    1e-14 rad; the Runge–Kutta swing at rtol 1e-10 was within 1.2e-13 s), and every
     sample of the record (every 1 ms from the start, the touchdown's last) to 1e-12 rad and
     1e-10 rad/s.  The series takes at most 12 steps (8 here), none rejected."""
     from leglab.engine import driver
