@@ -344,6 +344,28 @@ def test_the_swing_is_its_taylor_series(damper, liftoff):
     np.testing.assert_allclose(states[:, 1], expected[1], rtol=0, atol=1e-10)
 
 
+def test_a_swing_whose_series_overflows_is_a_failed_step():
+    """A leg of 1e-300 kg on its hip spring: the swing's coefficients overflow at once (to
+    infinity, then NaN), and the series has no step.  The flight ends as a failed step (the
+    driver's rule for a step size that underflows) at its start, instead of going on with NaN."""
+    from leglab.control import _kernels as k
+    from leglab.control import _layout as H
+    from leglab.control.hopper import _Simulation
+
+    hopper = closest_seed_hopper()
+    sim = _Simulation(hopper, 0.155, 1.0, 1, 0.0, None, 0.0, 1e-10, 1e-12)
+    p, aux = sim.p.copy(), sim.aux
+    p[H.PHASE] = H.FLIGHT
+    p[H.X0], p[H.Z0], p[H.VX0], p[H.VZ0] = 0.0, 0.14, 1.0, 0.45
+    p[H.T_SWING] = 0.057
+    p[H.LEG_MASS] = 1e-300
+    ws = k.workspace()
+    outcome, t_end, _ = k.integrate_phase(p, aux, np.array([1.86, 5.2, 0.0, 0.0, 0.0]), 1.0, 1e-10, 1e-12,
+                                          0.0, np.empty(1), np.empty((1, 5)), ws)
+    assert outcome == k.STEP_FAILED
+    assert t_end == 0.0
+
+
 #: the leg's damping against its critical damping 2 sqrt(k_rot I) after the swing: under,
 #: just under (C and S from their series for most of the flight, the circular form after),
 #: critical (the series throughout) and over (the hyperbolic form)

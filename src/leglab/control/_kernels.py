@@ -361,10 +361,13 @@ def swing_series(p, sc, t, theta, rate):
 @njit(cache=True, error_model="numpy", inline="always")
 def swing_step(sc, theta):
     """The series' step size, by Jorba & Zou's rule: its last two terms at most the local
-    error :data:`SWING_EPS` × max(1, |θ|) (infinite where both coefficients vanish)."""
+    error :data:`SWING_EPS` × max(1, |θ|) (infinite where both coefficients vanish, zero where
+    they are not finite)."""
     e = SWING_EPS * max(1.0, abs(theta))
     a = abs(sc[SC_C + SWING_ORDER - 1])
     b = abs(sc[SC_C + SWING_ORDER])
+    if not (a < math.inf and b < math.inf):  # (overflowed, or NaN)
+        return 0.0
     h = math.inf
     if a > 0.0:
         h = (e / a) ** (1.0 / (SWING_ORDER - 1))
@@ -404,12 +407,13 @@ def flight(p, aux, theta0, rate0, t_max, sample_dt, buf_t, buf_y, ws):
     motor holds α0 at rest and the leg has its touchdown length, so ``I θ'' = k_rot (α0 - θ) -
     d_rot θ'`` with a constant ``I = m_leg L_td² / 3`` (both dampers alike: the motor's rate is
     0), a damped oscillator (``β = d_rot / (2 I)``, ``ω0² = k_rot / I``) taken in closed form
-    (:func:`settled_leg`) and looked at every :data:`SETTLED_SCAN` / ω0.  The events
+    (:func:`settled_leg`) and looked at every :data:`SETTLED_SCAN` / ω0.  A series step below
+    1e-14 of the swing (its coefficients overflowed) ends the flight as a failed step.  The events
     (:func:`events`) are looked for at each step's end and each look; a crossing between two is
     located by the Illinois method; touchdown counts once armed, as the driver has it.  With
     ``sample_dt > 0`` the leg is written every ``sample_dt`` into ``buf_t``/``buf_y`` (the start
     and the event included).  Returns ``(code, t_end, n_samples)`` in the driver's codes
-    (the event's index, or TIMEOUT), the state at the end in ``ws.y_end``; the series' steps
+    (the event's index, TIMEOUT or STEP_FAILED), the state at the end in ``ws.y_end``; the series' steps
     are the driver's step count (none rejected).
     """
     sc = ws.scratch
@@ -453,6 +457,10 @@ def flight(p, aux, theta0, rate0, t_max, sample_dt, buf_t, buf_y, ws):
             swing_series(p, sc, t_ref, theta, rate)
             steps += 1
             tau_b = min(swing_step(sc, theta), reach)
+            if not tau_b >= 1e-14 * t_swing:  # (the step underflowed, or the coefficients are not
+                code = driver.STEP_FAILED     # finite: the driver's rule, a failed step)
+                t_end = t_ref
+                break
             last = t_ref + tau_b >= t_swing
             if last:
                 tau_b = t_swing - t_ref
