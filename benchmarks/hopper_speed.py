@@ -12,7 +12,8 @@ on each side (the machine's other tenants only add time).
 
 Then where a step's time goes: the last flight and stance of a steady run, each integrated alone
 on the phase kernel (``leglab.control._kernels.integrate_phase``) as the compiled loop does it,
-with the steps the driver tried and rejected, the stance sampled for the stance motor's table,
+with the steps tried and rejected (the flight's: its swing's Taylor series steps, none
+rejected; the stance's: the driver's), the stance sampled for the stance motor's table,
 and the table made from the samples (``set_replay``).
 
 Run: ``.venv/bin/python benchmarks/hopper_speed.py``
@@ -113,7 +114,8 @@ def phases(hopper, repeats=2000):
 
     print("where a step's time goes (one phase alone, best of 3 x 2,000 calls from Python, about 0.5 µs each):")
     us, _, tried, rejected = alone(flight, 0.0)
-    print(f"  flight                       : {us:6.1f} µs  ({tried:.0f} steps, {rejected:.0f} rejected)")
+    print(f"  flight                       : {us:6.1f} µs  ({tried:.0f} series steps in the swing, "
+          f"{rejected:.0f} rejected)")
     us_stance, _, tried, rejected = alone(stance, 0.0)
     print(f"  stance                       : {us_stance:6.1f} µs  ({tried:.0f} steps, {rejected:.0f} rejected)")
     us, n, _, _ = alone(stance, stance[6])
