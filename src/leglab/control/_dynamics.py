@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .._jit import KERNEL
@@ -117,23 +118,32 @@ def replay_angle_of(p, aux, t):
         rate = aux[o + 3 * n - 1]
         last = aux[o + 2 * n - 1]
         return last + rate * (t - aux[o + n - 1]), rate, last, aux[o + 4 * n - 1], aux[o + 5 * n - 1]
-    # the samples lie at k·dt (the last at the stance's end): the piece by division
-    lo = min(int(t / p[H.REPLAY_DT]), n - 2)
-    while lo > 0 and aux[o + lo] > t:  # (rounding at a sample)
-        lo -= 1
-    while lo < n - 2 and aux[o + lo + 1] <= t:
-        lo += 1
-    hi = lo + 1
-    h = aux[o + hi] - aux[o + lo]
-    s = (t - aux[o + lo]) / h
-    y0, y1 = aux[o + n + lo], aux[o + n + hi]
-    d0, d1 = aux[o + 2 * n + lo] * h, aux[o + 2 * n + hi] * h
+    # the samples lie at k·dt (the last at the stance's end): the piece by division.  The
+    # indices are unsigned from here on: numba then leaves out the fix-up of negative indices
+    # that it adds to every access with a signed one (three instructions each)
+    one = np.uint64(1)
+    top = np.uint64(n - 2)
+    lo = np.uint64(min(int(t / p[H.REPLAY_DT]), n - 2))
+    times = np.uint64(o)
+    while lo > np.uint64(0) and aux[times + lo] > t:  # (rounding at a sample)
+        lo -= one
+    while lo < top and aux[times + lo + one] <= t:
+        lo += one
+    hi = lo + one
+    angles = times + np.uint64(n)
+    rates = angles + np.uint64(n)
+    xs = rates + np.uint64(n)
+    zs = xs + np.uint64(n)
+    h = aux[times + hi] - aux[times + lo]
+    s = (t - aux[times + lo]) / h
+    y0, y1 = aux[angles + lo], aux[angles + hi]
+    d0, d1 = aux[rates + lo] * h, aux[rates + hi] * h
     s2 = s * s
     s3 = s2 * s
     value = (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * d1
     slope = ((6 * s2 - 6 * s) * y0 + (3 * s2 - 4 * s + 1) * d0 + (-6 * s2 + 6 * s) * y1
              + (3 * s2 - 2 * s) * d1) / h
-    return value, slope, y0, aux[o + 3 * n + lo], aux[o + 4 * n + lo]
+    return value, slope, y0, aux[xs + lo], aux[zs + lo]
 
 
 @njit(cache=True, error_model="numpy", inline="always")

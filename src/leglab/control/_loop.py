@@ -101,10 +101,18 @@ def set_replay(p, aux, t, states, n, stride):
     o = int(p[H.REPLAY_AT])
     n_out = (n - 2) // stride + 2 if n > 1 else n  # entries 0, stride, 2 stride, ... before the last
     anchor, ax, az = 0.0, -1.0, 0.0  # the anchor's angle and COM
+    # the columns' offsets, unsigned: numba leaves out its fix-up of negative indices (three
+    # instructions a store) for unsigned ones
+    times = np.uint64(o)
+    angles = times + np.uint64(n_out)
+    rates = angles + np.uint64(n_out)
+    xs = rates + np.uint64(n_out)
+    zs = xs + np.uint64(n_out)
     for j in range(n_out):
         i = j * stride if j < n_out - 1 else n - 1
         x, z, vx, vz = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
-        aux[o + j] = t[i]
+        ju = np.uint64(j)
+        aux[times + ju] = t[i]
         cross, dot = rotation_between(ax, az, x, z)  # the rotation from the anchor's leg
         if j % ANCHOR != 0 and dot > 0.0 and abs(cross) <= SERIES_LIMIT * dot:
             angle = anchor + small_atan(cross / dot)
@@ -112,10 +120,10 @@ def set_replay(p, aux, t, states, n, stride):
             angle = math.atan2(z, -x)
             if j % ANCHOR == 0:
                 anchor, ax, az = angle, x, z
-        aux[o + n_out + j] = angle
-        aux[o + 2 * n_out + j] = (z * vx - x * vz) / (x * x + z * z)
-        aux[o + 3 * n_out + j] = x
-        aux[o + 4 * n_out + j] = z
+        aux[angles + ju] = angle
+        aux[rates + ju] = (z * vx - x * vz) / (x * x + z * z)
+        aux[xs + ju] = x
+        aux[zs + ju] = z
     p[H.REPLAY_DT] = aux[o + 1] - aux[o] if n_out > 2 else aux[o + n_out - 1] - aux[o]  # (the spacing)
     p[H.REPLAY_N] = n_out
 
