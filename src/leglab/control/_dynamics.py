@@ -45,7 +45,7 @@ def terrain_height(p, aux, x):
 def flight_length(p, t):
     """Commanded leg length in flight: sinusoidal retraction over the swing time."""
     ts = p[H.T_SWING]
-    if t <= ts and ts > 0.0:  # (at a kink, the value before it: driver.breakpoint_of)
+    if t <= ts and ts > 0.0:  # (at the swing's end, the value before it: its last series step ends there)
         return p[H.L_TD] - p[H.L_RET] * math.sin(math.pi * t / ts)
     return p[H.L_TD]
 
@@ -157,7 +157,7 @@ def motor(p, aux, t):
     if p[H.PHASE] == H.FLIGHT:
         a0 = p[H.ALPHA]
         ts = p[H.T_SWING]
-        if t <= ts and ts > 0.0:  # (at a kink, the value before it: driver.breakpoint_of)
+        if t <= ts and ts > 0.0:  # (at the swing's end, the value before it: the swing's series)
             return a0 + (math.pi - 2.0 * a0) * (1.0 - t / ts), -(math.pi - 2.0 * a0) / ts
         return a0, 0.0
     if p[H.STANCE_MOTOR] == H.REPLAY:
@@ -268,7 +268,6 @@ def stance_rhs(p, aux, t, x, z, vx, vz):
 
 @njit(**KERNEL)
 def hopper_rhs_call(p, aux, t, s0, s1, s2, s3, s4):
-    """:func:`hopper_rhs` as a function of its own, for the interpolant's three extra
-    stages (once per event, or per step where a phase is sampled): numba types an inlined
-    function again at every call site."""
+    """:func:`hopper_rhs` as a function callable from Python (the SIMD lanes' test and
+    benchmark take f at a state with it; the compiled steps inline :func:`hopper_rhs`)."""
     return hopper_rhs(p, aux, t, s0, s1, s2, s3, s4)
