@@ -77,6 +77,38 @@ def dense_component(F, y_old, s, k):
     return acc + y_old[k]
 
 
+assert N_DENSE == 7, "dense_samples below is written out for SciPy's 7 interpolant coefficients"
+
+
+@njit(**KERNEL)
+def dense_samples(F, y_old, t, h, dt, first, end, buf_t, buf_y, width):
+    """The interpolant's first ``width`` components at the times ``j·dt`` for ``first <= j <
+    end`` (all in the step from ``t`` of size ``h``), into ``buf_y[j]``, the times into
+    ``buf_t[j]``: the arithmetic of :func:`dense_component`, operation for operation.
+
+    One component at a time over the samples, its coefficients read once: that loop has no
+    loads that the stores might alias, so LLVM makes it a vector loop without run-time overlap
+    checks (measured: 7.5 against 14-15 ns per sample of four components, the loop over the
+    components per sample, as :func:`dense_component` is called, checked its overlaps each time).
+    """
+    for k in range(width):
+        f0, f1, f2, f3, f4, f5, f6 = F[0, k], F[1, k], F[2, k], F[3, k], F[4, k], F[5, k], F[6, k]
+        y_k = y_old[k]
+        for j in range(first, end):
+            s = (j * dt - t) / h
+            u = 1.0 - s
+            acc = (0.0 + f6) * s  # (the 0.0 as in dense_component: a -0.0 coefficient adds to +0.0)
+            acc = (acc + f5) * u
+            acc = (acc + f4) * s
+            acc = (acc + f3) * u
+            acc = (acc + f2) * s
+            acc = (acc + f1) * u
+            acc = (acc + f0) * s
+            buf_y[j, k] = acc + y_k
+    for j in range(first, end):
+        buf_t[j] = j * dt
+
+
 @njit(**KERNEL)
 def dense_component_slope(F, y_old, s, k):
     """One component of the interpolant at ``s`` and its derivative in ``s``

@@ -40,7 +40,7 @@ from numba.extending import overload
 
 from .._jit import ALLOCATING, KERNEL
 from ._roots import illinois_guess, illinois_update
-from .dop853 import N_DENSE, N_EXT, N_STAGES, dense_component, initial_final, initial_trial
+from .dop853 import N_DENSE, N_EXT, N_STAGES, dense_component, dense_samples, initial_final, initial_trial
 from .dop853 import reject_factor, step_factor
 
 #: at most this many events per model; the codes after them end an integration otherwise
@@ -558,16 +558,15 @@ def integrate(model, y0, t_max, rtol, atol, samples, ws):
         h = sc[S_H]
         if sample:
             t_end = t + (sc[S_EVENT] if code >= 0 else 1.0) * h
-            t_next = n_samples * sample_dt
-            if sc[S_DENSE] == 0.0 and t_next < t_end and n_samples < cap - 1:  # (a sample in the step)
-                dense_coefficients(model, t, h, y, y_new, K, F)
-                sc[S_DENSE] = 1.0
-            while t_next < t_end and n_samples < cap - 1:
-                for k in range(width):
-                    buf_y[n_samples, k] = dense_component(F, y, (t_next - t) / h, k)
-                buf_t[n_samples] = t_next
-                n_samples += 1
-                t_next = n_samples * sample_dt
+            end = n_samples  # (the samples in the step: n_samples <= j < end)
+            while end * sample_dt < t_end and end < cap - 1:
+                end += 1
+            if end > n_samples:
+                if sc[S_DENSE] == 0.0:
+                    dense_coefficients(model, t, h, y, y_new, K, F)
+                    sc[S_DENSE] = 1.0
+                dense_samples(F, y, t, h, sample_dt, n_samples, end, buf_t, buf_y, width)
+                n_samples = end
         if code >= 0:
             t_event = end_time(ws, code)
             if sample and n_samples < cap:
