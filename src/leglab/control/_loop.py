@@ -47,7 +47,8 @@ C_T_LIMIT = 17  # phase time limit
 C_PASSIVE_TD = 18  # the passive runner's touchdown height
 C_FIRST_REPLAY = 19  # 1: set up the first stance's table from the passive runner here
 C_REST_LENGTH = 20
-C_WIDTH = 21
+C_PREDICT_FIRST = 21  # 1: predict the first step's durations from the passive runner here
+C_WIDTH = 22
 
 # the loop's state at the start of a step (an apex, or a lift-off), a float row updated in
 # place after every step: the COM, the leg's angle and rate, 1 while the flight starts from an
@@ -217,10 +218,24 @@ def closed_loop(loop, state, steps, records):
     n = 0
     replay = Runner(passive, paux, rtol, atol)
     replay_samples = Samples(dt_stance, buf_t, pbuf)
-    if c[C_FIRST_REPLAY] != 0.0 and from_apex and z - ground0 >= c[C_PASSIVE_TD]:
+    passive_start = from_apex and z - ground0 >= c[C_PASSIVE_TD]  # (the runner has a step from it)
+    stepped = False  # whether out holds the passive step from the start apex at leglab.step's tolerances
+    if c[C_FIRST_REPLAY] != 0.0 and passive_start:
         n_rep = passive_stance(replay, z - ground0, vx, p[H.L_TD], out, replay_samples, pws)
         if n_rep > 0:
             set_replay(p, aux, buf_t, pbuf, n_rep, 1)
+        stepped = rtol == PASSIVE_RTOL and atol == PASSIVE_ATOL  # (sampled or not, the same step)
+    if c[C_PREDICT_FIRST] != 0.0 and passive_start:
+        # the first step's durations: the passive runner's from the start apex, as leglab.step
+        # gives them (its lift-off length the touchdown length); the state holds the fallbacks
+        if not stepped:
+            passive[P_L_LO] = p[H.L_TD]
+            apex_step(Runner(passive, paux, PASSIVE_RTOL, PASSIVE_ATOL), z - ground0, vx, out,
+                      Samples(0.0, buf_t, pbuf), pws)
+        if math.isfinite(out[OUT_STANCE_TIME]):
+            t_stance = out[OUT_STANCE_TIME]
+        if math.isfinite(out[OUT_FLIGHT_TIME]):
+            t_flight = out[OUT_FLIGHT_TIME]
     for index in range(steps):
         if x >= c[C_UNTIL_X]:
             break

@@ -379,8 +379,6 @@ def run_batch(hoppers, apex_height, speed, *, steps: int = 20, until_x: float | 
     """
     import xarray as xr
 
-    from ..stepping import step as passive_step
-
     single = isinstance(hoppers, ControlledHopper)
     hoppers = [hoppers] if single else list(hoppers)
     if not hoppers or not all(isinstance(h, ControlledHopper) for h in hoppers):
@@ -400,17 +398,11 @@ def run_batch(hoppers, apex_height, speed, *, steps: int = 20, until_x: float | 
     sims = [_Simulation(hoppers[i], float(yy), float(vv), steps, 0.0, None, sensing_error, rtol, atol,
                         batch=True) for i, yy, vv in zip(index, y, v)]
     n = len(sims)
-    predicted = [s for s in sims if s.predicts()]  # the first steps' predictions, in one batch
-    if predicted:
-        first = passive_step([s.passive for s in predicted], np.array([s.start[1] - s.ground0 for s in predicted]),
-                             np.array([s.start[2] for s in predicted]))
-        for s, t_stance, t_flight in zip(predicted, first.stance_time, first.flight_time):
-            s.predict(float(t_stance), float(t_flight))
-    for s in sims:
-        if not s.predicts():
-            s.predict(math.nan, math.nan)
+    for s in sims:  # the fallbacks; the kernel predicts the first steps from the passive runner
+        s.predict(math.nan, math.nan)
     settings = np.stack([s.settings(until_x, None) for s in sims])
     settings[:, _loop.C_FIRST_REPLAY] = [float(s.hopper.stance_motor == "replay") for s in sims]
+    settings[:, _loop.C_PREDICT_FIRST] = 1.0
     seen = np.stack([s.seen_factors(steps, seed + i) for i, s in enumerate(sims)])
 
     def stacked(arrays):
