@@ -28,6 +28,20 @@ def test_passive_configuration_reproduces_the_passive_runner():
         assert result.steps.stance_time.values[k] == pytest.approx(r.stance_time, abs=1e-9)
 
 
+def test_the_hoppers_passive_runner_is_the_checked_spring_mass_made_once():
+    """The passive runner a hopper predicts with is the SpringMass of its leg, mass, angle,
+    touchdown length and gravity, field for field, though made without its checks, and made
+    once per hopper (a hopper made from it by replace() makes its own)."""
+    hopper = closest_seed_hopper(touchdown_length=0.15, gravity=9.7)
+    runner = hopper.passive()
+    assert runner == leglab.SpringMass(hopper.leg, hopper.mass, hopper.angle_of_attack,
+                                       touchdown_length=0.15, gravity=9.7)
+    assert runner is hopper.passive()
+    other = hopper.replace(angle_of_attack=math.radians(70))
+    assert other.passive().angle_of_attack == math.radians(70)
+    assert hopper.passive().angle_of_attack == hopper.angle_of_attack
+
+
 READINGS = [(motor, damper) for motor in ("replay", "sweep", "model", "off")
             for damper in ("relative", "leg")]
 
@@ -216,6 +230,13 @@ def test_batches_of_hoppers_equal_single_runs():
         assert int(ds.final_status[i]) == int(single.status)
         assert int(ds.steps[i]) == int((single.steps.status.values == 0).sum())
         assert np.all(ds.status.values[i, n:] == leglab.StepStatus.NOT_RUN)
+    # at other tolerances the kernel's first prediction is a passive step of its own
+    # (leglab.step's tolerances), not the first replayed stance
+    ds = run_batch(hoppers[:4], 0.155, speeds[:4], steps=10, rtol=1e-9, atol=1e-11)
+    for i in range(4):
+        single = run(hoppers[i], 0.155, float(speeds[i]), steps=10, trajectory=False, rtol=1e-9, atol=1e-11)
+        n = single.steps.sizes["step"]
+        np.testing.assert_array_equal(ds.apex_height.values[i, :n], single.steps.apex_height.values)
 
 
 def test_batch_refuses_a_python_controller_and_a_kick_too_large():

@@ -90,6 +90,20 @@ class SpringMass:
             )
             set_(self, name, float(value))
 
+    @classmethod
+    def _validated(cls, leg, mass, angle_of_attack, touchdown_length, gravity) -> SpringMass:
+        """The runner ``SpringMass(leg, mass, angle_of_attack, touchdown_length=touchdown_length,
+        gravity=gravity)`` from values its caller has checked as :meth:`__post_init__` does
+        (floats, in range), without checking them again (a controlled hopper's passive runner:
+        the checks took 5 µs of a batch's 20 µs set-up per hopper)."""
+        runner = object.__new__(cls)
+        set_ = object.__setattr__
+        for name, value in (("leg", leg), ("mass", mass), ("angle_of_attack", angle_of_attack),
+                            ("touchdown_length", touchdown_length), ("liftoff_length", touchdown_length),
+                            ("gravity", gravity), ("retraction_speed", 0.0)):
+            set_(runner, name, value)
+        return runner
+
     @property
     def nonconservative_reason(self) -> str | None:
         """Why this runner does not conserve its energy from apex to apex, or None if it does.

@@ -15,6 +15,7 @@ from .._validate import check_angle, check_interval, check_positive
 from ..engine.status import StepStatus
 from ..legs import AbstractLeg
 from ..legs._laws import LEG_WIDTH, TAB_AUX_START, axial_force
+from ..runner import SpringMass
 from ..engine._layout import OUT_WIDTH
 from ..engine.driver import Samples
 from ..engine.stance import Runner, workspace
@@ -154,11 +155,14 @@ class ControlledHopper:
         return self.mass * (0.5 * np.asarray(speed) ** 2 + self.gravity * np.asarray(apex_height))
 
     def passive(self):
-        """The passive spring-mass runner with the same leg, mass and landing."""
-        from ..runner import SpringMass
-
-        return SpringMass(self.leg, self.mass, self.angle_of_attack, touchdown_length=self.touchdown_length,
-                          gravity=self.gravity)
+        """The passive spring-mass runner with the same leg, mass and landing (made once: the
+        hopper is immutable, and so is the runner)."""
+        runner = self.__dict__.get("_passive")
+        if runner is None:
+            runner = SpringMass._validated(self.leg, self.mass, self.angle_of_attack, self.touchdown_length,
+                                           self.gravity)
+            object.__setattr__(self, "_passive", runner)
+        return runner
 
     def _row(self):
         p = np.zeros(H.WIDTH)
