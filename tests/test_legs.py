@@ -126,6 +126,8 @@ def test_a_leg_packs_once_and_hands_out_copies(leg):
     again = leg.pack()
     np.testing.assert_array_equal(again, pack_law(kind, **params))
     assert again is not leg.pack()
+    # its k10 likewise, computed at the first call: the force at 0.9 L0 over 0.1 L0
+    assert leg.k10 == leg._k10() == leg.k10
 
 
 @settings(max_examples=200, deadline=None)

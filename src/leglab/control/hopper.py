@@ -16,6 +16,7 @@ from ..engine.status import StepStatus
 from ..legs import AbstractLeg
 from ..legs._laws import LEG_WIDTH, TAB_AUX_START, axial_force
 from ..runner import SpringMass
+from ..stepping import step as passive_step
 from ..engine._layout import OUT_WIDTH
 from ..engine.driver import Samples
 from ..engine.stance import Runner, workspace
@@ -471,8 +472,6 @@ class _Simulation:
 
     def __init__(self, hopper, apex_height, speed, steps, x0, dt, sensing_error, rtol, atol,
                  batch=False):
-        from ..stepping import step as passive_step
-
         if not isinstance(hopper, ControlledHopper):
             raise ValueError(f"hopper must be a leglab.ControlledHopper; got {hopper!r}")
         L0, g = hopper.leg.rest_length, hopper.gravity

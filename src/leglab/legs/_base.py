@@ -78,9 +78,14 @@ class AbstractLeg(abc.ABC):
 
         For preloaded legs the preload is left out, so that ``k10`` describes the
         spring and geometry alone (as in the seed, where k10% = 500 N/m fixes
-        c_spring = 4843 N/m for every preload).
+        c_spring = 4843 N/m for every preload).  Computed at the first call (a leg is
+        immutable): every hopper built on the leg asks for it.
         """
-        return float(self._k10())
+        value = self.__dict__.get("_k10_value")
+        if value is None:
+            value = float(self._k10())
+            object.__setattr__(self, "_k10_value", value)
+        return value
 
     def _k10(self) -> float:
         return float(self._force(np.array(0.9 * self.rest_length)) / (0.1 * self.rest_length))
