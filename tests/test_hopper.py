@@ -131,6 +131,21 @@ def test_terrain_under_the_foot():
     assert float(profile.height(1.5)) == pytest.approx(0.05)
 
 
+def test_equal_profiles_are_equal_terrains_and_hoppers():
+    """Terrains compare by their knots (they compared by identity: two flat grounds, and so two
+    hoppers made alike, or a hopper and its pickled copy, were unequal)."""
+    import pickle
+
+    assert Terrain.steps([1.0], [0.02]) == Terrain.steps([1.0], [0.02])
+    assert hash(Terrain.flat()) == hash(Terrain.flat())
+    assert Terrain.steps([1.0], [0.02]) != Terrain.steps([1.0], [0.03])
+    assert Terrain.flat() != Terrain([0.0, 1.0], [0.0, 0.0])
+    assert closest_seed_hopper() == closest_seed_hopper()
+    hopper = closest_seed_hopper(terrain=Terrain.steps([0.5], [-0.01]))
+    assert pickle.loads(pickle.dumps(hopper)) == hopper
+    assert hopper != closest_seed_hopper()
+
+
 def test_sensing_error_matches_seed_fig_3_6():
     """Seed §3.4.2: +3 % error on β gives about 1.07 N (10.8 %) leg-force error near β = 122°."""
     beta, err, rel = studies.sensing_error_curve()

@@ -41,6 +41,15 @@ class Terrain:
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "z", h)
 
+    def __eq__(self, other):
+        """Equal profiles are equal terrains (and hoppers on them equal hoppers)."""
+        if not isinstance(other, Terrain):
+            return NotImplemented
+        return np.array_equal(self.x, other.x) and np.array_equal(self.z, other.z)
+
+    def __hash__(self):
+        return hash((self.x.tobytes(), self.z.tobytes()))
+
     @classmethod
     def flat(cls, height: float = 0.0) -> Terrain:
         return cls([0.0], [height])
