@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-PHONY_TARGETS := demo test docs bench clean clean-cache wheel-check
+PHONY_TARGETS := demo test test-fast docs bench clean clean-cache wheel-check
 .PHONY: $(PHONY_TARGETS)
 
 $(BIN)/python:
@@ -22,6 +22,12 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/leglab compile --if-cold
 	$(BIN)/python -m pytest -q
+
+# The quick loop while editing: every test but those marked slow (docs builds, notebooks,
+# Chromium, Dask clusters, whole experiments).  CI runs `make test`.
+test-fast: $(STAMP)
+	$(BIN)/leglab compile --if-cold
+	$(BIN)/python -m pytest -q -m "not slow"
 
 # The documentation site (MkDocs + mkdocstrings, numpydoc docstrings) into build/site; strict:
 # a broken link or reference fails the build.  The test suite builds it too.

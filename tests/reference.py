@@ -75,3 +75,16 @@ def reference_for(runner, apex_height, speed, **kw):
     return reference_step(force, mass=runner.mass, angle=runner.angle_of_attack,
                           l_td=runner.touchdown_length, l_lo=runner.liftoff_length,
                           apex_height=apex_height, speed=speed, g=runner.gravity, **kw)
+
+
+def reference_map(runner, energy, **kw):
+    """The apex return map P(y) at fixed ``energy`` by :func:`reference_for` (NaN where the
+    reference step fails); tolerances default to rtol 1e-13, atol 1e-15."""
+    kw.setdefault("rtol", 1e-13)
+    kw.setdefault("atol", 1e-15)
+
+    def P(y):
+        v = math.sqrt(2 * (energy / runner.mass - runner.gravity * y))
+        r = reference_for(runner, y, v, **kw)
+        return r["apex_height"] if r["ok"] else math.nan
+    return P

@@ -1,6 +1,7 @@
 """numba's cache for leglab's kernels is keyed on the whole engine's source."""
 
 import shutil
+from pathlib import Path
 
 import leglab
 from leglab import _cache
@@ -12,7 +13,20 @@ def test_kernels_use_the_engine_stamped_locator():
     for kernel in (step_module.step_kernel, _laws.leg_force, leglab.engine.batch.lanes_kernel.kernel):
         locator = kernel._cache._impl.locator
         assert type(locator).__name__.startswith("Leglab")
-        assert locator.get_source_stamp() == _cache.engine_stamp()
+        assert Path(locator.get_cache_path()).name == _cache.STAMP_FOLDER
+
+
+def test_a_kernel_run_is_stored_under_the_stamp_and_loads_under_it_alone(monkeypatch):
+    """After a step, the step kernel's index lies in the stamped folder and numba accepts it
+    under the engine's stamp; under any other stamp numba reads it as empty (recompiles)."""
+    runner = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, 1.2)
+    leglab.step(runner, 1.0, 5.0)
+    cache_file = step_module.step_kernel._cache._cache_file
+    index = Path(cache_file._index_path)
+    assert index.exists() and index.parent.name == _cache.STAMP_FOLDER
+    assert len(cache_file._load_index()) >= 1
+    monkeypatch.setattr(cache_file, "_source_stamp", "another engine")
+    assert cache_file._load_index() == {}
 
 
 def test_editing_an_inlined_file_changes_every_kernels_stamp(tmp_path, monkeypatch):

@@ -20,12 +20,30 @@ def test_version():
     assert code == 0 and out.strip() == f"leglab {__version__}"
 
 
+def _commands(command, path=()):
+    """Every command of the app, the nested groups' included, with its path of names."""
+    yield path, command
+    for name, sub in getattr(command, "commands", {}).items():  # (a group)
+        yield from _commands(sub, path + (name,))
+
+
 def test_help_on_every_command():
-    for cmd in ([], ["map"], ["poincare"], ["fixed-points"], ["gait"], ["continue"], ["boundary"],
-                ["basin"], ["rough-ground"], ["animate"],
-                ["reproduce"], ["demo"], ["compile"]):
-        code, out = run(*cmd, "--help")
-        assert code == 0 and "Usage" in out
+    """Each command's help, found by walking the app (a new command is covered without a
+    list to keep), names the command and every one of its options."""
+    import typer.main
+
+    walked = list(_commands(typer.main.get_command(app)))
+    assert {"map", "hopper", "compare-designs", "design-search"} <= {p[0] for p, _ in walked if p}
+    assert ("hopper", "step-study") in {p for p, _ in walked}
+    for path, command in walked:
+        code, out = run(*path, "--help")
+        assert code == 0, (path, out)
+        words = out.split()  # "Usage: <program> <path...> [OPTIONS] ..."
+        assert words[0] == "Usage:" and tuple(words[2:2 + len(path)]) == path, (path, words[:6])
+        for param in command.params:
+            for name in param.opts:
+                if name.startswith("--"):
+                    assert name in out, (path, name)
 
 
 def test_map_from_flags(tmp_path):

@@ -17,6 +17,8 @@ from leglab.cli import app
 
 distributed = pytest.importorskip("distributed")
 
+pytestmark = pytest.mark.slow  # (see pyproject's markers)
+
 SLIP = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(68))
 SWEEP = {"angle_of_attack": np.radians(np.linspace(60, 75, 32)), "stiffness": np.linspace(1e4, 4e4, 8)}
 BLOCK = 4

@@ -13,9 +13,15 @@ from leglab.experiments import build_model, list_experiments, load_experiment, r
 
 @pytest.mark.parametrize("name", list_experiments())
 def test_builtin_experiments_load_and_name_their_figure(name):
+    """Each experiment names its figure and has work to do; its maps have a demo version
+    (the demo may run fewer combinations, never none), and every map is sized."""
     exp = load_experiment(name)
-    assert exp.figure and (exp.expand() and exp.expand(demo=True) or exp.branches or exp.boundaries
-                           or exp.hopper_figures)
+    assert isinstance(exp.figure, str) and exp.figure.strip()
+    full, demo = exp.expand(), exp.expand(demo=True)
+    assert bool(full) == bool(demo) and len(demo) <= len(full)
+    assert full or exp.branches or exp.boundaries or exp.hopper_figures, name
+    for spec in full + demo:
+        assert all(np.size(axis) >= 1 for axis in spec.sweep.values()), spec
 
 
 def test_appendix_a_covers_the_seed_grid():
@@ -24,6 +30,7 @@ def test_appendix_a_covers_the_seed_grid():
     assert len(specs) == 17 * 4 * 2 * 2
 
 
+@pytest.mark.slow
 def test_run_experiment_writes_outputs(tmp_path):
     exp = load_experiment("precompressed")
     summaries = run_experiment(exp, tmp_path, scale=0.1, demo=True, echo=lambda s: None)
@@ -58,22 +65,62 @@ def test_bad_toml(tmp_path):
         load_experiment(bad)
 
 
-def test_every_figure_renders():
+def _mesh(ax, index=-1):
+    """The values a pcolormesh drew, as a (y, x) array with NaN where nothing was drawn."""
+    values = ax.collections[index].get_array()
+    return np.ma.filled(np.ma.asarray(values, dtype=float), np.nan)
+
+
+def test_every_figure_draws_its_data():
+    """Each figure draws the numbers it is given, in the seed's orientation (angle of attack
+    in degrees on x, the other parameter on y), not only its labels."""
     runner = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(68))
-    ds = leglab.stability_map(runner, {"angle_of_attack": np.radians([64.0, 68.0, 72.0]),
-                                       "stiffness": np.array([15e3, 20e3])}, speed=5.0, max_steps=5)
-    assert lp.steps_map(ds).get_xlabel() == "alpha [deg]"
-    am = leglab.stability_map(runner, {"angle_of_attack": np.radians([64.0, 68.0]),
-                                       "speed": np.array([4.0, 5.0])}, method="apex_map", samples=10)
-    assert lp.stable_region(am, reference=am).get_ylabel() == "vx [m/s]"
+    alphas = np.radians([64.0, 68.0, 72.0])
+    ds = leglab.stability_map(runner, {"angle_of_attack": alphas, "stiffness": np.array([15e3, 20e3])},
+                              speed=5.0, max_steps=5)
+    ax = lp.steps_map(ds)
+    assert ax.get_xlabel() == "alpha [deg]"
+    np.testing.assert_array_equal(_mesh(ax), ds["steps"].values.T)
+    assert ax.get_xlim() == pytest.approx((64.0, 72.0), abs=2.1)  # (cells centred on 64..72 deg)
+
+    cheetah = leglab.SpringMass(leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1),
+                                0.5, math.radians(65))
+    am = leglab.stability_map(cheetah, {"angle_of_attack": np.radians([60.0, 65.0, 70.0]),
+                                        "k10": np.array([400.0, 500.0])}, method="apex_map",
+                              speed=1.5, samples=60)
+    assert am["stable"].values.any() and not am["stable"].values.all()
+    ax = lp.stable_region(am, reference=am)
+    assert ax.get_ylabel() == "k10% [N/m]"
+    for index in (0, 1):  # the reference in grey, the map in black: both its stable cells
+        np.testing.assert_array_equal(np.isfinite(_mesh(ax, index)), am["stable"].values.T == 1)
+
     fp = leglab.fixed_points(runner, float(runner.energy(1.0, 5.0)), samples=20)
-    assert lp.poincare(fp).get_xlabel() == "y_apex,i [m]"
+    ax = lp.poincare(fp)
+    assert ax.get_xlabel() == "y_apex,i [m]"
+    curve = next(line for line in ax.lines if line.get_label() == "P(y)")
+    np.testing.assert_array_equal(curve.get_xdata(), fp.samples.apex_height)
+    np.testing.assert_array_equal(curve.get_ydata(), fp.samples.next_apex_height)
+    markers = [line for line in ax.lines if line.get_marker() == "o"]
+    assert len(fp) >= 1 and len(markers) == len(fp)
+    for line, point in zip(markers, fp):
+        assert line.get_xdata()[0] == point.apex_height
+        assert line.get_markerfacecolor() == ("k" if point.stable else "w")
+
     legs = [leglab.Pantograph(0.16, nu, 0.1, 3000.0) for nu in (0.1, 0.3, 0.5)]
-    assert lp.force_length(legs, labels=["0.1", "0.3", "0.5"]).get_ylabel() == "F_leg [N]"
-    assert lp.steps_map(ds.isel(stiffness=0)).get_ylabel() == "steps"
+    ax = lp.force_length(legs, labels=["0.1", "0.3", "0.5"])
+    assert ax.get_ylabel() == "F_leg [N]" and len(ax.lines) == 3
+    for line, leg in zip(ax.lines, legs):  # lengths in mm on x, the leg's own force on y
+        np.testing.assert_allclose(line.get_ydata(), leg.force(np.asarray(line.get_xdata()) / 1e3),
+                                   rtol=1e-12)
+        assert line.get_xdata()[-1] == pytest.approx(160.0)
+
+    ax = lp.steps_map(ds.isel(stiffness=0))
+    assert ax.get_ylabel() == "steps"
+    np.testing.assert_array_equal(ax.lines[0].get_ydata(), ds["steps"].isel(stiffness=0).values)
     plt.close("all")
 
 
+@pytest.mark.slow
 def test_gait_experiments_report_their_bifurcations(tmp_path):
     """The Cheetah leg's branches: each preload's gait folds at the low-angle end of its
     stable band, and preload moves the band to steeper angles (seed §2.4: preload
@@ -93,6 +140,7 @@ def test_gait_experiments_report_their_bifurcations(tmp_path):
     assert lam[0] > -1.0 > lam[1]
 
 
+@pytest.mark.slow
 def test_retraction_widens_the_basin_and_speeds_recovery(tmp_path):
     """Seyfarth, Geyer & Herr (2003): with the leg set to 60° and retracted, more apex
     heights at 5 m/s recover than without retraction, and recovery takes fewer steps at
@@ -106,6 +154,7 @@ def test_retraction_widens_the_basin_and_speeds_recovery(tmp_path):
     assert (tmp_path / "seyfarth2003" / "basin_retraction_speed_deg50.0.png").exists()
 
 
+@pytest.mark.slow
 def test_seed_chapter3_regenerates_the_hopper_figures(tmp_path):
     """The built-in chapter-3 experiment, coarse: each figure and reading leaves its PNG and
     NetCDF, and its numbers are those of the studies it runs."""

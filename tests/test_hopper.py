@@ -163,9 +163,27 @@ def test_results_and_figures(tmp_path):
     result = run(closest_seed_hopper(), 0.155, 1.0, steps=4)
     leglab.save(result.steps, tmp_path / "steps.nc")
     assert leglab.load(tmp_path / "steps.nc").identical(result.steps)
-    assert len(lp.hopper_overview(result).axes) == 4
-    assert len(lp.swing_commands(result, step=1).axes) == 2
-    assert len(lp.hopper_stance_forces(result, step=1).axes) == 1
+    tr, steps = result.trajectory, result.steps
+    # Fig. 3.4: the COM's path with the apexes on it, then energy, speed and apex height by step
+    path, apexes = lp.hopper_overview(result).axes[0].lines
+    np.testing.assert_array_equal(path.get_ydata(), tr.y.values)
+    np.testing.assert_array_equal(apexes.get_xdata(), steps.apex_x.values)
+    np.testing.assert_allclose(np.interp(steps.apex_x.values, tr.x.values, tr.y.values),
+                               steps.apex_height.values, atol=2e-4)  # (the apexes lie on the path)
+    for ax, name in zip(plt.gcf().axes[1:], ("energy", "speed", "apex_height")):
+        np.testing.assert_array_equal(ax.lines[0].get_ydata(), steps[name].values)
+    # Fig. 3.3: one flight's commanded length and the motor's and the leg's angles, in degrees
+    flight = tr.where((tr.phase == 0) & (tr.step == 1), drop=True)
+    length, angles = lp.swing_commands(result, step=1).axes
+    assert length.lines[0].get_xdata()[0] == 0.0
+    np.testing.assert_array_equal(length.lines[0].get_ydata(), 1e3 * flight.leg_length.values)
+    np.testing.assert_array_equal(angles.lines[1].get_ydata(), np.degrees(flight.leg_angle.values))
+    # Fig. 3.7: one stance's forces
+    stance = tr.where((tr.phase == 1) & (tr.step == 1), drop=True)
+    (ax,) = lp.hopper_stance_forces(result, step=1).axes
+    for line, name in zip(ax.lines, ("leg_force", "spring_force", "damper_force")):
+        np.testing.assert_array_equal(line.get_ydata(), stance[name].values)
+    assert stance.leg_force.values.max() > 1.0  # (a stance that pushes)
     plt.close("all")
 
 

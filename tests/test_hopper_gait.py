@@ -120,6 +120,7 @@ def test_continuation_follows_the_gait_and_each_point_is_a_gait(closest_gait):
     assert last.apex_height == pytest.approx(float(branch.apex_height[-1]), abs=1e-8)
 
 
+@pytest.mark.slow
 def test_continuation_stays_on_its_branch_up_to_the_fold(closest_gait):
     """Up in d_rot the stable gait meets an unstable one at a fold near 0.01244 N·m·s/rad
     (|λ|max → 1 there); a step that lands Newton on the other gait is refused, so the branch

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 import leglab
 from leglab.sweep import maps as maps_module
+from reference import reference_map
 
 SLIP = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(68))
 CHEETAH = leglab.SpringMass(leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1),
@@ -34,6 +35,7 @@ def test_apex_map_method_equals_fixed_points():
     k10 = np.array([400.0, 500.0, 900.0])
     ds = leglab.stability_map(CHEETAH, {"angle_of_attack": alphas, "k10": k10}, method="apex_map",
                               speed=1.5, samples=60)
+    checked = 0
     for i, a in enumerate(alphas):
         for j, k in enumerate(k10):
             leg = leglab.Pantograph.from_k10(k, rest_length=0.16, nu2=0.5, d14=0.1)
@@ -45,6 +47,15 @@ def test_apex_map_method_equals_fixed_points():
                 best = min(fp, key=lambda p: abs(p.multiplier))
                 assert ds["apex_height_star"].values[i, j] == best.apex_height
                 assert ds["multiplier"].values[i, j] == best.multiplier
+                checked += 1
+                # and independently of the engine: a fixed point of the SciPy reference's map,
+                # with the reference's slope as its multiplier
+                P = reference_map(runner, float(runner.energy(0.16, 1.5)))
+                y, h = float(ds["apex_height_star"].values[i, j]), 1e-6
+                assert P(y) == pytest.approx(y, abs=1e-10)
+                assert ds["multiplier"].values[i, j] == pytest.approx((P(y + h) - P(y - h)) / (2 * h),
+                                                                     abs=1e-5)
+    assert checked >= 1  # (the seed's stable gait, 65° and 500 N/m, at least)
 
 
 def test_map_labels_and_attrs():

@@ -17,6 +17,8 @@ import leglab
 from leglab.experiments import load_experiment, run_experiment
 from leglab.report import animations, experiment_section, write_report
 
+pytestmark = pytest.mark.slow  # (see pyproject's markers)
+
 TOML = """title = "A small report"
 figure = "Seyfarth et al. 2002, Fig. 2A (coarse)"
 description = "The SLIP's α0 × k plane and its α0 branch."

@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import brentq
 
 import leglab
-from reference import reference_for
+from reference import reference_for, reference_map
 
 G = 9.81
 
@@ -30,14 +30,6 @@ def test_fixed_points_find_seed_fig_2_14_steady_states(preload, alpha, y_star):
     for p in fp:  # each is a fixed point to the requested tolerance
         assert abs(leglab.step(runner, p.apex_height, p.speed, rtol=1e-12, atol=1e-14).apex_height
                    - p.apex_height) < 1e-11
-
-
-def reference_map(runner, energy):
-    def P(y):
-        v = math.sqrt(2 * (energy / runner.mass - G * y))
-        r = reference_for(runner, y, v, rtol=1e-13, atol=1e-15)
-        return r["apex_height"] if r["ok"] else math.nan
-    return P
 
 
 @pytest.mark.parametrize("alpha, k, speed", [(68.0, 20e3, 5.0), (66.0, 15e3, 4.5), (70.0, 30e3, 6.0)])
