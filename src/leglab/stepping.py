@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Sequence
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +46,10 @@ class StepResult:
     step_length: float | np.ndarray
     liftoff: LiftoffReason | np.ndarray = LiftoffReason.NONE
 
+    def __repr__(self):
+        return _batch_repr(self, ("apex_height", "m"), ("speed", "m/s"), ("stance_time", "s"),
+                           ("flight_time", "s"), ("step_length", "m"))
+
 
 def _liftoff(values):
     """Lift-off reasons from the engine's OUT_LIFTOFF column (NaN: none)."""
@@ -60,6 +65,22 @@ class FallResult:
     status: StepStatus | np.ndarray
     apex_height: float | np.ndarray
     speed: float | np.ndarray
+
+    def __repr__(self):
+        return _batch_repr(self, ("steps", ""), ("apex_height", "m"), ("speed", "m/s"))
+
+
+def _batch_repr(result, *fields):
+    """A scalar result as its fields; a batch as its size, statuses and each field's range."""
+    from . import _repr as R
+
+    name = type(result).__name__
+    if np.ndim(result.status) == 0:
+        inner = ", ".join(f"{f.name}={getattr(result, f.name)!r}" for f in dataclasses.fields(result))
+        return f"{name}({inner})"
+    lines = [f"status      {R.statuses(result.status)}"]
+    lines += [f"{field:<11} {R.values(getattr(result, field), unit)}" for field, unit in fields]
+    return R.block(f"{name}: a batch of {np.size(result.status)}", lines)
 
 
 def _check_tolerances(rtol, atol):

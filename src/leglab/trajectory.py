@@ -43,6 +43,17 @@ class Trajectory:
     attrs: dict
     model: object = None  # the runner simulated (for its leg's geometry in animations)
 
+    def __repr__(self):
+        from . import _repr as R
+
+        steps = len(self.statuses)
+        return R.block(
+            f"Trajectory: {steps} step{'s' if steps != 1 else ''} ({', '.join(s.name for s in self.statuses[:6])}"
+            f"{', ...' if steps > 6 else ''}), {self.time.size} samples over {R.number(self.time[-1] if self.time.size else 0, 's')}",
+            [f"x  {R.values(self.x, 'm')}", f"y  {R.values(self.y, 'm')}",
+             f"vx {R.values(self.vx, 'm/s')}", f"leg_length {R.values(self.leg_length, 'm')}",
+             "(.to_xarray(), .plot(), .animate())"])
+
     def to_xarray(self):
         """The trajectory as an :class:`xarray.Dataset` indexed by time."""
         import xarray as xr

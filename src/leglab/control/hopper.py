@@ -235,6 +235,16 @@ class HopperRun:
     def survived(self) -> bool:
         return self.status is StepStatus.OK
 
+    def __repr__(self):
+        from .. import _repr as R
+
+        s = self.steps
+        lines = [f"{name:<11} {R.values(s[name].values, unit)}" for name, unit in
+                 (("apex_height", "m"), ("speed", "m/s"), ("energy", "J")) if name in s]
+        lines.append(f"trajectory  {self.trajectory.sizes.get('time', 0) if self.trajectory is not None else 0} samples"
+                     " (.steps, .trajectory: xarray.Datasets)")
+        return R.block(f"HopperRun: {s.sizes.get('step', 0)} steps, {self.status.name}", lines)
+
     def animate(self, path, **kwargs):
         """Write an animation (GIF or MP4, by suffix) of the run: :func:`leglab.animate`."""
         from ..animation import animate

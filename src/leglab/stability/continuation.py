@@ -118,6 +118,20 @@ class Branch:
     def __len__(self) -> int:
         return self.points.sizes["point"]
 
+    def __repr__(self):
+        from .. import _repr as R
+
+        p = self.points
+        values = p[self.parameter].values if self.parameter in p else np.array([])
+        lines = [f"{self.parameter} {R.values(values)}"]
+        if "stable" in p:
+            lines.append(f"stable at {int(np.count_nonzero(p['stable'].values))} of {len(self)} points")
+        lines += [f"{b.kind} at {self.parameter} = {b.value:.6g}" for b in self.bifurcations]
+        if not self.bifurcations:
+            lines.append("no bifurcation located")
+        lines.append("(.points: the xarray.Dataset; .plot(): the bifurcation diagram)")
+        return R.block(f"Branch: {len(self)} gaits along {self.parameter}", lines)
+
     def plot(self, ax=None, **kwargs):
         """The bifurcation diagram (:func:`leglab.plot.bifurcation_diagram`)."""
         from ..plot import bifurcation_diagram

@@ -31,6 +31,15 @@ class ApexMap:
     energy: float
     domain: tuple[float, float]
 
+    def __repr__(self):
+        from .. import _repr as R
+
+        lo, hi = self.domain
+        return R.block(f"ApexMap: P(y) at E = {R.number(self.energy, 'J')}, y in [{lo:.6g}, {hi:.6g}] m",
+                       [f"apex_height      {R.values(self.apex_height, 'm')}",
+                        f"next_apex_height {R.values(self.next_apex_height, 'm')}",
+                        f"status           {R.statuses(self.status)}"])
+
 
 @dataclass(frozen=True)
 class FixedPoint:
@@ -45,6 +54,10 @@ class FixedPoint:
     @property
     def stable(self) -> bool:
         return abs(self.multiplier) < 1.0
+
+    def _line(self) -> str:
+        return (f"y* = {self.apex_height:.6g} m, speed {self.speed:.6g} m/s, λ = {self.multiplier:+.6g} "
+                f"(± {self.multiplier_error:.1g}), {'stable' if self.stable else 'unstable'}")
 
 
 @dataclass(frozen=True)
@@ -68,6 +81,19 @@ class FixedPoints:
 
     def __len__(self):
         return len(self.points)
+
+    def __repr__(self):
+        from .. import _repr as R
+
+        s = self.samples
+        if not self.defined:
+            found = "the map is undefined at every sample (every step fails)"
+        else:
+            found = f"{len(self.points)} fixed point{'s' if len(self.points) != 1 else ''}"
+        lines = [p._line() for p in self.points]
+        lines.append(f"(from {s.apex_height.size} samples of P on [{s.domain[0]:.6g}, {s.domain[1]:.6g}] m: "
+                     "`.samples`)")
+        return R.block(f"FixedPoints at E = {R.number(s.energy, 'J')}: {found}", lines)
 
     def __getitem__(self, i):
         return self.points[i]
