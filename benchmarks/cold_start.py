@@ -3,7 +3,7 @@
 Each line is one new process (import included) doing one first thing: a single step, a
 100-point steps-to-fall batch, a fixed-point search, a controlled-hopper run, or compiling
 every kernel family ahead in parallel processes (``leglab compile``).  The kernels compile on first use, and only those the call
-needs (see docs/performance.md, "Cold start").
+needs (see docs/performance.md, "Cold start: numba's typing").
 
 Run: ``.venv/bin/python benchmarks/cold_start.py``
 """

@@ -7,7 +7,7 @@ this process for the same number of steps from the same apex. Prints steps per s
 SciPy; leglab's Python step loop (pluggable controllers, sampled trajectory); the compiled
 closed loop (``run(..., trajectory=False)``) on one thread; and a batch of 64 hoppers on all
 threads (``run_batch``), with the ratios and the largest apex difference; and the compiled loop
-over 200 steps, where ``run()``'s own set-up (about 0.5 ms) weighs less. Each is measured once
+over 200 steps, where ``run()``'s own fixed set-up weighs less. Each is measured once
 in each of five rounds, SciPy's too, and the best of each is taken: the machine's other tenants
 only add time, and a burst of theirs then slows one round of one measurement, not all of it.
 Each batch is of hoppers made anew, so that no hopper's caches are warm from an earlier run.

@@ -116,8 +116,8 @@ def error_norm_lines(n: int) -> list[str]:
     out = ['@njit(cache=True, error_model="numpy", inline="always")',
            "def error_norm(K, h, y, y_new, rtol, atol):",
            '    """SciPy\'s DOP853 error norm (5th- and 3rd-order estimators combined)."""']
-    # a loop over the components, not unrolled: numba types the loop's body once (the
-    # unrolled sums took 1.4-1.9 s of a first step's compile), and LLVM unrolls it again
+    # a loop over the components, not unrolled: numba types the loop's body once (unrolled
+    # sums are typed term by term, which lengthens a first step's compile), and LLVM unrolls it again
     out += ["    e5 = 0.0", "    e3 = 0.0", f"    for k in range({n}):",
             "        w = 1.0 / (atol + max(abs(y[k]), abs(y_new[k])) * rtol)",
             f"        e5 += (({combo(c.E5, range(N_STAGES + 1), 'k')}) * w) ** 2",

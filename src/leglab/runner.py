@@ -94,8 +94,8 @@ class SpringMass:
     def _validated(cls, leg, mass, angle_of_attack, touchdown_length, gravity) -> SpringMass:
         """The runner ``SpringMass(leg, mass, angle_of_attack, touchdown_length=touchdown_length,
         gravity=gravity)`` from values its caller has checked as :meth:`__post_init__` does
-        (floats, in range), without checking them again (a controlled hopper's passive runner:
-        the checks took about 5 µs of a batch's 20-30 µs of set-up per hopper)."""
+        (floats, in range), without checking them again (a controlled hopper's passive runner,
+        made for every hopper of a batch, where the checks would be a good part of its set-up)."""
         runner = object.__new__(cls)
         set_ = object.__setattr__
         for name, value in (("leg", leg), ("mass", mass), ("angle_of_attack", angle_of_attack),

@@ -139,7 +139,7 @@ _BUF_Y = np.empty((0, 4))
 _LOCAL = threading.local()  # each thread's own stance workspace for single steps
 _STATUS = {int(s): s for s in StepStatus}  # (the enum's own lookup costs microseconds)
 _LIFTOFF = {int(r): r for r in LiftoffReason}
-_WARM = False  # the single-step kernel has run in this process (asking numba costs 6 µs)
+_WARM = False  # the single-step kernel has run in this process (asking numba is slow)
 
 
 def _warm():

@@ -1,7 +1,7 @@
 """Compile the engine ahead of its first use, on all cores.
 
 leglab's kernels compile on their first use and are cached on disk (see
-``docs/performance.md``, "Cold start").  numba compiles in one thread, so a fresh
+``docs/performance.md``, "Cold start: numba's typing").  numba compiles in one thread, so a fresh
 installation's first runs wait minutes on one core.  :func:`compile_engine` compiles the
 kernel families in parallel instead: each task is a tiny call of one family, and each runs
 in a process of its own (numba's cache is shared through the disk, so what one process
@@ -99,13 +99,12 @@ def _apex_maps():
 
 
 #: the kernel families, each a tiny call that compiles it; longest first (so that, on
-#: few cores, the long ones start at once and the short ones fill in after them).  Tried
-#: and dropped: the hopper waiting for the single steps it shares (it then compiles in 30 s
-#: instead of 40), which puts the gaits beside the single steps instead, and they share
-#: more: 67-73 s for all on two cores against 64-66.
+#: few cores, the long ones start at once and the short ones fill in after them).  The
+#: hopper does not wait for the single steps it shares: that would put the gaits beside the
+#: single steps, which share more, and all of them would take longer on two cores.
 TASKS: dict[str, Callable[[], None]] = {
-    "the controlled hopper": _hopper,  # 30-40 s on the 2-core machine
-    "single steps": _steps,  # 20 s: the passive stance, which the next ones share
+    "the controlled hopper": _hopper,  # the longest family
+    "single steps": _steps,  # the passive stance, which the next ones share
     "periodic gaits": _gaits,  # 15-20 s
     "batches of mixed legs": _mixed_batches,  # 15-20 s
     "batches, telescopic legs": _telescopic_lanes,  # 10 s

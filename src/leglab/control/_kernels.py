@@ -130,8 +130,8 @@ def _derivative(model, t, y, K, stage):
 
 
 # A function of its own (with the right-hand side inlined into its 13 stages), not inlined
-# into the driver's loop: inlined, numba typed the whole step again there, and the first
-# hopper run compiled for 110 s instead of about 60, for a loop 0-2 % faster.
+# into the driver's loop: inlined, numba types the whole step again there, which nearly
+# doubles the hopper's first compile for no measurable gain in its loop.
 @implements(driver.rk_step, HopperPhase)
 def _rk_step(model, t, y, h, K, y_new):
     rk.rk_step(model.p, model.aux, t, y, h, K, y_new)
@@ -564,7 +564,7 @@ def integrate_phase(p, aux, y0, t_max, rtol, atol, sample_dt, buf_t, buf_y, ws):
     workspace's ``y_end``; with ``sample_dt > 0`` the
     state is written every ``sample_dt`` into ``buf_t``/``buf_y`` (start and
     event included).  (Its arguments are flat: the Python step loop calls it per phase,
-    and numba's dispatcher types a tuple argument in Python, about 1 µs each.)
+    and numba's dispatcher types a tuple argument in Python, which costs more than flat ones.)
     """
     if p[H.PHASE] == H.FLIGHT and p[H.IDEAL_SWING] == 0.0:
         code, t_end, n_samples = flight(p, aux, y0[0], y0[1], t_max, sample_dt, buf_t, buf_y, ws)

@@ -98,7 +98,7 @@ def set_replay(p, aux, t, states, n, stride):
     A sample's leg angle is ``atan2(z, -x)``; between anchors (every :data:`ANCHOR` entries,
     where it is that) it is the anchor's angle plus the rotation from the anchor's leg to the
     sample's, ``arctan(cross / dot)`` by :func:`small_atan`: the same angle to an ulp (a test
-    compares them), which takes 2 µs off a step's 35."""
+    compares them), and cheaper than an ``atan2`` per evaluation."""
     o = int(p[H.REPLAY_AT])
     n_out = (n - 2) // stride + 2 if n > 1 else n  # entries 0, stride, 2 stride, ... before the last
     anchor, ax, az = 0.0, -1.0, 0.0  # the anchor's angle and COM

@@ -795,7 +795,7 @@ class _Simulation:
             {name: ("step", columns[name], {"units": u}) for name, u in units},
             coords={"step": np.arange(columns["status"].size)},
             attrs={"final_status": self.status.name, "model": repr(self.hopper)})
-        if not samples:  # (the compiled loop's: a copy of one made once, 30 µs instead of 150)
+        if not samples:  # (the compiled loop's: a copy of one made once, cheaper than a new one)
             return HopperRun(steps_ds, _no_trajectory().copy(deep=True), self.status, self.hopper)
         fields = {key: np.concatenate([s[key] for s in samples]) for key in samples[0]}
         units = {"x": "m", "y": "m", "vx": "m/s", "vy": "m/s", "leg_length": "m", "leg_angle": "rad",

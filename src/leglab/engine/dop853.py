@@ -88,9 +88,8 @@ def dense_samples(F, y_old, t, h, dt, first, end, buf_t, buf_y, width):
 
     One component at a time over the samples, its coefficients read once: that loop has no
     loads that the stores might alias, so LLVM makes it a vector loop without run-time overlap
-    checks (measured: 5.4-8.4 against 10.4-18.9 ns per sample of four components; the loop over
-    the four components of each sample, :func:`dense_component` called in it, checked its
-    overlaps at every sample).
+    checks (a loop over the four components of each sample, :func:`dense_component` called in
+    it, checks its overlaps at every sample, and takes about twice as long).
     """
     for k in range(width):
         f0, f1, f2, f3, f4, f5, f6 = F[0, k], F[1, k], F[2, k], F[3, k], F[4, k], F[5, k], F[6, k]

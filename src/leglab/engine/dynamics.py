@@ -34,8 +34,8 @@ def stance_accel_im(p, o, aux, inv_mass, x, z, vx, vz):
 def stance_accel_call(p, o, aux, inv_mass, x, z, vx, vz):
     """:func:`stance_accel_im` as a function of its own: the scalar Runge–Kutta step and
     interpolant call it at each of their 15 stages, so numba types the force laws once
-    instead of at every stage (a first step compiles about 4 s faster; see
-    ``docs/performance.md``).  The two-lane step inlines :func:`stance_accel_pair` (its
+    instead of at every stage (numba types an inlined function again at each call site:
+    ``docs/performance.md``, "Cold start").  The two-lane step inlines :func:`stance_accel_pair` (its
     interleaved stages need the arithmetic inline), the SIMD lanes :func:`stance_accel_of`."""
     return stance_accel_im(p, o, aux, inv_mass, x, z, vx, vz)
 

@@ -187,7 +187,7 @@ def apex_step(runner, apex_height, speed, out, samples, ws):
 @njit(**KERNEL)
 def step_kernel(row, aux, apex_height, speed, rtol, atol, out, sample_dt, buf_t, buf_y, ws):
     """:func:`apex_step` for callers in Python: its arguments flat, since numba's
-    dispatcher types a tuple argument in Python (about 1 µs each, a tenth of a step)."""
+    dispatcher types a tuple argument in Python, at a cost comparable with a step's."""
     return apex_step(st.Runner(row, aux, rtol, atol), apex_height, speed, out,
                      driver.Samples(sample_dt, buf_t, buf_y), ws)
 
