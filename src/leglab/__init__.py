@@ -43,7 +43,7 @@ from .stepping import FallResult as FallResult
 from .stepping import StepResult as StepResult
 from .stepping import step as step
 from .stepping import steps_to_fall as steps_to_fall
-from .sweep import InterruptedSweepWarning as InterruptedSweepWarning
+from ._warnings import InterruptedSweepWarning as InterruptedSweepWarning
 from .sweep import stability_map as stability_map
 from .trajectory import Trajectory as Trajectory
 from .trajectory import simulate as simulate

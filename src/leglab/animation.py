@@ -14,47 +14,6 @@ import numpy as np
 __all__ = ["animate", "frames_of"]
 
 
-def _frames_trajectory(traj, model):
-    """Per-sample body, foot, force and leg geometry inputs of a passive trajectory."""
-    t, x, y = traj.time, traj.x, traj.y
-    length = traj.leg_length
-    stance = traj.phase == 1
-    foot_x = np.full(t.size, np.nan)
-    angle = np.empty(t.size)
-    alpha0 = model.angle_of_attack if model is not None else math.radians(68)
-    omega = model.retraction_speed if model is not None else 0.0
-    # stance: the foot stays where it landed, x + sqrt(L² - y²) at the first stance sample
-    starts = np.flatnonzero(stance & ~np.r_[False, stance[:-1]])
-    for s in starts:
-        e = s
-        while e < t.size and stance[e] and traj.step[e] == traj.step[s]:
-            e += 1
-        foot_x[s:e] = x[s] + math.sqrt(max(length[s] ** 2 - y[s] ** 2, 0.0))
-    angle[stance] = np.arctan2(y[stance], foot_x[stance] - x[stance])
-    # flight: the leg at its angle of attack, retracting from the apex on
-    flight = ~stance
-    apex_time = np.zeros(t.size)
-    for k in np.unique(traj.step):
-        on = traj.step == k
-        top = np.flatnonzero(on & flight)
-        if top.size:
-            apex_time[on] = t[top[np.argmin(np.abs(traj.vy[top]))]]
-    angle[flight] = alpha0 + omega * np.maximum(t[flight] - apex_time[flight], 0.0)
-    fx, fy = traj.force_x, traj.force_y
-    return dict(t=t, x=x, y=y, length=length, angle=angle, fx=fx, fy=fy, step=traj.step,
-                phase=traj.phase)
-
-
-def _frames_hopper(run):
-    tr = run.trajectory
-    angle = tr["leg_angle"].values
-    force = tr["leg_force"].values
-    return dict(t=tr["time"].values, x=tr["x"].values, y=tr["y"].values,
-                length=tr["leg_length"].values, angle=angle,
-                fx=-force * np.cos(angle), fy=force * np.sin(angle), step=tr["step"].values,
-                phase=tr["phase"].values)
-
-
 def leg_points(leg, hip, length, angle):
     """The leg's drawn joints, hip to foot, for a virtual leg of ``length`` at ``angle``
     (from the forward horizontal, the foot below): a list of (x, y) points, and the spring's
@@ -104,15 +63,9 @@ def _spring(p, q, turns=6, width=0.06):
 def frames_of(source, *, fps: float = 30.0, speed: float = 1.0):
     """The animation's frames: dict of per-frame arrays (time, body, leg angle, length, force,
     step, phase), resampled from the source at ``fps`` frames per second of video."""
-    from .control.hopper import HopperRun
-    from .trajectory import Trajectory
-
-    if isinstance(source, Trajectory):
-        data = _frames_trajectory(source, getattr(source, "model", None))
-    elif isinstance(source, HopperRun):
-        data = _frames_hopper(source)
-    else:
+    if not callable(getattr(source, "_animation_samples", None)):
         raise ValueError(f"animate takes a leglab.Trajectory or a HopperRun; got {source!r}")
+    data = source._animation_samples()
     t = data["t"]
     if t.size < 2:
         raise ValueError("the trajectory has fewer than two samples: nothing to animate")
@@ -156,8 +109,6 @@ def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
     from matplotlib import animation
     import matplotlib.pyplot as plt
 
-    from .control.hopper import HopperRun
-
     path = Path(path)
     if path.suffix.lower() not in (".gif", ".mp4"):
         raise ValueError(f"path must end in .gif or .mp4; got {str(path)!r}")
@@ -165,15 +116,10 @@ def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a positive number; got {value!r}")
     frames = frames_of(source, fps=fps, speed=speed)
-    if isinstance(source, HopperRun):
-        runner = model if model is not None else getattr(source, "hopper", None)
-        leg = runner.leg if runner is not None else None
-        terrain = terrain if terrain is not None else getattr(runner, "terrain", None)
-        mass = runner.mass if runner is not None else 1.0
-    else:
-        runner = model if model is not None else getattr(source, "model", None)
-        leg = runner.leg if runner is not None else None
-        mass = runner.mass if runner is not None else 1.0
+    runner = model if model is not None else source._animation_runner()
+    leg = runner.leg if runner is not None else None
+    terrain = terrain if terrain is not None else getattr(runner, "terrain", None)
+    mass = runner.mass if runner is not None else 1.0
     L0 = leg.rest_length if leg is not None else float(np.max(frames["length"]))
     g = 9.81
     fig, ax = plt.subplots(figsize=(6, 4.2))

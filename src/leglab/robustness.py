@@ -329,7 +329,7 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
     if interrupted:
         import warnings
 
-        from .sweep.maps import InterruptedSweepWarning
+        from ._warnings import InterruptedSweepWarning
 
         warnings.warn(f"rough-ground runs interrupted: returning {trials} runs censored at "
                       f"{cap} steps", InterruptedSweepWarning, stacklevel=2)

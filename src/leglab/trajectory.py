@@ -43,6 +43,41 @@ class Trajectory:
     attrs: dict
     model: object = None  # the runner simulated (for its leg's geometry in animations)
 
+    def _animation_runner(self):
+        """The runner drawn (:func:`leglab.animate`): its leg's geometry, its mass."""
+        return self.model
+
+    def _animation_samples(self) -> dict:
+        """Per-sample body, leg angle and length, ground force, step and phase for
+        :func:`leglab.animate`: the foot where it landed in stance, the leg at its angle of
+        attack in flight (retracting from the apex on)."""
+        t, x, y = self.time, self.x, self.y
+        length = self.leg_length
+        stance = self.phase == 1
+        foot_x = np.full(t.size, np.nan)
+        angle = np.empty(t.size)
+        alpha0 = self.model.angle_of_attack if self.model is not None else math.radians(68)
+        omega = self.model.retraction_speed if self.model is not None else 0.0
+        # stance: the foot stays where it landed, x + sqrt(L² - y²) at the first stance sample
+        starts = np.flatnonzero(stance & ~np.r_[False, stance[:-1]])
+        for s in starts:
+            e = s
+            while e < t.size and stance[e] and self.step[e] == self.step[s]:
+                e += 1
+            foot_x[s:e] = x[s] + math.sqrt(max(length[s] ** 2 - y[s] ** 2, 0.0))
+        angle[stance] = np.arctan2(y[stance], foot_x[stance] - x[stance])
+        # flight: the leg at its angle of attack, retracting from the apex on
+        flight = ~stance
+        apex_time = np.zeros(t.size)
+        for k in np.unique(self.step):
+            on = self.step == k
+            top = np.flatnonzero(on & flight)
+            if top.size:
+                apex_time[on] = t[top[np.argmin(np.abs(self.vy[top]))]]
+        angle[flight] = alpha0 + omega * np.maximum(t[flight] - apex_time[flight], 0.0)
+        return dict(t=t, x=x, y=y, length=length, angle=angle, fx=self.force_x, fy=self.force_y,
+                    step=self.step, phase=self.phase)
+
     def __repr__(self):
         from . import _repr as R
 

@@ -777,7 +777,7 @@ def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step:
         if end == "reached" and (stop - value) * first > 1e-12 * abs(first):
             end = "max_points"
     except KeyboardInterrupt:
-        from ..sweep.maps import InterruptedSweepWarning
+        from .._warnings import InterruptedSweepWarning
 
         end = "interrupted"
         warnings.warn(f"continuation interrupted after {len(found)} points: returning the branch so far",

@@ -235,6 +235,21 @@ class HopperRun:
     def survived(self) -> bool:
         return self.status is StepStatus.OK
 
+    def _animation_runner(self):
+        """The hopper drawn (:func:`leglab.animate`): its leg, its mass, its terrain."""
+        return self.hopper
+
+    def _animation_samples(self) -> dict:
+        """Per-sample body, leg angle and length, ground force, step and phase for
+        :func:`leglab.animate`."""
+        tr = self.trajectory
+        angle = tr["leg_angle"].values
+        force = tr["leg_force"].values
+        return dict(t=tr["time"].values, x=tr["x"].values, y=tr["y"].values,
+                    length=tr["leg_length"].values, angle=angle,
+                    fx=-force * np.cos(angle), fy=force * np.sin(angle), step=tr["step"].values,
+                    phase=tr["phase"].values)
+
     def __repr__(self):
         from .. import _repr as R
 

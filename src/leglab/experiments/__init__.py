@@ -22,7 +22,7 @@ import numpy as np
 
 from ..legs import Damped, Pantograph, PowerLaw, Telescopic, TwoSegment
 from ..runner import SpringMass
-from ..sweep.parameters import PARAMETERS
+from ..parameters import PARAMETERS
 
 __all__ = ["Experiment", "MapSpec", "build_model", "list_experiments", "load_experiment",
            "run_experiment", "to_si", "summarize"]

@@ -33,7 +33,7 @@ _BOUNDARY_KEYS = {"name", "sweep", "fixed", "over"}
 
 def check_entries(exp):
     """Validate the gait entries of an experiment before any work."""
-    from ..sweep.parameters import PARAMETERS
+    from ..parameters import PARAMETERS
     from . import to_si
 
     for kind, entries, keys in (("branches", exp.branches, _BRANCH_KEYS),
@@ -88,7 +88,7 @@ def run_branches(exp, out: Path, echo) -> list[dict]:
     from ..io import save
     from ..plot import bifurcation_diagram, multipliers
     from ..stability import continue_gait
-    from ..sweep.parameters import current_value
+    from ..parameters import current_value
     from . import MapSpec, _split_fixed, to_si
 
     summaries = []
@@ -164,7 +164,7 @@ def run_boundaries(exp, out: Path, maps: dict, echo) -> list[dict]:
         model, start = _split_fixed(exp, MapSpec(name, "boundary", sweep,
                                                  to_si(dict(entry.get("fixed", {})), exp.name)))
         # the runner's own values must lie in the box (else it starts from the middle)
-        from ..sweep.parameters import current_value
+        from ..parameters import current_value
 
         for key, (lo, hi) in sweep.items():
             if not lo <= float(current_value(model, key)) <= hi:

@@ -32,8 +32,8 @@ import xarray as xr
 
 from .._validate import check_finite
 from ..runner import SpringMass, pack_models
-from ..sweep.maps import InterruptedSweepWarning
-from ..sweep.parameters import PARAMETERS, build_leg, check_names, current_value
+from .._warnings import InterruptedSweepWarning
+from ..parameters import PARAMETERS, build_leg, check_names, current_value
 from ._gait_kernel import LOOSER
 from .fixed_points import FIXED_POINT_RTOL
 from .gaits import RESIDUAL_TOL, Gait, find_gait, period_map_jacobians, period_map_rows

@@ -1,8 +1,8 @@
 """Parameter sweeps: stability maps over any one to three model parameters."""
 
 from .maps import METHODS as METHODS
-from .maps import InterruptedSweepWarning as InterruptedSweepWarning
+from .._warnings import InterruptedSweepWarning as InterruptedSweepWarning
 from .maps import stability_map as stability_map
-from .parameters import PARAMETERS as PARAMETERS
+from ..parameters import PARAMETERS as PARAMETERS
 
 __all__ = ["METHODS", "PARAMETERS", "InterruptedSweepWarning", "stability_map"]

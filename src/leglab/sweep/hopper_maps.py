@@ -17,7 +17,7 @@ import numpy as np
 from .._validate import check_interval
 from ..engine.status import StepStatus
 from ..control.hopper import value_of, with_values
-from .parameters import ensure_array
+from ..parameters import ensure_array
 
 #: the methods of a hopper map
 HOPPER_METHODS = ("steps_to_fall", "energy_drift", "step_study", "largest_step", "minimal_speed")

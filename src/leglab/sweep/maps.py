@@ -26,7 +26,8 @@ from ..stepping import DEFAULT_ATOL, DEFAULT_RTOL
 from . import robust_blocks as _rb
 from .backends import FIRST_BLOCK, backend_for
 from .storage import Checkpoint
-from .parameters import (PARAMETERS, build_leg, check_names, current_value, ensure_array,
+from .._warnings import InterruptedSweepWarning
+from ..parameters import (PARAMETERS, build_leg, check_names, current_value, ensure_array,
                          valid_names)
 
 __all__ = ["stability_map", "METHODS", "InterruptedSweepWarning"]
@@ -38,10 +39,6 @@ _RUNNER_COLUMNS = {"angle_of_attack": ANGLE, "mass": MASS, "touchdown_length": L
 _BYTES_PER_POINT = {"steps_to_fall": 2 + 1 + 8 + 8 + 1, "apex_map": 1 + 1 + 2 + 4 * 8 + 1,
                     "basin": 1 + 2 + 1 + 2 + 8 + 8 + 1, "rough_ground": 5 * 8 + 1,
                     "tolerance": 8 + 1}
-
-
-class InterruptedSweepWarning(UserWarning):
-    """A sweep was stopped early; the partial result was returned (and saved)."""
 
 
 def _memory_budget():
