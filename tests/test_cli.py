@@ -1,5 +1,6 @@
 """The command line through typer's runner: outputs written, summaries printed, errors clear."""
 
+import pytest
 import xarray as xr
 from typer.testing import CliRunner
 
@@ -275,3 +276,54 @@ def test_reproduce_with_a_report(tmp_path):
     text = page.read_text()
     assert "Preload against pre-compressed landing" in text and "seed §2.5, Fig. 2.12" in text
     assert (tmp_path / "plotly.min.js").exists()
+
+
+def test_an_interrupted_map_is_written_beside_a_complete_one_and_exits_130(tmp_path, monkeypatch):
+    """Ctrl-C in the middle of `leglab map` (the sweep returns its partial map) exits 130,
+    says how far it got, and writes map.partial.nc: the complete map.nc of an earlier run
+    into the same folder is left as it was."""
+    from leglab.sweep import maps as maps_module
+
+    args = ("map", "--sweep", "angle_of_attack_deg=64:72:5", "--speed", "5", "--out", str(tmp_path))
+    code, out = run(*args)
+    assert code == 0, out
+    complete = xr.load_dataset(tmp_path / "map.nc", engine="h5netcdf")
+    assert complete.attrs["complete"] == 1
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(maps_module, "_run_block", interrupted)
+    import leglab
+
+    with pytest.warns(leglab.InterruptedSweepWarning, match="after 0 of 5 points"):
+        code, out = run(*args)
+    assert code == 130, out
+    assert "interrupted: 0 of 5 points computed" in out and "left as it was" in out
+    assert xr.load_dataset(tmp_path / "map.nc", engine="h5netcdf").identical(complete)
+    partial = xr.load_dataset(tmp_path / "map.partial.nc", engine="h5netcdf")
+    assert partial.attrs["complete"] == 0 and partial.attrs["points_done"] == 0
+    assert not list(tmp_path.glob("*.part"))  # (no temporary file left behind)
+
+
+def test_two_writers_of_one_path_use_temporary_files_of_their_own(tmp_path, monkeypatch):
+    """save writes each result to a temporary file of its own before renaming it into place:
+    a second writer starting while the first one writes does not touch the first's file."""
+    import leglab
+    from leglab import io
+
+    ds = xr.Dataset({"a": ("x", [1.0, 2.0])}, attrs={"complete": 1})
+    seen = []
+    real = xr.Dataset.to_netcdf
+
+    def write(self, path, *a, **k):
+        seen.append(path)
+        if len(seen) == 1:  # the second writer runs in the middle of the first's write
+            io.save(ds.assign(a=ds.a * 2), tmp_path / "r.nc")
+        return real(self, path, *a, **k)
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", write)
+    leglab.save(ds, tmp_path / "r.nc")
+    assert len(seen) == 2 and seen[0] != seen[1]
+    assert leglab.load(tmp_path / "r.nc").identical(ds)  # (the last rename wins, whole)
+    assert not list(tmp_path.glob("*.part"))

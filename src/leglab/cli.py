@@ -105,7 +105,7 @@ def map_command(
     telescopic leg, L0 = 1 m, k = 20 kN/m, m = 80 kg, α0 = 68°.
     """
     from .experiments import _format_summary, summarize
-    from .io import save
+    from .io import is_partial, result_path, save
     from .plot import stable_region, steps_map
     from .sweep.backends import connected
 
@@ -121,17 +121,23 @@ def map_command(
     if ds is None:
         return
     out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / "map.nc")
+    target = result_path(out / "map.nc", ds)  # (a partial map beside a complete one, never over it)
+    save(ds, target)
     import matplotlib
 
     matplotlib.use("Agg")
     if len(ds.dims) <= 2:
         ax = steps_map(ds) if method == "steps_to_fall" else stable_region(ds)
         ax.figure.tight_layout()
-        ax.figure.savefig(out / "map.png", dpi=110)
+        ax.figure.savefig(target.with_suffix(".png"), dpi=110)
     summary = {"map": "map", "seconds": time.perf_counter() - t0, **summarize(ds)}
     typer.echo(_format_summary(summary))
-    typer.echo(f"wrote {out / 'map.nc'}")
+    typer.echo(f"wrote {target}")
+    if is_partial(ds):
+        typer.echo(f"interrupted: {int(ds.attrs.get('points_done', 0)):,} of {ds.attrs.get('points', '?')} "
+                   f"points computed (the rest marked not computed); {out / 'map.nc'} was left as it was",
+                   err=True)
+        raise typer.Exit(130)
 
 
 def _map(experiment, sweep, method, speed, apex_height, max_steps, out, client, flags):
