@@ -12,12 +12,10 @@ import leglab
 
 PACKAGE = Path(leglab.__file__).resolve().parent
 
-#: the one cycle left, control -> sweep -> stability -> control: the analyses still choose
-#: their code for a ControlledHopper by its class (stability.gaits, stability.continuation,
-#: sweep.maps, sweep.hopper_maps), and the hopper's design search sweeps through
-#: sweep.hopper_maps.  One model interface for every analysis removes it; until then these
-#: edges, and no other, may close a cycle.
-KNOWN = {("stability", "control"), ("sweep", "control"), ("control", "sweep"), ("sweep", "stability")}
+#: the one cycle left, control <-> sweep: the hopper's design search (control.studies) runs its
+#: rounds through sweep.hopper_maps, whose maps run hoppers.  One design-search module above
+#: both (leglab.design) removes it; until then these edges, and no other, may close a cycle.
+KNOWN = {("sweep", "control"), ("control", "sweep")}
 
 
 def _part(module: str) -> str:

@@ -19,6 +19,9 @@ from .legs import PowerLaw as PowerLaw
 from .legs import Tabulated as Tabulated
 from .legs import Telescopic as Telescopic
 from .legs import TwoSegment as TwoSegment
+from .model import Model as Model
+from .model import Quantity as Quantity
+from .model import SectionMap as SectionMap
 from .robustness import BasinExtent as BasinExtent
 from .robustness import basin as basin
 from .robustness import basin_extent as basin_extent
@@ -49,7 +52,7 @@ from .trajectory import Trajectory as Trajectory
 from .trajectory import simulate as simulate
 
 __all__ = [
-    "AbstractLeg", "ApexMap", "BasinExtent", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason",
+    "AbstractLeg", "ApexMap", "BasinExtent", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason", "Model", "Quantity", "SectionMap",
     "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
     "Trajectory", "TwoSegment", "__version__", "animate", "apex_map", "basin", "basin_extent", "continue_gait", "find_gait", "gait_sensitivity", "fixed_points", "gaits", "load", "recovery_steps", "rough_ground", "save", "simulate",
     "stability_boundary", "stability_map", "step", "steps_to_fall",

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from .model import Quantity
 from .legs import Damped, Pantograph, PowerLaw, Tabulated, Telescopic, TwoSegment
 
 __all__ = ["Parameter", "PARAMETERS", "valid_names", "check_names"]
@@ -21,6 +23,14 @@ class Parameter:
     kind: str  # "runner", "leg" or "start"
     legs: tuple[type, ...] = ()  # leg classes it applies to (leg parameters only)
     angle: bool = False
+
+    @property
+    def quantity(self) -> Quantity:
+        """The parameter as a :class:`leglab.model.Quantity`: its unit and the range of values
+        it may take (a model's own checks may narrow it: a touchdown length up to the rest
+        length, say)."""
+        low, high, closed = _RANGES.get(self.name, (0.0, math.inf, "neither"))
+        return Quantity(self.name, self.units, self.long_name, low, high, closed)
 
 
 PARAMETERS = {p.name: p for p in [
@@ -48,6 +58,18 @@ PARAMETERS = {p.name: p for p in [
     Parameter("speed", "m/s", "start apex speed vx0", "start"),
     Parameter("energy", "J", "system energy E", "start"),
 ]}
+
+
+#: valid ranges (low, high, closed ends) where they are not (0, inf)
+_RANGES = {
+    "angle_of_attack": (0.0, math.pi / 2, "neither"),
+    "retraction_speed": (-math.inf, math.inf, "neither"),
+    "rest_angle": (0.0, math.pi, "neither"),
+    "damping": (0.0, math.inf, "low"),
+    "nu2": (0.0, 1.0, "neither"),
+    "preload": (0.0, 1.0, "low"),
+    "apex_height": (0.0, math.inf, "neither"),
+}
 
 
 def _applies(p, leg):

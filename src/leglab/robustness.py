@@ -13,6 +13,7 @@ import numpy as np
 import xarray as xr
 
 from ._validate import check_interval, check_positive
+from .model import implementation
 from .runner import SpringMass, pack_models
 from .stability.gaits import Gait, find_gait
 from .sweep import robust_blocks as _rb
@@ -281,11 +282,10 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
     >>> 2 < runs.attrs["mfpt"] < 50
     True
     """
-    from .control import ControlledHopper
-
-    if not isinstance(model, (SpringMass, ControlledHopper)):
-        raise ValueError(f"model must be a leglab.SpringMass or a leglab.ControlledHopper; "
-                         f"got {model!r}")
+    runs_of = implementation("rough_ground", model)  # (a controlled hopper's runs, say)
+    if runs_of is None and not isinstance(model, SpringMass):
+        raise ValueError(f"model must be a leglab.SpringMass, or a model that registers its runs "
+                         f"on rough ground (a leglab.ControlledHopper); got {model!r}")
     if isinstance(start, Gait):
         if start.model != model:
             raise ValueError("start gait belongs to another model")
@@ -313,9 +313,9 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
                          f"({_memory_budget() / 2**30:.1f} GiB); use fewer runs or steps")
     interrupted = False
     cap = int(max_steps)
-    if isinstance(model, ControlledHopper):
-        steps, status, interrupted = _hopper_runs(model, y0, v0, float(sigma), int(trials),
-                                                  int(max_steps), int(seed), patch)
+    if runs_of is not None:
+        steps, status, interrupted = runs_of(model, y0, v0, float(sigma), int(trials),
+                                             int(max_steps), int(seed), patch)
     else:
         rows, aux = pack_models([model])
         try:
@@ -343,33 +343,6 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
                "fall_fraction": float(fell.mean()), "sigma": float(sigma), "max_steps": cap,
                "interrupted": int(interrupted),
                "seed": seed, "start_apex_height": y0, "start_speed": v0, "model": repr(model)})
-
-
-def _hopper_runs(hopper, y0, v0, sigma, trials, max_steps, seed, patch):
-    """The controlled hopper over random patch terrain, one run per trial."""
-    from .control import Terrain
-    from .control.hopper import run
-
-    L0 = hopper.leg.rest_length
-    patch = L0 if patch is None else float(check_positive("patch", patch, "m"))
-    rng = np.random.default_rng(seed)
-    steps = np.empty(trials, np.int32)
-    status = np.zeros(trials, np.int8)
-    reach = max_steps * 4.0 * L0 + 2.0  # longer than any run's path
-    x = np.arange(0.5 * L0, reach, patch)
-    t = 0
-    try:
-        for t in range(trials):
-            z = np.clip(rng.normal(0.0, sigma, x.size), -0.5 * hopper.touchdown_length,
-                        0.5 * hopper.touchdown_length)
-            terrain = Terrain.steps(x, np.diff(np.r_[0.0, z]))
-            result = run(hopper.replace(terrain=terrain), y0, v0, steps=max_steps)
-            done = int((result.steps["status"].values == 0).sum())  # steps completed
-            steps[t] = max_steps if result.survived and done >= max_steps else min(done, max_steps - 1)
-            status[t] = 0 if result.survived else result.status.value
-    except KeyboardInterrupt:  # Ctrl-C: the runs finished so far
-        return steps[:t], status[:t], True
-    return steps, status, False
 
 
 def gait_sensitivity(gait: Gait, *, steps: int = 200) -> dict:

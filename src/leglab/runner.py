@@ -3,20 +3,30 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ._validate import check_angle, check_interval, check_positive
+from .engine.batch import run_batch
 from .engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, MODEL_WIDTH,
-                             RETRACTION_SPEED)
+                             OUT_APEX, OUT_SPEED, OUT_WIDTH, RETRACTION_SPEED)
 from .legs import AbstractLeg
 from .legs._laws import DAMPING
+from .model import Quantity, SectionMap
+from .parameters import PARAMETERS, build_leg, valid_names
 
 __all__ = ["SpringMass", "STANDARD_GRAVITY", "pack_models"]
 
 #: Gravitational acceleration used throughout the seed (m/s²).
 STANDARD_GRAVITY = 9.81
+
+#: the passive runner's Poincaré section: the apex of its flight
+SECTION = (Quantity("apex_height", "m", "COM height at the apex", 0.0, math.inf),
+           Quantity("speed", "m/s", "horizontal COM speed at the apex", 0.0, math.inf))
+#: the section map's tolerances (leglab.step's)
+SECTION_RTOL, SECTION_ATOL = 1e-10, 1e-12
 
 
 @dataclass(frozen=True)
@@ -140,13 +150,62 @@ class SpringMass:
         with np.errstate(invalid="ignore"):
             return np.where(v2 > 0, np.sqrt(np.maximum(v2, 0.0)), np.nan)
 
+    # --- the model interface (leglab.Model) ---------------------------------------------
+    section = SECTION
+    #: the apex state alone decides the next one
+    section_is_state = True
+
+    @property
+    def parameters(self) -> dict:
+        """The runner's parameters and its leg's, by name, with units and ranges
+        (:class:`leglab.model.Quantity`); :meth:`replace` takes each."""
+        return {name: PARAMETERS[name].quantity for name in valid_names(self)
+                if PARAMETERS[name].kind != "start"}
+
+    def section_map(self, states, *, steps: int = 1, rtol: float = SECTION_RTOL,
+                    atol: float = SECTION_ATOL) -> SectionMap:
+        """The apex states ``steps`` steps on from many apex states at once (rows of
+        (apex height, speed); NaN where the runner fell, with the status that ended it
+        and the steps it took).  One compiled batch (:func:`leglab.steps_to_fall`'s)."""
+        states = np.asarray(states, dtype=float)
+        if states.ndim != 2 or states.shape[1] != 2:
+            raise ValueError(f"states must be rows of (apex_height, speed); got shape {states.shape}")
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+            raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
+        n = states.shape[0]
+        y, v = np.ascontiguousarray(states[:, 0]), np.ascontiguousarray(states[:, 1])
+        check_retraction(self, y[np.isfinite(y) & (y >= self.touchdown_height)])
+        rows = np.ascontiguousarray(np.repeat(self._engine_row()[None, :], n, axis=0))
+        out = np.empty((n, OUT_WIDTH))
+        count = np.empty(n, dtype=np.int32)
+        status = np.empty(n, dtype=np.int8)
+        if n:
+            run_batch(rows, self.aux, y, v, int(steps), float(rtol), float(atol), out, count, status,
+                      True)
+        arrived = count == steps
+        nxt = np.where(arrived[:, None], out[:, [OUT_APEX, OUT_SPEED]], np.nan)
+        return SectionMap(nxt, status, count.astype(np.int64))
+
     def replace(self, **changes) -> SpringMass:
-        """A copy with some fields changed (validated again).
+        """A copy with some fields, or some of its leg's parameters, changed (validated
+        again): ``runner.replace(angle_of_attack=1.2, k10=700.0)``.
 
         Lengths left at their defaults keep following them: a touchdown length
         equal to the rest length follows a new leg's rest length, and a lift-off
         length equal to the touchdown length follows a new touchdown length.
         """
+        leg_changes = {k: changes.pop(k) for k in list(changes)
+                       if k in PARAMETERS and PARAMETERS[k].kind == "leg"}
+        if leg_changes:
+            if "leg" in changes:
+                raise ValueError(f"replace takes a new leg or its parameters, not both; got leg= "
+                                 f"and {', '.join(leg_changes)}")
+            valid = valid_names(self)
+            for name in leg_changes:
+                if name not in valid:
+                    raise ValueError(f"{name!r} does not apply to a {type(self.leg).__name__} leg; "
+                                     f"its parameters: {', '.join(n for n in valid if PARAMETERS[n].kind == 'leg')}")
+            changes["leg"] = build_leg(self.leg, leg_changes)
         if "touchdown_length" not in changes and self.touchdown_length == self.leg.rest_length:
             changes["touchdown_length"] = None
         if "liftoff_length" not in changes and self.liftoff_length == self.touchdown_length:

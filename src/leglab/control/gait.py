@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import check_finite, check_interval, check_positive
+from ..model import register
 from ..engine.status import StepStatus
 from ..engine.step import OK
 from . import _layout as H
@@ -481,6 +482,30 @@ def find_hopper_gait(hopper: ControlledHopper, apex_height: float | None = None,
                 u, residual, status = retry[0], retry[1], retry[3]
             iterations += retry[2]
     return _gait(hopper, step_map, u, residual, iterations, status, multipliers, rtol, atol)
+
+
+@register("continue_gait", HopperGait)
+def _continue_hopper(gait, model, parameter, stop, *, step=0.05, max_points=200, turn_folds=None):
+    """:func:`leglab.continue_gait` of a controlled hopper's gait: :func:`continue_hopper_gait`
+    (``model`` is the gait's own hopper; another one is refused)."""
+    if model is not None and model is not gait.hopper and model != gait.hopper:
+        raise ValueError("model must be the gait's own hopper (gait.hopper) or None; got another "
+                         f"model: {model!r}")
+    return continue_hopper_gait(gait, parameter, stop, step=step, max_points=max_points,
+                                turn_folds=bool(turn_folds))
+
+
+@register("find_gait", ControlledHopper)
+def _hopper_gait(hopper, apex_height, speed, *, period=1, max_iterations=30, jacobian="variational",
+                 **coordinates):
+    """:func:`leglab.find_gait` of a controlled hopper: :func:`find_hopper_gait`."""
+    if jacobian != "variational":
+        raise ValueError("a ControlledHopper's gaits take their Jacobian from differences of the "
+                         "closed loop; leave jacobian at its default")
+    if coordinates:
+        raise ValueError(f"{sorted(coordinates)[0]} is not a coordinate of a hopper's section "
+                         "(apex_height, speed)")
+    return find_hopper_gait(hopper, apex_height, speed, period=period, max_iterations=max_iterations)
 
 
 def _stepped(step_map, u, n):

@@ -15,6 +15,7 @@ from .._validate import check_angle, check_interval, check_positive
 from ..engine.status import StepStatus
 from ..legs import AbstractLeg
 from ..legs._laws import LEG_WIDTH, TAB_AUX_START, axial_force
+from ..model import Quantity, SectionMap, register
 from ..runner import SpringMass
 from ..stepping import step as passive_step
 from ..engine._layout import OUT_WIDTH
@@ -149,7 +150,59 @@ class ControlledHopper:
         set_(self, "gravity", check_positive("gravity", self.gravity, "m/s²"))
 
     def replace(self, **changes) -> ControlledHopper:
+        """A copy with some fields, or some of its PID's (``kp``, ``ki``, ``kd``,
+        ``setpoint``), changed (validated again)."""
+        pid = {k: changes.pop(k) for k in list(changes) if k in PID_FIELDS}
+        if pid:
+            controller = changes.get("controller", self.controller)
+            if not isinstance(controller, PID):
+                raise ValueError(f"{', '.join(pid)} belong to the PID controller; this hopper's is "
+                                 f"{controller!r}")
+            changes["controller"] = dataclasses.replace(controller, **pid)
         return dataclasses.replace(self, **changes)
+
+    # --- the model interface (leglab.Model) ---------------------------------------------
+    #: the section: the apex of the flight (the closed loop's memory, its PID and the replayed
+    #: stance, is not part of it: see section_is_state)
+    section = (Quantity("apex_height", "m", "COM height at the apex, from the level 0", 0.0, math.inf),
+               Quantity("speed", "m/s", "horizontal COM speed at the apex", 0.0, math.inf))
+    #: the next apex depends on the controller's memory and the last stance too:
+    #: section_map(s, steps=k) runs k steps on from s with them started anew (as run() does),
+    #: and the closed loop's gaits come from its whole state (control.gait)
+    section_is_state = False
+    #: the hip motor drives the hopper and its dampers dissipate: no energy is kept
+    conservative = False
+
+    @property
+    def parameters(self) -> dict:
+        """The parameters :meth:`replace` takes (the hopper's and its PID's), by name, with units
+        and ranges (:class:`leglab.model.Quantity`)."""
+        names = HOPPER_QUANTITIES if isinstance(self.controller, PID) else HOPPER_QUANTITIES[:-len(PID_FIELDS)]
+        return {q.name: q for q in names}
+
+    def section_map(self, states, *, steps: int = 1, rtol: float = 1e-10,
+                    atol: float = 1e-12) -> SectionMap:
+        """The apexes ``steps`` steps on from many start apexes at once (rows of (apex height,
+        speed)), each a run of :func:`run_batch` (the controller started anew at each start);
+        NaN where the hopper fell, with the status that ended its run and the steps taken."""
+        states = np.asarray(states, dtype=float)
+        if states.ndim != 2 or states.shape[1] != 2:
+            raise ValueError(f"states must be rows of (apex_height, speed); got shape {states.shape}")
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+            raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
+        if states.shape[0] == 0:
+            return SectionMap(np.empty((0, 2)), np.empty(0, np.int8), np.empty(0, np.int64))
+        ds = run_batch(self, states[:, 0], states[:, 1], steps=int(steps) + 1, rtol=rtol, atol=atol)
+        done = np.maximum(ds["steps"].values.astype(np.int64) - 1, 0)  # (its first record: the start)
+        arrived = done == steps
+        last = np.stack([ds["apex_height"].values[:, -1], ds["speed"].values[:, -1]], axis=1)
+        return SectionMap(np.where(arrived[:, None], last, np.nan), ds["final_status"].values, done)
+
+    def simulate(self, state, *, steps: int = 1, **options) -> HopperRun:
+        """The run from the apex ``state`` = (apex height, speed) over ``steps`` steps
+        (:func:`run`)."""
+        y, v = (float(x) for x in state)
+        return run(self, y, v, steps=steps, **options)
 
     def energy(self, apex_height, speed):
         """Apex energy ``m vx²/2 + m g y`` (J)."""
@@ -185,6 +238,23 @@ class ControlledHopper:
 
 #: the PID's fields that studies, gaits and maps vary like the hopper's own
 PID_FIELDS = ("kp", "ki", "kd", "setpoint")
+
+#: the hopper's parameters as a model (leglab.Model.parameters), its PID's last
+HOPPER_QUANTITIES = (
+    Quantity("angle_of_attack", "rad", "angle of attack α0", 0.0, math.pi / 2),
+    Quantity("mass", "kg", "body mass", 0.0, math.inf),
+    Quantity("leg_mass", "kg", "leg mass", 0.0, math.inf, "low"),
+    Quantity("rotational_stiffness", "N·m/rad", "series spring between motor and leg k_rot", 0.0, math.inf),
+    Quantity("rotational_damping", "N·m·s/rad", "damper between motor and leg d_rot", 0.0, math.inf, "low"),
+    Quantity("touchdown_length", "m", "leg length at touchdown", 0.0, math.inf),
+    Quantity("retraction", "m", "largest leg shortening in the swing L_ret", 0.0, math.inf, "low"),
+    Quantity("swing_fraction", "1", "share of the flight the swing takes", 0.0, 1.0, "high"),
+    Quantity("gravity", "m/s²", "gravitational acceleration", 0.0, math.inf),
+    Quantity("kp", "m/J", "PID proportional gain", 0.0, math.inf, "low"),
+    Quantity("ki", "m/J", "PID integral gain", 0.0, math.inf, "low"),
+    Quantity("kd", "m/J", "PID derivative gain", 0.0, math.inf, "low"),
+    Quantity("setpoint", "J", "PID set point (apex energy)", 0.0, math.inf),
+)
 
 
 def with_values(hopper, values: dict):
@@ -840,3 +910,30 @@ def _no_trajectory():
 def _row(index, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, work, status):
     return {"apex_x": apex_x, "apex_height": apex_y, "speed": vx, "energy": energy, "liftoff_length": l_lo,
             "stance_time": t_st, "flight_time": t_fl, "hip_work": work, "status": int(status)}
+
+
+@register("rough_ground", ControlledHopper)
+def _rough_ground_runs(hopper, y0, v0, sigma, trials, max_steps, seed, patch):
+    """:func:`leglab.rough_ground`'s runs of a controlled hopper: one :func:`run` per trial over
+    random patch terrain (steps, the statuses of the falls, and whether Ctrl-C stopped them)."""
+
+    L0 = hopper.leg.rest_length
+    patch = L0 if patch is None else float(check_positive("patch", patch, "m"))
+    rng = np.random.default_rng(seed)
+    steps = np.empty(trials, np.int32)
+    status = np.zeros(trials, np.int8)
+    reach = max_steps * 4.0 * L0 + 2.0  # longer than any run's path
+    x = np.arange(0.5 * L0, reach, patch)
+    t = 0
+    try:
+        for t in range(trials):
+            z = np.clip(rng.normal(0.0, sigma, x.size), -0.5 * hopper.touchdown_length,
+                        0.5 * hopper.touchdown_length)
+            terrain = Terrain.steps(x, np.diff(np.r_[0.0, z]))
+            result = run(hopper.replace(terrain=terrain), y0, v0, steps=max_steps)
+            done = int((result.steps["status"].values == 0).sum())  # steps completed
+            steps[t] = max_steps if result.survived and done >= max_steps else min(done, max_steps - 1)
+            status[t] = 0 if result.survived else result.status.value
+    except KeyboardInterrupt:  # Ctrl-C: the runs finished so far
+        return steps[:t], status[:t], True
+    return steps, status, False

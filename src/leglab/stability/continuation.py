@@ -33,6 +33,7 @@ import xarray as xr
 from .._validate import check_finite
 from ..runner import SpringMass, pack_models
 from .._warnings import InterruptedSweepWarning
+from ..model import implementation
 from ..parameters import PARAMETERS, build_leg, check_names, current_value
 from ._gait_kernel import LOOSER
 from .fixed_points import FIXED_POINT_RTOL
@@ -561,11 +562,10 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
     >>> [(b.kind, round(float(np.degrees(b.value)), 3)) for b in branch.bifurcations]
     [('period_doubling', 68.854)]
     """
-    from ..control.gait import HopperGait, continue_hopper_gait
-
-    if isinstance(gait, HopperGait):
-        return continue_hopper_gait(gait, parameter, stop, step=step, max_points=max_points,
-                                    turn_folds=bool(turn_folds))
+    follow = implementation("continue_gait", gait)  # (a controlled hopper's gait, say)
+    if follow is not None:
+        return follow(gait, model, parameter, stop, step=step, max_points=max_points,
+                      turn_folds=turn_folds)
     if turn_folds is not None and not turn_folds:
         raise ValueError("turn_folds=False applies to a controlled hopper's gait; a runner's "
                          "branch is followed by pseudo-arclength and always turns its folds")

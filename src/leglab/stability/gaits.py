@@ -30,12 +30,13 @@ from ..engine._layout import ANGLE, L_TD, OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import LANE_LAW_TYPES, lane_law, run_batch
 from ..engine.status import StepStatus
 from ..engine.tangent import JacobianBatch, apex_jacobians
+from ..model import check_model, implementation, register, section_states
 from ..runner import SpringMass, pack_models
 from ..stepping import steps_to_fall
 from . import _gait_kernel as gk
 from .fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
 
-__all__ = ["Gait", "find_gait", "gaits"]
+__all__ = ["Gait", "find_gait", "gaits", "section_gait"]
 
 #: relative step of the central differences (times the rest length, or the speed)
 DIFFERENCE_STEP = 1e-5
@@ -83,10 +84,20 @@ class Gait:
     residual: float
     iterations: int
     status: str
+    #: the section state along ``model.section`` (for any model; None: (apex_height, speed))
+    coordinates: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def converged(self) -> bool:
         return self.status == "converged"
+
+    @property
+    def state(self) -> dict:
+        """The gait's section state by coordinate name (``{"apex_height": ..., "speed": ...}``
+        for a runner)."""
+        if self.coordinates is None:
+            return {"apex_height": self.apex_height, "speed": self.speed}
+        return {q.name: float(x) for q, x in zip(self.model.section, self.coordinates)}
 
     @property
     def stable(self) -> bool:
@@ -235,20 +246,27 @@ def _damped_step(model, y, v, step, r, period, energy):
 JACOBIANS = ("variational", "differences")
 
 
-def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: int = 1,
-              max_iterations: int = 20, jacobian: str = "variational") -> Gait:
-    """A periodic gait near the apex state ``(apex_height, speed)``, by Newton's method.
+def find_gait(model, apex_height: float | None = None, speed: float | None = None, *,
+              period: int = 1, max_iterations: int = 20, jacobian: str = "variational",
+              **coordinates) -> Gait:
+    """A periodic gait near the section state ``(apex_height, speed, ...)``, by Newton's method.
 
     Parameters
     ----------
-    model : SpringMass or ControlledHopper
-        Any passive runner: conservative or not (damped legs, pre-compressed landing with
-        any lift-off length, retraction, every leg law).  A controlled hopper's gaits are
-        those of its closed loop: :func:`leglab.control.gait.find_hopper_gait` (which this
-        calls) returns a :class:`~leglab.control.HopperGait`.
+    model : leglab.Model
+        Any model (:class:`leglab.model.Model`).  A passive runner (:class:`~leglab.SpringMass`:
+        conservative or not, damped legs, pre-compressed landing with any lift-off length,
+        retraction, every leg law) is solved in compiled code with the Jacobian from the
+        variational equations.  A controlled hopper's gaits are those of its closed loop
+        (:func:`leglab.control.gait.find_hopper_gait`, which returns a
+        :class:`~leglab.control.HopperGait`).  Any other model is solved by Newton's method on
+        its section map with central differences (:func:`section_gait`).
     apex_height, speed : float
         The guess (m, m/s).  For a conservative runner the gait is sought at the guess's
         energy.
+    **coordinates : float
+        The guess's other section coordinates, by name, for a model whose section has more
+        than apex height and speed.
     period : int
         Steps per period (1: a period-1 gait).
     max_iterations : int
@@ -276,17 +294,34 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
     >>> round(gait.apex_height, 4), gait.status, gait.stable
     (0.1473, 'converged', True)
     """
-    from ..control.hopper import ControlledHopper
+    solve = implementation("find_gait", model)
+    if solve is not None:
+        return solve(model, apex_height, speed, period=period, max_iterations=max_iterations,
+                     jacobian=jacobian, **coordinates)
+    check_model(model)
+    if jacobian != "variational":
+        raise ValueError(f"jacobian={jacobian!r} applies to a SpringMass; another model's gait takes "
+                         "its Jacobian from differences of its section map")
+    guess = section_states(model, apex_height, speed, coordinates)
+    _check_counts(period=period, max_iterations=max_iterations)
+    return section_gait(model, guess, period=period, max_iterations=max_iterations)
 
-    if isinstance(model, ControlledHopper):
-        from ..control.gait import find_hopper_gait
 
-        if jacobian != "variational":
-            raise ValueError("a ControlledHopper's gaits take their Jacobian from differences of the "
-                             "closed loop; leave jacobian at its default")
-        return find_hopper_gait(model, apex_height, speed, period=period, max_iterations=max_iterations)
-    if not isinstance(model, SpringMass):
-        raise ValueError(f"model must be a leglab.SpringMass or a leglab.ControlledHopper; got {model!r}")
+def _check_counts(**counts):
+    for name, value in counts.items():
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1; got {value!r}")
+
+
+@register("find_gait", SpringMass)
+def _runner_gait(model, apex_height, speed, *, period=1, max_iterations=20, jacobian="variational",
+                 **coordinates):
+    """:func:`find_gait` of a passive runner: Newton in compiled code."""
+    if coordinates:
+        raise ValueError(f"{sorted(coordinates)[0]} is not a coordinate of a runner's section "
+                         "(apex_height, speed)")
+    if apex_height is None or speed is None:
+        raise ValueError("find_gait needs a guess: apex_height and speed")
     y = float(check_positive("apex_height", apex_height, "m"))
     v = float(check_positive("speed", speed, "m/s"))
     if y < model.touchdown_height:
@@ -294,9 +329,7 @@ def find_gait(model: SpringMass, apex_height: float, speed: float, *, period: in
                          f"{model.touchdown_height:.6g} m; got {y:.6g} m")
     if jacobian not in JACOBIANS:
         raise ValueError(f"jacobian must be one of {', '.join(map(repr, JACOBIANS))}; got {jacobian!r}")
-    for name, value, low in (("period", period, 1), ("max_iterations", max_iterations, 1)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
+    _check_counts(period=period, max_iterations=max_iterations)
     conservative = model.conservative
     if jacobian == "variational":
         first, solved = _solve_tangent(model._engine_row(), model.aux, y, v, period,
@@ -407,6 +440,121 @@ def _solve_python(model, y, v, period, conservative, max_iterations):
         status = "converged"
     J, err = _difference_jacobian(model, y, v, period) if np.isfinite(residual) else (np.full((2, 2), np.nan), np.inf)
     return y, v, J, err, residual, iterations, status
+
+
+#: relative step of the generic section map's central differences (of each coordinate's size,
+#: at least 1 in its unit)
+SECTION_DIFFERENCE_STEP = 1e-6
+#: a generic gait's residual (max norm, in the coordinates' units) below this is converged;
+#: one that no Newton step reduces, below GENERIC_NOISE_TOL, is the map's noise floor
+GENERIC_RESIDUAL_TOL = 1e-10
+GENERIC_NOISE_TOL = 1e-7
+
+
+def _section_period(model, states, period):
+    """P^period of many section states: an array of next states, NaN rows where it falls."""
+    return model.section_map(np.atleast_2d(states), steps=period).states
+
+
+def _section_jacobian(model, u, period, scale=1.0):
+    """Central differences of P^period at u (each coordinate's step SECTION_DIFFERENCE_STEP ×
+    max(|u_i|, 1) × scale), in one batch of 2d section maps; NaN where a perturbed state falls."""
+    d = u.size
+    h = scale * SECTION_DIFFERENCE_STEP * np.maximum(np.abs(u), 1.0)
+    points = np.repeat(u[None], 2 * d, axis=0)
+    points[np.arange(d), np.arange(d)] += h
+    points[d + np.arange(d), np.arange(d)] -= h
+    P = _section_period(model, points, period)
+    return ((P[:d] - P[d:]) / (2.0 * h[:, None])).T
+
+
+def _energy_gradient(model, u):
+    """The gradient of a conservative model's ``energy(*coordinates)`` at u (central
+    differences)."""
+    h = SECTION_DIFFERENCE_STEP * np.maximum(np.abs(u), 1.0)
+    grad = np.empty(u.size)
+    for i in range(u.size):
+        up, down = u.copy(), u.copy()
+        up[i] += h[i]
+        down[i] -= h[i]
+        grad[i] = (float(model.energy(*up)) - float(model.energy(*down))) / (2.0 * h[i])
+    return grad
+
+
+def section_gait(model, guess, *, period: int = 1, max_iterations: int = 20) -> Gait:
+    """A period-``period`` gait of any :class:`leglab.model.Model` near the section state
+    ``guess``, by Newton's method on its section map with the Jacobian from central
+    differences.
+
+    For a conservative model the energy of the guess is kept: its level, ``energy(u) =
+    energy(guess)``, joins ``P(u) - u = 0`` as one more equation (the system is then
+    overdetermined by the trivial direction and solved by least squares), and the
+    multiplier nearest 1 is marked trivial.  Each Newton step is halved until the map is
+    defined there and the residual shrinks.  The multipliers are the eigenvalues of the
+    difference Jacobian; ``multiplier_error`` is their change at twice the difference step.
+    """
+    u = np.asarray(guess, dtype=float).copy()
+    d = u.size
+    names = [q.name for q in model.section]
+    conservative = bool(model.conservative)
+    level = float(model.energy(*u)) if conservative else None
+    first = _section_period(model, u, period)[0]
+    if not np.all(np.isfinite(first)):
+        state = ", ".join(f"{n} = {x:.6g}" for n, x in zip(names, u))
+        raise ValueError(f"the model's first period from {state} falls: no gait can start there")
+    status, iterations = "not_converged", 0
+    for iterations in range(1, max_iterations + 1):
+        Pu = _section_period(model, u, period)[0]
+        if not np.all(np.isfinite(Pu)):
+            status = "fell"
+            break
+        r = Pu - u
+        norm = float(np.max(np.abs(r)))
+        if norm <= GENERIC_RESIDUAL_TOL:
+            status = "converged"
+            break
+        J = _section_jacobian(model, u, period)
+        if not np.all(np.isfinite(J)):
+            status = "fell"
+            break
+        A, b = J - np.eye(d), -r
+        if conservative:
+            A = np.vstack([A, _energy_gradient(model, u)])
+            b = np.append(b, level - float(model.energy(*u)))
+        step = np.linalg.lstsq(A, b, rcond=None)[0]
+        moved = None
+        for halving in range(30):
+            trial = u + 0.5 ** halving * step
+            Pt = _section_period(model, trial, period)[0]
+            if np.all(np.isfinite(Pt)) and np.max(np.abs(Pt - trial)) < norm:
+                moved = trial
+                break
+        if moved is None:  # no smaller residual near: the map's noise floor, or no gait
+            status = "converged" if norm <= GENERIC_NOISE_TOL else "not_converged"
+            break
+        u = moved
+    Pu = _section_period(model, u, period)[0]
+    residual = float(np.max(np.abs(Pu - u))) if np.all(np.isfinite(Pu)) else math.inf
+    if status == "not_converged" and residual <= GENERIC_RESIDUAL_TOL:
+        status = "converged"
+    multipliers = np.full(d, complex(math.nan, math.nan))
+    error = math.inf
+    trivial = np.zeros(d, bool)
+    if status == "converged":
+        J = _section_jacobian(model, u, period)
+        if np.all(np.isfinite(J)):
+            multipliers = np.linalg.eigvals(J).astype(complex)
+            multipliers = multipliers[np.lexsort((-multipliers.imag, -np.abs(multipliers)))]
+            J2 = _section_jacobian(model, u, period, scale=2.0)
+            if np.all(np.isfinite(J2)):
+                other = np.linalg.eigvals(J2)
+                error = float(max(np.min(np.abs(other - m)) for m in multipliers))
+            if conservative:
+                trivial[np.argmin(np.abs(multipliers - 1.0))] = True
+    by_name = dict(zip(names, u))
+    return Gait(model, float(by_name.get("apex_height", math.nan)), float(by_name.get("speed", math.nan)),
+                int(period), multipliers, trivial, error, residual, iterations, status,
+                coordinates=u.copy())
 
 
 def gaits(model: SpringMass, apex_height, speed, *, period: int = 1, points: int = 5,

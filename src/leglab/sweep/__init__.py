@@ -1,5 +1,6 @@
 """Parameter sweeps: stability maps over any one to three model parameters."""
 
+from . import hopper_maps as hopper_maps  # (registers the controlled hopper's maps)
 from .maps import METHODS as METHODS
 from .._warnings import InterruptedSweepWarning as InterruptedSweepWarning
 from .maps import stability_map as stability_map

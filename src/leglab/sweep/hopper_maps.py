@@ -16,7 +16,8 @@ import numpy as np
 
 from .._validate import check_interval
 from ..engine.status import StepStatus
-from ..control.hopper import value_of, with_values
+from ..control.hopper import ControlledHopper, value_of, with_values
+from ..model import register
 from ..parameters import ensure_array
 
 #: the methods of a hopper map
@@ -275,3 +276,20 @@ def spec(grid, options):
     return json.dumps({"model": repr(grid.model), "method": grid.method, "options": options,
                        "axes": {n: v.tolist() for n, v in grid.axes.items()}, "fixed": grid.fixed},
                       sort_keys=True, default=str)
+
+
+@register("stability_map", ControlledHopper)
+def _hopper_map(model, sweep, *, method, apex_height, speed, energy, max_steps, samples, xtol, rtol,
+                atol, memory_limit, settle_tol, sigma, trials, seed, tolerances, study):
+    """:func:`leglab.stability_map` of a controlled hopper, set up (as the runner's:
+    ``leglab.sweep.maps._runner_map``)."""
+    from .maps import check_memory, refuse_passive_options
+
+    refuse_passive_options(energy=energy, samples=samples, xtol=xtol, settle_tol=settle_tol,
+                           sigma=sigma, trials=trials, seed=seed, tolerances=tolerances)
+    grid = HopperGrid(model, sweep, method, apex_height, speed)
+    o = options(method, max_steps, study, rtol, atol)
+    check_memory(grid, memory_limit)
+    s = spec(grid, o)
+    return (grid, o, s, attrs(grid, o) | {"spec": s}, empty_result(grid), run_block, "status",
+            _VAR_ATTRS)

@@ -27,6 +27,7 @@ from . import robust_blocks as _rb
 from .backends import FIRST_BLOCK, backend_for
 from .storage import Checkpoint
 from .._warnings import InterruptedSweepWarning
+from ..model import implementation
 from ..parameters import (PARAMETERS, build_leg, check_names, current_value, ensure_array,
                          valid_names)
 
@@ -383,32 +384,12 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     >>> ds["steps"].values.tolist()
     [15, 25, 1]
     """
-    from ..control.hopper import ControlledHopper
-
-    if isinstance(model, ControlledHopper):
-        from . import hopper_maps as hm
-
-        _refuse_passive_options(energy=energy, samples=samples, xtol=xtol,
-                                settle_tol=settle_tol, sigma=sigma, trials=trials, seed=seed,
-                                tolerances=tolerances)
-        grid = hm.HopperGrid(model, sweep, method, apex_height, speed)
-        options = hm.options(method, max_steps, study, rtol, atol)
-        _check_memory(grid, memory_limit)
-        spec = hm.spec(grid, options)
-        attrs = hm.attrs(grid, options) | {"spec": spec}
-        result, run_block, done_variable = hm.empty_result(grid), hm.run_block, "status"
-        variables = hm._VAR_ATTRS
-    else:
-        if study is not None:
-            raise ValueError("study applies to a ControlledHopper's map")
-        grid = _Grid(model, sweep, method, apex_height, speed, energy)
-        options = _options(method, max_steps, samples, xtol, rtol, atol)
-        options |= _robust_options(method, settle_tol, sigma, trials, seed, max_steps, tolerances)
-        _check_memory(grid, memory_limit)
-        spec = _spec(grid, options)
-        attrs = _attrs(grid, options, spec)
-        result, run_block, done_variable = _empty_result(grid, method), _run_block, _DONE_VARIABLE[method]
-        variables = _VAR_ATTRS
+    setup = implementation("stability_map", model) or _runner_map
+    grid, options, spec, attrs, result, run_block, done_variable, variables = setup(
+        model, sweep, method=method, apex_height=apex_height, speed=speed, energy=energy,
+        max_steps=max_steps, samples=samples, xtol=xtol, rtol=rtol, atol=atol,
+        memory_limit=memory_limit, settle_tol=settle_tol, sigma=sigma, trials=trials, seed=seed,
+        tolerances=tolerances, study=study)
     backend = backend_for(client, block_size)
     done = np.zeros(grid.size, bool)
     store = Checkpoint(checkpoint, spec, checkpoint_every) if checkpoint is not None else None
@@ -453,7 +434,25 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     return ds
 
 
-def _refuse_passive_options(**given):
+def _runner_map(model, sweep, *, method, apex_height, speed, energy, max_steps, samples, xtol, rtol,
+                atol, memory_limit, settle_tol, sigma, trials, seed, tolerances, study):
+    """A passive runner's map, set up: (grid, options, spec, attrs, empty result, the block
+    function, the variable that marks a point done, the variables' attributes).  A model's
+    package registers its own set-up for :func:`stability_map` (:func:`leglab.model.register`)
+    with these arguments and this result."""
+    if study is not None:
+        raise ValueError("study applies to a ControlledHopper's map")
+    grid = _Grid(model, sweep, method, apex_height, speed, energy)
+    options = _options(method, max_steps, samples, xtol, rtol, atol)
+    options |= _robust_options(method, settle_tol, sigma, trials, seed, max_steps, tolerances)
+    check_memory(grid, memory_limit)
+    spec = _spec(grid, options)
+    attrs = _attrs(grid, options, spec)
+    return (grid, options, spec, attrs, _empty_result(grid, method), _run_block,
+            _DONE_VARIABLE[method], _VAR_ATTRS)
+
+
+def refuse_passive_options(**given):
     """A controlled hopper's map has no use for the passive runner's method options: one
     given away from :func:`stability_map`'s default is an error, not ignored."""
     defaults = inspect.signature(stability_map).parameters
@@ -526,7 +525,7 @@ def _robust_options(method, settle_tol, sigma, trials, seed, max_steps, toleranc
     return {}
 
 
-def _check_memory(grid, memory_limit):
+def check_memory(grid, memory_limit):
     needed = grid.size * grid.bytes_per_point
     budget = _memory_budget() if memory_limit is None else memory_limit
     if needed > budget:

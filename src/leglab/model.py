@@ -1,0 +1,186 @@
+"""The model interface: what every analysis asks of a model.
+
+An analysis (gaits, continuation, maps, basins, rough ground) sees a model through
+:class:`Model` alone: the state at its Poincaré section, by name and unit; its parameters,
+by name, unit and valid range; whether it keeps its energy; and its batched section map,
+many states at once to the states ``steps`` sections later, with a status for each.
+:class:`~leglab.SpringMass` and :class:`~leglab.ControlledHopper` are models; so is any
+object with these members, a model written by a user, or one that steps in another library.
+
+A model's own package may register a faster implementation of an analysis for it
+(:func:`register`; the passive runner's compiled Newton, say), which the analysis takes
+instead of its generic algorithm.  The registry lives here, below both the models and the
+analyses, so that neither imports the other to find it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["Model", "Quantity", "SectionMap", "check_model", "implementation", "register",
+           "section_states"]
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A named quantity of a model: a coordinate of its section state, or a parameter.
+
+    ``low`` and ``high`` bound its valid values (open bounds: a value must lie strictly
+    between them unless ``closed`` names the ends that belong to the range, "low", "high"
+    or "both").
+    """
+
+    name: str
+    unit: str
+    description: str
+    low: float = -math.inf
+    high: float = math.inf
+    closed: str = "neither"
+
+    def __post_init__(self):
+        if self.closed not in ("neither", "low", "high", "both"):
+            raise ValueError(f"closed must be 'neither', 'low', 'high' or 'both'; got {self.closed!r}")
+
+    @property
+    def range(self) -> str:
+        """The valid range as text, with its unit: ``(0, 1.5708) rad``."""
+        left = "[" if self.closed in ("low", "both") else "("
+        right = "]" if self.closed in ("high", "both") else ")"
+        return f"{left}{self.low:.6g}, {self.high:.6g}{right}{' ' + self.unit if self.unit else ''}"
+
+    def contains(self, value) -> np.ndarray:
+        """Whether each value lies in the range (NaN does not)."""
+        v = np.asarray(value, dtype=float)
+        above = v >= self.low if self.closed in ("low", "both") else v > self.low
+        below = v <= self.high if self.closed in ("high", "both") else v < self.high
+        return above & below
+
+    def check(self, value):
+        """``value`` as floats if every one lies in the range; else a ValueError naming the
+        quantity, the first value outside it and the range."""
+        if isinstance(value, (bool, np.bool_, str)):
+            raise TypeError(f"{self.name} must be a number ({self.unit}); got {value!r}")
+        try:
+            v = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"{self.name} must be a number ({self.unit}); got {value!r}") from None
+        bad = ~self.contains(v)
+        if np.any(bad):
+            first = v[bad].ravel()[0] if v.ndim else float(v)
+            raise ValueError(f"{self.name} must be in {self.range}; got {first:.6g}")
+        return float(v) if v.ndim == 0 else v
+
+
+@dataclass(frozen=True)
+class SectionMap:
+    """States ``steps`` sections on (rows along the section's coordinates), a status per
+    state (:class:`~leglab.StepStatus`: ``OK``, or why the model fell) and the sections
+    reached before it fell.  The states are NaN where the model fell."""
+
+    states: np.ndarray
+    status: np.ndarray
+    steps: np.ndarray
+
+
+@runtime_checkable
+class Model(Protocol):
+    """What every analysis asks of a model (see the module's docstring, and docs/model.md,
+    "The model interface").
+
+    Attributes
+    ----------
+    section : tuple of Quantity
+        The coordinates of the state at the Poincaré section, in order (the passive runner's:
+        apex height and speed).
+    parameters : mapping of str to Quantity
+        The parameters :meth:`replace` takes by name, with units and valid ranges (the
+        quantities continuation follows and maps sweep).
+    conservative : bool
+        Whether the model keeps its energy; one multiplier of its gaits is then 1 (the
+        energy's direction), and the model has ``energy(*coordinates)``.
+    section_is_state : bool
+        Whether the next section state depends on the section state alone.  A model with
+        memory beyond its section (the controlled hopper's controller and its replayed
+        stance) says False: ``section_map(s, steps=k)`` then runs ``k`` sections on from
+        ``s`` with that memory started anew, and its gaits come from an implementation
+        registered for it.
+    """
+
+    section: tuple[Quantity, ...]
+    parameters: Mapping[str, Quantity]
+    conservative: bool
+    section_is_state: bool
+
+    def replace(self, **changes) -> Model:
+        """The model with some parameters changed (a new object; models are immutable)."""
+
+    def section_map(self, states, *, steps: int = 1) -> SectionMap:
+        """States ``steps`` sections on from many states at once (rows of ``states``, along
+        :attr:`section`); a model running on leglab's engine does it in compiled code, one
+        that steps in another library may do it from Python, releasing the GIL."""
+
+
+#: what an analysis needs of every model.  Optional members: ``energy(*coordinates)`` (a
+#: conservative model's energy, which its gaits keep), and ``simulate(state, *, steps)``, one
+#: trajectory, whose result gives :func:`leglab.animate` its samples and its runner
+#: (``_animation_samples()``, ``_animation_runner()``); a runner's is :func:`leglab.simulate`.
+_MEMBERS = ("section", "parameters", "conservative", "section_is_state", "replace", "section_map")
+
+
+def check_model(model, what: str = "model") -> Model:
+    """``model`` if it has every member of :class:`Model`, else a TypeError naming those it
+    lacks."""
+    missing = [name for name in _MEMBERS if not hasattr(model, name)]
+    if missing:
+        raise TypeError(f"{what} must be a leglab.Model (a SpringMass, a ControlledHopper, or an "
+                        f"object with {', '.join(_MEMBERS)}); got {model!r}, which has no "
+                        f"{', '.join(missing)}")
+    return model
+
+
+def section_states(model, apex_height=None, speed=None, coordinates=None, *, what="guess"):
+    """A section state from its coordinates by name (``apex_height`` and ``speed`` first, the
+    others in ``coordinates``), as a float vector along ``model.section``; each coordinate is
+    checked against its range, and a missing or unknown one is named."""
+    given = dict(coordinates or {})
+    for name, value in (("apex_height", apex_height), ("speed", speed)):
+        if value is not None:
+            given[name] = value
+    names = [q.name for q in model.section]
+    unknown = sorted(set(given) - set(names))
+    if unknown:
+        raise ValueError(f"{unknown[0]} is not a coordinate of this model's section "
+                         f"({', '.join(names)})")
+    missing = [n for n in names if n not in given]
+    if missing:
+        raise ValueError(f"the {what} needs every coordinate of the section ({', '.join(names)}); "
+                         f"missing: {', '.join(missing)}")
+    return np.array([q.check(given[q.name]) for q in model.section], dtype=float)
+
+
+_REGISTERED: dict[str, list[tuple[type, Callable]]] = {}
+
+
+def register(analysis: str, cls: type) -> Callable[[Callable], Callable]:
+    """Register the decorated function as ``analysis``'s implementation for models of class
+    ``cls`` (and its subclasses); the analysis calls it with its own arguments."""
+    def decorate(function):
+        _REGISTERED.setdefault(analysis, []).append((cls, function))
+        return function
+    return decorate
+
+
+def implementation(analysis: str, model) -> Callable | None:
+    """The implementation of ``analysis`` registered for ``model``'s class (the nearest class
+    in its method resolution order), or None: the analysis' generic algorithm applies."""
+    entries = _REGISTERED.get(analysis, ())
+    for cls in type(model).__mro__:
+        for registered, function in entries:
+            if registered is cls:
+                return function
+    return None
