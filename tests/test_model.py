@@ -183,3 +183,58 @@ def test_a_registered_implementation_is_taken_for_subclasses_too():
     assert implementation("find_gait", LinearMap()) is None
     assert leglab.find_gait(Special(), 2.0, 3.5, pitch=0.1) == "special" and calls == [(2.0, 3.5)]
     assert implementation("find_gait", closest_seed_hopper()) is not None
+
+
+def test_a_map_of_any_model_counts_its_steps():
+    """stability_map of a model written here: its steps and final states against the map
+    iterated in NumPy, the swept parameter and start coordinate on the axes, with units."""
+    model = LinearMap()
+    gains, pitches = np.linspace(0.5, 1.9, 8), np.array([-0.5, 0.0, 0.5])
+    ds = leglab.stability_map(model, {"gain": gains, "pitch": pitches}, apex_height=2.0, speed=3.5,
+                              max_steps=30)
+    assert ds["gain"].attrs["units"] == "1" and ds["final_pitch"].attrs["units"] == "rad"
+    assert ds.attrs["complete"] == 1 and ds.attrs["fixed_speed"] == 3.5
+    for i, g in enumerate(gains):
+        m = model.replace(gain=g)
+        for j, p in enumerate(pitches):
+            u, steps = np.array([2.0, 3.5, p]), 0
+            while steps < 30:
+                u = m.fixed + m.A @ (u - m.fixed)
+                if not 0 < u[0] < 10:
+                    break
+                steps += 1
+            assert ds["steps"].values[i, j] == steps
+            if steps == 30:
+                assert ds["final_pitch"].values[i, j] == pytest.approx(u[2], abs=1e-12)
+            else:
+                assert ds["status"].values[i, j] == leglab.StepStatus.FELL_SLOWED
+    assert (ds["steps"].values < 30).any() and (ds["steps"].values == 30).any()
+
+
+def test_a_map_through_the_interface_equals_the_runners_compiled_map():
+    sweep = {"angle_of_attack": np.radians([60.0, 63.0, 65.0, 68.0]), "k10": np.array([400.0, 500.0, 700.0])}
+    compiled = leglab.stability_map(CHEETAH, sweep, speed=1.5)
+    generic = leglab.stability_map(Proxy(CHEETAH), sweep, apex_height=0.16, speed=1.5)
+    np.testing.assert_array_equal(generic["steps"].values, compiled["steps"].values)
+    np.testing.assert_array_equal(generic["status"].values, compiled["status"].values)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(sweep={"gian": [0.5, 1.0]}, apex_height=2.0, speed=3.5, start={"pitch": 0.0}),
+     r"'gian' is neither a parameter of this model nor a coordinate of its section; valid names: gain"),
+    (dict(sweep={"gain": [0.5, 1.0]}, apex_height=2.0, speed=3.5),
+     r"the map's start needs every coordinate of the section; give pitch"),
+    (dict(sweep={"pitch": [0.0, 0.1]}, apex_height=2.0, speed=3.5, start={"pitch": 0.0}),
+     r"pitch is given both as a fixed value"),
+    (dict(sweep={"gain": [0.5, 3.0]}, apex_height=2.0, speed=3.5, start={"pitch": 0.0}),
+     r"gain must be in \(0, 2\) 1; got 3"),
+    (dict(sweep={"gain": [0.5, 1.0]}, apex_height=2.0, speed=3.5, start={"pitch": 0.0}, method="apex_map"),
+     r"method must be one of \('steps_to_fall',\) for a LinearMap"),
+    (dict(sweep={"gain": [0.5, 1.0]}, apex_height=2.0, speed=3.5, start={"pitch": 0.0}, samples=10),
+     r"samples=10 applies to a SpringMass's map, not to a LinearMap's"),
+])
+def test_a_map_of_any_model_refuses_bad_input_before_any_work(kwargs, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        leglab.stability_map(LinearMap(), **kwargs)
+    with pytest.raises(ValueError, match="start= applies to a model whose section has more"):
+        leglab.stability_map(CHEETAH, {"k10": [400.0, 500.0]}, speed=1.5, start={"pitch": 0.0})

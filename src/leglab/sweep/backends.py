@@ -17,10 +17,10 @@ import numpy as np
 #: points in the first block of a sweep (all blocks with a Dask client), by the grid's
 #: ``block_kind``: its method, or "hopper" for every method of a hopper's map
 FIRST_BLOCK = {"steps_to_fall": 4096, "apex_map": 128, "basin": 1024, "rough_ground": 4,
-               "tolerance": 16, "hopper": 32}
+               "tolerance": 16, "hopper": 32, "model": 64}
 #: the largest block, by method
 MAX_BLOCK = {"steps_to_fall": 65536, "apex_map": 4096, "basin": 16384, "rough_ground": 256,
-             "tolerance": 1024, "hopper": 256}
+             "tolerance": 1024, "hopper": 256, "model": 4096}
 #: the time (s) a block aims at, after the first
 BLOCK_SECONDS = 0.25
 

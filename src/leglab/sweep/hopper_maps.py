@@ -285,8 +285,10 @@ def _hopper_map(model, sweep, *, method, apex_height, speed, energy, max_steps, 
     ``leglab.sweep.maps._runner_map``)."""
     from .maps import check_memory, refuse_passive_options
 
-    refuse_passive_options(energy=energy, samples=samples, xtol=xtol, settle_tol=settle_tol,
-                           sigma=sigma, trials=trials, seed=seed, tolerances=tolerances)
+    refuse_passive_options(model, "its methods take their settings in study= (see "
+                           "leglab.sweep.hopper_maps.STUDY_DEFAULTS)", energy=energy, samples=samples,
+                           xtol=xtol, settle_tol=settle_tol, sigma=sigma, trials=trials, seed=seed,
+                           tolerances=tolerances)
     grid = HopperGrid(model, sweep, method, apex_height, speed)
     o = options(method, max_steps, study, rtol, atol)
     check_memory(grid, memory_limit)

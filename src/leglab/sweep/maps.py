@@ -27,7 +27,8 @@ from . import robust_blocks as _rb
 from .backends import FIRST_BLOCK, backend_for
 from .storage import Checkpoint
 from .._warnings import InterruptedSweepWarning
-from ..model import implementation
+from ..model import implementation, register
+from . import model_maps
 from ..parameters import (PARAMETERS, build_leg, check_names, current_value, ensure_array,
                          valid_names)
 
@@ -290,13 +291,19 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                   checkpoint_every: float = 30.0, block_size: int | None = None, client=None,
                   memory_limit: int | None = None, settle_tol: float = 1e-3,
                   sigma: float | None = None, trials: int = 200, seed: int = 0,
-                  tolerances: dict | None = None, study: dict | None = None) -> xr.Dataset:
+                  tolerances: dict | None = None, study: dict | None = None,
+                  start: dict | None = None) -> xr.Dataset:
     """Stability over a grid of one to three model parameters, the rest fixed.
 
     Parameters
     ----------
-    model : SpringMass or ControlledHopper
-        The runner; swept parameters replace its values point by point.  A controlled
+    model : leglab.Model
+        The runner; swept parameters replace its values point by point.  Any other model
+        (:class:`leglab.Model`) is mapped through its interface: its parameters and section
+        coordinates swept (``model.replace``), ``method="steps_to_fall"`` counting the
+        section-to-section steps of ``model.section_map`` up to ``max_steps``, with the final
+        section state (``final_<coordinate>``); its start from ``apex_height``, ``speed`` and
+        ``start``.  A controlled
         hopper's map sweeps its own parameters (``angle_of_attack``,
         ``rotational_stiffness``, ``rotational_damping``, ``swing_fraction``,
         ``touchdown_length``, ``retraction``, ``leg_mass``, ``mass``, the PID's ``kp``,
@@ -367,6 +374,9 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         hopper's map takes ``max_steps``, ``rtol``, ``atol``, ``study`` and the execution
         options; the passive runner's (``energy``, ``samples``, ``xtol``, ``settle_tol``,
         ``sigma``, ``trials``, ``seed``, ``tolerances``) given to it are an error.
+    start : dict
+        For a model whose section has coordinates beyond apex height and speed: the start's
+        other coordinates by name (``{"pitch": 0.0, "pitch_rate": 0.0}``).
 
     Returns
     -------
@@ -384,12 +394,22 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     >>> ds["steps"].values.tolist()
     [15, 25, 1]
     """
-    setup = implementation("stability_map", model) or _runner_map
-    grid, options, spec, attrs, result, run_block, done_variable, variables = setup(
-        model, sweep, method=method, apex_height=apex_height, speed=speed, energy=energy,
-        max_steps=max_steps, samples=samples, xtol=xtol, rtol=rtol, atol=atol,
-        memory_limit=memory_limit, settle_tol=settle_tol, sigma=sigma, trials=trials, seed=seed,
-        tolerances=tolerances, study=study)
+    setup = implementation("stability_map", model)
+    if setup is None:  # any other model, through the model interface
+        refuse_passive_options(model, None, energy=energy, samples=samples, xtol=xtol, rtol=rtol,
+                               atol=atol, settle_tol=settle_tol, sigma=sigma, trials=trials, seed=seed,
+                               tolerances=tolerances, study=study)
+        setup = model_maps.setup(model, sweep, method=method, apex_height=apex_height, speed=speed,
+                                 start=start, max_steps=max_steps, memory_limit=memory_limit)
+    else:
+        if start is not None:
+            raise ValueError(f"start= applies to a model whose section has more than apex height and "
+                             f"speed; a {type(model).__name__}'s map starts from apex_height and speed")
+        setup = setup(model, sweep, method=method, apex_height=apex_height, speed=speed, energy=energy,
+                      max_steps=max_steps, samples=samples, xtol=xtol, rtol=rtol, atol=atol,
+                      memory_limit=memory_limit, settle_tol=settle_tol, sigma=sigma, trials=trials,
+                      seed=seed, tolerances=tolerances, study=study)
+    grid, options, spec, attrs, result, run_block, done_variable, variables = setup
     backend = backend_for(client, block_size)
     done = np.zeros(grid.size, bool)
     store = Checkpoint(checkpoint, spec, checkpoint_every) if checkpoint is not None else None
@@ -434,6 +454,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     return ds
 
 
+@register("stability_map", SpringMass)
 def _runner_map(model, sweep, *, method, apex_height, speed, energy, max_steps, samples, xtol, rtol,
                 atol, memory_limit, settle_tol, sigma, trials, seed, tolerances, study):
     """A passive runner's map, set up: (grid, options, spec, attrs, empty result, the block
@@ -452,16 +473,17 @@ def _runner_map(model, sweep, *, method, apex_height, speed, energy, max_steps, 
             _DONE_VARIABLE[method], _VAR_ATTRS)
 
 
-def refuse_passive_options(**given):
-    """A controlled hopper's map has no use for the passive runner's method options: one
-    given away from :func:`stability_map`'s default is an error, not ignored."""
+def refuse_passive_options(model=None, hint=None, **given):
+    """A map of a model other than the runner (a controlled hopper, any model) has no use for
+    the passive runner's method options: one given away from :func:`stability_map`'s default
+    is an error, not ignored."""
     defaults = inspect.signature(stability_map).parameters
     for name, value in given.items():
         default = defaults[name].default
         if value is not default and value != default:
-            raise ValueError(f"{name}={value!r} applies to a SpringMass's map, not to a "
-                             "ControlledHopper's; its methods take their settings in study= "
-                             "(see leglab.sweep.hopper_maps.STUDY_DEFAULTS)")
+            kind = type(model).__name__ if model is not None else "ControlledHopper"
+            raise ValueError(f"{name}={value!r} applies to a SpringMass's map, not to a {kind}'s"
+                             + (f"; {hint}" if hint else ""))
 
 
 def _options(method, max_steps, samples, xtol, rtol, atol):
