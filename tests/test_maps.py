@@ -185,3 +185,64 @@ def test_batches_end_like_single_runs_when_the_law_leaves_its_range():
     assert single.status.failed
     batch = leglab.steps_to_fall([runner] * 5, np.full(5, 0.16), np.full(5, 1.25))
     assert (batch.status == single.status).all() and (batch.steps == single.steps).all()
+
+
+class FirstStance(leglab.sweep.MapMethod):
+    """A user's own map method: the first stance's duration at each point (a toy, registered
+    by the test)."""
+
+    name = "first_stance_test"
+    summary = "the first stance's duration"
+    done_variable = "stance_time"
+    first_block, max_block = 8, 64
+
+    def variables(self):
+        return {"stance_time": {"long_name": "first stance duration", "units": "s"}}
+
+    def empty(self, shape, options):
+        return {"stance_time": np.full(shape, np.nan)}
+
+    def run_block(self, rows, y0, v0, energy, aux, options):
+        from leglab.engine._layout import OUT_STANCE_TIME, OUT_WIDTH
+        from leglab.engine.batch import run_batch
+
+        n = rows.shape[0]
+        out, count, status = np.empty((n, OUT_WIDTH)), np.empty(n, np.int32), np.empty(n, np.int8)
+        run_batch(rows, aux, y0, v0, 1, options["rtol"], options["atol"], out, count, status, False)
+        return {"stance_time": out[:, OUT_STANCE_TIME]}
+
+
+def test_a_users_map_method_is_registered_and_mapped():
+    method = leglab.sweep.register_method(FirstStance())
+    try:
+        assert leglab.sweep.METHODS["first_stance_test"] is method
+        alphas, ks = np.radians([64.0, 68.0, 70.0]), np.array([15e3, 20e3])
+        ds = leglab.stability_map(SLIP, {"angle_of_attack": alphas, "stiffness": ks},
+                                  method="first_stance_test", speed=5.0, block_size=4)
+        assert ds["stance_time"].attrs["units"] == "s" and ds.attrs["method"] == "first_stance_test"
+        for i, a in enumerate(alphas):
+            for j, k in enumerate(ks):
+                single = leglab.step(SLIP.replace(angle_of_attack=a, stiffness=k), 1.0, 5.0)
+                assert ds["stance_time"].values[i, j] == single.stance_time
+        with pytest.raises(ValueError, match="registered already"):
+            leglab.sweep.register_method(FirstStance())
+    finally:
+        del leglab.sweep.METHODS["first_stance_test"]
+    with pytest.raises(ValueError, match=r"method must be one of \('steps_to_fall', 'apex_map'"):
+        leglab.stability_map(SLIP, {"angle_of_attack": alphas}, method="first_stance_test", speed=5.0)
+
+
+@pytest.mark.parametrize("method", ["steps_to_fall", "basin"])
+def test_step_caps_beyond_16_bits_do_not_wrap(method):
+    """A cap of 40,000 steps (over int16's 32,767): the stable runner's count is 40,000."""
+    ds = leglab.stability_map(SLIP, {"angle_of_attack": np.radians([68.0, 80.0])}, method=method,
+                              speed=5.0, max_steps=40_000)
+    assert ds["steps"].dtype == np.int32
+    assert ds["steps"].values[0] == 40_000 and 0 <= ds["steps"].values[1] < 40_000
+
+
+@pytest.mark.parametrize("size", [0, -1, 2.5, True])
+def test_bad_block_sizes_are_refused_before_any_work(size):
+    with pytest.raises(ValueError, match=r"block_size must be an integer >= 1 \(points per block\) or None"):
+        leglab.stability_map(SLIP, {"angle_of_attack": np.radians([64.0, 68.0])}, speed=5.0,
+                             block_size=size)

@@ -25,6 +25,16 @@ MAX_BLOCK = {"steps_to_fall": 65536, "apex_map": 4096, "basin": 16384, "rough_gr
 BLOCK_SECONDS = 0.25
 
 
+def first_block(grid) -> int:
+    """Points in a grid's first block: its own ``first_block`` (a map method's), else by its
+    ``block_kind``."""
+    return getattr(grid, "first_block", None) or FIRST_BLOCK[grid.block_kind]
+
+
+def max_block(grid) -> int:
+    return getattr(grid, "max_block", None) or MAX_BLOCK[grid.block_kind]
+
+
 class LocalBackend:
     """Blocks one after the other on this process' threads (each block a parallel batch).
 
@@ -38,9 +48,9 @@ class LocalBackend:
         self.block_size = block_size
 
     def blocks(self, grid, todo, run_block, options) -> Iterator[tuple[np.ndarray, dict]]:
-        method, kind = grid.method, grid.block_kind
+        method = grid.method
         adaptive = self.block_size is None
-        size = FIRST_BLOCK[kind] if adaptive else self.block_size
+        size = first_block(grid) if adaptive else self.block_size
         start = 0
         while start < todo.size:
             flat = todo[start:start + size]
@@ -49,8 +59,8 @@ class LocalBackend:
             yield flat, run_block(method, *grid.rows(flat), grid.aux, options)
             if adaptive:
                 rate = flat.size / max(time.perf_counter() - t_block, 1e-6)
-                size = int(min(max(rate * BLOCK_SECONDS, FIRST_BLOCK[kind]), 8 * size,
-                               MAX_BLOCK[kind]))
+                size = int(min(max(rate * BLOCK_SECONDS, first_block(grid)), 8 * size,
+                               max_block(grid)))
 
 
 class DaskBackend:
@@ -65,7 +75,7 @@ class DaskBackend:
     def blocks(self, grid, todo, run_block, options) -> Iterator[tuple[np.ndarray, dict]]:
         from dask.distributed import as_completed
 
-        size = self.block_size or FIRST_BLOCK[grid.block_kind]
+        size = self.block_size or first_block(grid)
         # a key of its own (hash=False): equal tables of consecutive sweeps would share one,
         # which the end of the first releases under the second's tasks
         aux = None if grid.aux is None else self.client.scatter(grid.aux, broadcast=True, hash=False)
@@ -82,7 +92,12 @@ class DaskBackend:
 
 
 def backend_for(client=None, block_size: int | None = None):
-    """The backend for a sweep: a Dask client's cluster, or local threads (None)."""
+    """The backend for a sweep: a Dask client's cluster, or local threads (None).
+    ``block_size`` (points per block; None: sized as the sweep goes) is checked here, before
+    any work."""
+    if block_size is not None and (isinstance(block_size, bool) or not isinstance(block_size, (int, np.integer))
+                                   or block_size < 1):
+        raise ValueError(f"block_size must be an integer >= 1 (points per block) or None; got {block_size!r}")
     if client is None:
         return LocalBackend(block_size)
     return DaskBackend(client, block_size)

@@ -19,6 +19,7 @@ from ..engine.status import StepStatus
 from ..control.hopper import ControlledHopper, value_of, with_values
 from ..model import register
 from ..parameters import ensure_array
+from .robust_blocks import steps_dtype
 
 #: the methods of a hopper map
 HOPPER_METHODS = ("steps_to_fall", "energy_drift", "step_study", "largest_step", "minimal_speed")
@@ -148,12 +149,12 @@ def empty_result(grid):
     shape, method = grid.shape, grid.method
     result = {"status": np.full(shape, StepStatus.NOT_RUN, np.int8)}
     if method in ("steps_to_fall", "energy_drift"):
-        result |= {"steps": np.full(shape, -1, np.int16), "final_apex_height": np.full(shape, np.nan),
+        result |= {"steps": np.full(shape, -1, steps_dtype(grid.max_steps)), "final_apex_height": np.full(shape, np.nan),
                    "final_speed": np.full(shape, np.nan)}
         if method == "energy_drift":
             result["energy_drift"] = np.full(shape, np.nan)
     elif method == "step_study":
-        result |= {"passed": np.full(shape, -1, np.int8), "steps": np.full(shape, -1, np.int16),
+        result |= {"passed": np.full(shape, -1, np.int8), "steps": np.full(shape, -1, steps_dtype(DISTANCE_CAP)),
                    "distance": np.full(shape, np.nan)}
     elif method == "largest_step":
         result |= {"step_down": np.full(shape, np.nan), "step_up": np.full(shape, np.nan)}
@@ -186,7 +187,7 @@ def run_block(method, hoppers, y0, v0, energy, aux, o):
 
     if method in ("steps_to_fall", "energy_drift"):
         ds = _batch(hoppers, y0, v0, o, o["max_steps"])
-        out = {"steps": ds.steps.values.astype(np.int16), "status": ds.final_status.values.astype(np.int8),
+        out = {"steps": ds.steps.values.astype(steps_dtype(o["max_steps"])), "status": ds.final_status.values.astype(np.int8),
                "final_apex_height": _last(ds, "apex_height"), "final_speed": _last(ds, "speed")}
         if method == "energy_drift":
             ok = ds.final_status.values == 0
@@ -195,7 +196,7 @@ def run_block(method, hoppers, y0, v0, energy, aux, o):
     if method == "step_study":
         terrain = Terrain.steps(list(o["at"]), [o["down"], o["up"]])
         ds = _batch([h.replace(terrain=terrain) for h in hoppers], y0, v0, o, DISTANCE_CAP, o["until_x"])
-        return {"passed": _arrived(ds).astype(np.int8), "steps": ds.steps.values.astype(np.int16),
+        return {"passed": _arrived(ds).astype(np.int8), "steps": ds.steps.values.astype(steps_dtype(DISTANCE_CAP)),
                 "distance": _last(ds, "apex_x"), "status": ds.final_status.values.astype(np.int8)}
     if method == "largest_step":
         return _largest_steps(hoppers, y0, v0, o)
@@ -291,6 +292,7 @@ def _hopper_map(model, sweep, *, method, apex_height, speed, energy, max_steps, 
                            tolerances=tolerances)
     grid = HopperGrid(model, sweep, method, apex_height, speed)
     o = options(method, max_steps, study, rtol, atol)
+    grid.max_steps = o["max_steps"]
     check_memory(grid, memory_limit)
     s = spec(grid, o)
     return (grid, o, s, attrs(grid, o) | {"spec": s}, empty_result(grid), run_block, "status",

@@ -15,16 +15,11 @@ import xarray as xr
 
 from .._version import __version__
 from .._validate import check_interval
-from ..engine.batch import run_batch
 from ..engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, MODEL_WIDTH,
-                              OUT_APEX, OUT_SPEED, OUT_WIDTH, RETRACTION_SPEED)
-from ..engine.status import StepStatus
+                              RETRACTION_SPEED)
 from ..runner import SpringMass, require_conservative
-from ..stability import _kernels as _fp
-from ..stability.fixed_points import FIXED_POINT_ATOL, FIXED_POINT_RTOL
-from ..stepping import DEFAULT_ATOL, DEFAULT_RTOL
-from . import robust_blocks as _rb
-from .backends import FIRST_BLOCK, backend_for
+from .backends import backend_for, first_block
+from .methods import METHODS, default_tolerances
 from .storage import Checkpoint
 from .._warnings import InterruptedSweepWarning
 from ..model import implementation, register
@@ -34,13 +29,8 @@ from ..parameters import (PARAMETERS, build_leg, check_names, current_value, ens
 
 __all__ = ["stability_map", "METHODS", "InterruptedSweepWarning"]
 
-METHODS = ("steps_to_fall", "apex_map", "basin", "rough_ground", "tolerance")
 _RUNNER_COLUMNS = {"angle_of_attack": ANGLE, "mass": MASS, "touchdown_length": L_TD,
                    "liftoff_length": L_LO, "gravity": GRAVITY, "retraction_speed": RETRACTION_SPEED}
-# bytes held per grid point by the result arrays
-_BYTES_PER_POINT = {"steps_to_fall": 2 + 1 + 8 + 8 + 1, "apex_map": 1 + 1 + 2 + 4 * 8 + 1,
-                    "basin": 1 + 2 + 1 + 2 + 8 + 8 + 1, "rough_ground": 5 * 8 + 1,
-                    "tolerance": 8 + 1}
 
 
 def _memory_budget():
@@ -57,12 +47,16 @@ class _Grid:
         if not isinstance(model, SpringMass):
             raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
         if method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}; got {method!r}")
+            raise ValueError(f"method must be one of {tuple(METHODS)}; got {method!r}")
+        self.method_object = METHODS[method]
+        self.first_block = self.method_object.first_block
+        self.max_block = self.method_object.max_block
         if not isinstance(sweep, dict) or not 1 <= len(sweep) <= 3:
             raise ValueError(f"sweep must be a dict of one to three parameter axes; got {sweep!r}")
         check_names(sweep, model)
-        if method == "apex_map" and "liftoff_length" in sweep and np.size(sweep["liftoff_length"]) > 1:
-            raise ValueError("stability_map(method='apex_map') needs an energy-conservative runner, "
+        at_energy = self.method_object.at_energy
+        if at_energy and "liftoff_length" in sweep and np.size(sweep["liftoff_length"]) > 1:
+            raise ValueError(f"stability_map(method={method!r}) needs an energy-conservative runner, "
                              "but a swept liftoff_length differs from the touchdown length at all but "
                              "one point; use method='steps_to_fall'")
         fixed_start = {"apex_height": apex_height, "speed": speed, "energy": energy}
@@ -79,7 +73,7 @@ class _Grid:
         self.size = int(np.prod(self.shape))
 
         # start state: y0 defaults to the rest length (seed); speed needed unless energy given
-        if method != "apex_map" and ("energy" in self.axes or energy is not None):
+        if not at_energy and ("energy" in self.axes or energy is not None):
             raise ValueError(f"energy applies to method='apex_map'; {method} starts from "
                              "apex_height and speed")
         self.fixed = {"apex_height": model.leg.rest_length if apex_height is None and
@@ -88,7 +82,7 @@ class _Grid:
         has_energy = energy is not None or "energy" in self.axes
         if speed is None and "speed" not in self.axes and not has_energy:
             raise ValueError("speed (m/s) must be given, as a fixed value or a sweep axis"
-                             + (" (or energy, for method='apex_map')" if method == "apex_map" else ""))
+                             + (f" (or energy, for method={method!r})" if at_energy else ""))
         for name in ("apex_height", "speed", "energy"):
             values = self.axes.get(name, self.fixed[name])
             if values is not None:
@@ -113,13 +107,13 @@ class _Grid:
             if lo_follows:
                 changes["liftoff_length"] = None
             runner = model.replace(**changes)  # validates
-            if method == "apex_map":
-                require_conservative(runner, "stability_map(method='apex_map')")
+            if at_energy:
+                require_conservative(runner, f"stability_map(method={method!r})")
             if runner_axes:  # and so does each corner of the swept runner parameters
                 for corner in itertools.product(*((v.min(), v.max()) for v in runner_axes.values())):
                     probe = runner.replace(**dict(zip(runner_axes, map(float, corner))))
-                    if method == "apex_map":
-                        require_conservative(probe, "stability_map(method='apex_map')")
+                    if at_energy:
+                        require_conservative(probe, f"stability_map(method={method!r})")
             self.leg_rows[idx] = leg.pack()
             self.leg_rest[idx] = leg.rest_length
             self.leg_min[idx] = leg.min_length
@@ -169,107 +163,14 @@ class _Grid:
         """The key of the backends' block sizes: the method."""
         return self.method
 
-    @property
-    def bytes_per_point(self):
-        return _BYTES_PER_POINT[self.method]
-
-
-def _empty_result(grid, method):
-    shape = grid.shape
-    if method == "basin":
-        return {"outcome": np.full(shape, _rb.NOT_COMPUTED, np.int8),
-                "steps": np.full(shape, -1, np.int16),
-                "status": np.full(shape, StepStatus.NOT_RUN, np.int8),
-                "settle_steps": np.full(shape, -1, np.int16),
-                "final_apex_height": np.full(shape, np.nan),
-                "final_speed": np.full(shape, np.nan)}
-    if method == "rough_ground":
-        return {name: np.full(shape, np.nan) for name in
-                ("mfpt", "mfpt_low", "mfpt_high", "fall_fraction", "mean_steps")}
-    if method == "tolerance":
-        return {"robust_fraction": np.full(shape, np.nan)}
-    if method == "steps_to_fall":
-        return {"steps": np.full(shape, -1, np.int16),
-                "status": np.full(shape, StepStatus.NOT_RUN, np.int8),
-                "final_apex_height": np.full(shape, np.nan),
-                "final_speed": np.full(shape, np.nan)}
-    return {"stable": np.full(shape, -1, np.int8),
-            "n_fixed_points": np.full(shape, -1, np.int8),
-            "defined_samples": np.full(shape, -1, np.int16),
-            "apex_height_star": np.full(shape, np.nan),
-            "speed_star": np.full(shape, np.nan),
-            "multiplier": np.full(shape, np.nan),
-            "multiplier_error": np.full(shape, np.nan)}
-
-
-_VAR_ATTRS = {
-    "steps": {"long_name": "successful steps before the fall (cap: max_steps)", "units": "1"},
-    "status": {"long_name": "StepStatus that ended the run (0 = cap reached, -1 = not computed)",
-               "flag_values": [s.value for s in StepStatus],
-               "flag_meanings": " ".join(s.name.lower() for s in StepStatus)},
-    "final_apex_height": {"long_name": "last apex height reached", "units": "m"},
-    "final_speed": {"long_name": "last apex speed reached", "units": "m/s"},
-    "stable": {"long_name": "a stable fixed point of the apex return map exists (1), "
-                            "none (0), not computed (-1)"},
-    "n_fixed_points": {"long_name": "number of fixed points of the apex return map", "units": "1"},
-    "defined_samples": {"long_name": "samples of the apex return map where it is defined",
-                        "units": "1"},
-    "apex_height_star": {"long_name": "apex height y* of the most stable fixed point", "units": "m"},
-    "speed_star": {"long_name": "apex speed of the most stable fixed point", "units": "m/s"},
-    "multiplier": {"long_name": "Floquet multiplier λ = P'(y*) of the most stable fixed point",
-                   "units": "1"},
-    "multiplier_error": {"long_name": "estimated error of the multiplier", "units": "1"},
-    "outcome": {"long_name": "where the start leads: " + ", ".join(
-        f"{k} = {v}" for k, v in _rb.OUTCOMES.items()) + ", -1 = not computed",
-        "flag_values": [-1, *_rb.OUTCOMES], "flag_meanings": "not_computed fell period_1 "
-        "period_2 unsettled"},
-    "settle_steps": {"long_name": "steps until every later apex stays within the settling "
-                                  "tolerance of the final gait (-1: not settled)", "units": "1"},
-    "mfpt": {"long_name": "mean first-passage time: expected steps before a fall on rough "
-                          "ground (inf: no run fell)", "units": "1"},
-    "mfpt_low": {"long_name": "lower end of the MFPT's 95 % confidence interval", "units": "1"},
-    "mfpt_high": {"long_name": "upper end of the MFPT's 95 % confidence interval", "units": "1"},
-    "fall_fraction": {"long_name": "fraction of the runs that fell within max_steps", "units": "1"},
-    "mean_steps": {"long_name": "mean steps of the runs (capped at max_steps)", "units": "1"},
-    "robust_fraction": {"long_name": "fraction of the designs sampled within the tolerances "
-                                     "that run max_steps steps without a fall", "units": "1"},
-}
-
-
-
 
 def _run_block(method, rows, y0, v0, energy, aux, options):
-    """Compute one block of points (also the unit of work sent to Dask workers)."""
-    n = rows.shape[0]
-    if method == "basin":
-        return _rb.basin_block(rows, aux, y0, v0, options)
-    if method == "rough_ground":
-        return _rb.rough_block(rows, aux, y0, v0, options)
-    if method == "tolerance":
-        return _rb.tolerance_block(rows, aux, y0, v0, options)
-    if method == "steps_to_fall":
-        out = np.empty((n, OUT_WIDTH))
-        count = np.empty(n, np.int32)
-        status = np.empty(n, np.int8)
-        run_batch(rows, aux, y0, v0, options["max_steps"], options["rtol"], options["atol"], out,
-                  count, status, True)
-        return {"steps": count, "status": status, "final_apex_height": out[:, OUT_APEX],
-                "final_speed": out[:, OUT_SPEED]}
-    out = np.empty((n, _fp.FP_WIDTH))
-    found = np.empty(n, np.int32)
-    defined = np.empty(n, np.int32)
-    _fp.stable_fixed_point_batch(n, _fp.FixedPointBatch(
-        rows, aux, energy, int(options["samples"]), float(options["xtol"]), float(options["rtol"]),
-        float(options["atol"]), out, found, defined))
-    mult = out[:, _fp.FP_MULTIPLIER]
-    return {"stable": (np.abs(mult) < 1.0).astype(np.int8), "n_fixed_points": found,
-            "defined_samples": defined, "apex_height_star": out[:, _fp.FP_APEX],
-            "speed_star": out[:, _fp.FP_SPEED], "multiplier": mult,
-            "multiplier_error": out[:, _fp.FP_MULTIPLIER_ERROR]}
+    """Compute one block of a runner's map (also the unit of work sent to Dask workers): the
+    method's ``run_block`` (:data:`leglab.sweep.METHODS`)."""
+    return METHODS[method].run_block(rows, y0, v0, energy, aux, options)
 
 
-def _dataset(grid, result, attrs, variables=None):
-    variables = _VAR_ATTRS if variables is None else variables
+def _dataset(grid, result, attrs, variables):
     data = {name: (tuple(grid.axes), arr, variables[name]) for name, arr in result.items()}
     return xr.Dataset(data, coords=grid.coords(), attrs=attrs)
 
@@ -425,7 +326,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                      elapsed_s=time.perf_counter() - started)
         return _dataset(grid, result, attrs, variables)
 
-    show = progress if progress is not None else (todo.size > FIRST_BLOCK[grid.block_kind] and os.isatty(2))
+    show = progress if progress is not None else (todo.size > first_block(grid) and os.isatty(2))
     interrupted = False
     from rich.progress import Progress
 
@@ -464,13 +365,16 @@ def _runner_map(model, sweep, *, method, apex_height, speed, energy, max_steps, 
     if study is not None:
         raise ValueError("study applies to a ControlledHopper's map")
     grid = _Grid(model, sweep, method, apex_height, speed, energy)
-    options = _options(method, max_steps, samples, xtol, rtol, atol)
-    options |= _robust_options(method, settle_tol, sigma, trials, seed, max_steps, tolerances)
+    chosen = grid.method_object
+    options = _options(chosen, max_steps, samples, xtol, rtol, atol)
+    options |= chosen.options(max_steps=options["max_steps"], settle_tol=settle_tol, sigma=sigma,
+                              trials=trials, seed=seed, tolerances=tolerances)
+    grid.bytes_per_point = chosen.bytes_per_point(options)
     check_memory(grid, memory_limit)
     spec = _spec(grid, options)
     attrs = _attrs(grid, options, spec)
-    return (grid, options, spec, attrs, _empty_result(grid, method), _run_block,
-            _DONE_VARIABLE[method], _VAR_ATTRS)
+    return (grid, options, spec, attrs, chosen.empty(grid.shape, options), _run_block,
+            chosen.done_variable, chosen.variables())
 
 
 def refuse_passive_options(model=None, hint=None, **given):
@@ -487,64 +391,18 @@ def refuse_passive_options(model=None, hint=None, **given):
 
 
 def _options(method, max_steps, samples, xtol, rtol, atol):
-    """The numerical options of a sweep, validated, with the method's default tolerances."""
+    """The numerical options of a runner's map, validated, with the method's default
+    tolerances (``method``: a :class:`~leglab.sweep.MapMethod`)."""
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise ValueError(f"max_steps must be an integer >= 1; got {max_steps!r}")
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 3:
         raise ValueError(f"samples must be an integer >= 3; got {samples!r}")
-    tight = method == "apex_map"
+    rtol, atol = default_tolerances(method, rtol, atol)
     options = {"max_steps": int(max_steps), "samples": int(samples), "xtol": float(xtol),
-               "rtol": float(rtol if rtol is not None else FIXED_POINT_RTOL if tight else DEFAULT_RTOL),
-               "atol": float(atol if atol is not None else FIXED_POINT_ATOL if tight else DEFAULT_ATOL)}
+               "rtol": rtol, "atol": atol}
     check_interval("rtol", options["rtol"], 1e-14, 1e-3, closed="both")
     check_interval("atol", options["atol"], 1e-16, 1e-3, closed="both")
     return options
-
-
-#: the variable whose -1 (or NaN) marks a point not yet computed, per method
-_DONE_VARIABLE = {"steps_to_fall": "status", "apex_map": "stable", "basin": "outcome",
-                  "rough_ground": "mean_steps", "tolerance": "robust_fraction"}
-
-
-def _robust_options(method, settle_tol, sigma, trials, seed, max_steps, tolerances=None):
-    """The basin, rough-ground and tolerance options, validated (empty for the others)."""
-    if method == "tolerance":
-        if not isinstance(tolerances, dict) or not tolerances:
-            raise ValueError("method='tolerance' needs tolerances, e.g. {'k10': 0.1, "
-                             "'angle_of_attack': numpy.radians(2)}; names: "
-                             + ", ".join(_rb.TOLERANCES))
-        checked = {}
-        for name, width in tolerances.items():
-            if name not in _rb.TOLERANCES:
-                raise ValueError(f"tolerance {name!r} is not supported; valid names: "
-                                 f"{', '.join(_rb.TOLERANCES)}")
-            high = 0.9 if _rb.TOLERANCES[name] == "relative" else math.inf
-            checked[name] = float(check_interval(f"tolerances[{name!r}]", width, 0.0, high,
-                                                 closed="left"))
-        if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or not \
-                1 <= trials <= 100_000:
-            raise ValueError(f"trials must be an integer in [1, 100000]; got {trials!r}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be an integer >= 0; got {seed!r}")
-        return {"tolerances": checked, "trials": int(trials), "seed": int(seed)}
-    if method == "basin":
-        check_interval("settle_tol", settle_tol, 0.0, 0.1, closed="right")
-        if max_steps < 4:
-            raise ValueError(f"max_steps must be >= 4 for method='basin' (period-2 gaits are "
-                             f"recognised over the last steps); got {max_steps}")
-        return {"settle_tol": float(settle_tol)}
-    if method == "rough_ground":
-        if sigma is None:
-            raise ValueError("method='rough_ground' needs sigma, the ground heights' standard "
-                             "deviation (m)")
-        check_interval("sigma", sigma, 0.0, 1.0, closed="right", unit="m")
-        if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or not \
-                1 <= trials <= 1_000_000:
-            raise ValueError(f"trials must be an integer in [1, 1000000]; got {trials!r}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be an integer >= 0; got {seed!r}")
-        return {"sigma": float(sigma), "trials": int(trials), "seed": int(seed)}
-    return {}
 
 
 def check_memory(grid, memory_limit):

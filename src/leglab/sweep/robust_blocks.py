@@ -42,12 +42,18 @@ def one_step(rows, aux, y, v, options):
     return out[:, OUT_APEX], out[:, OUT_SPEED], count == 1, status
 
 
+def steps_dtype(max_steps: int):
+    """The integer type of a step count up to ``max_steps`` (and -1 for 'not computed'):
+    int16 while the cap fits in it, int32 beyond (so that no count wraps)."""
+    return np.int16 if max_steps <= np.iinfo(np.int16).max else np.int32
+
+
 def basin_block(rows, aux, y0, v0, options):
     n, cap = rows.shape[0], options["max_steps"]
     ys = np.empty((n, cap + 1))  # apex history (a fallen start's columns after its fall unused)
     vs = np.empty((n, cap + 1))
     ys[:, 0], vs[:, 0] = y0, v0
-    steps = np.full(n, cap, np.int16)
+    steps = np.full(n, cap, steps_dtype(cap))
     status = np.zeros(n, np.int8)
     alive = np.ones(n, bool)
     live = np.arange(n)  # the starts still running, and their rows: compacted as they fall
@@ -64,7 +70,7 @@ def basin_block(rows, aux, y0, v0, options):
             ys[fell, k + 1] = vs[fell, k + 1] = np.nan
             live, live_rows, y, v = live[ok], np.ascontiguousarray(live_rows[ok]), y[ok], v[ok]
     outcome = np.where(alive, UNSETTLED, FELL).astype(np.int8)
-    settle = np.full(n, -1, np.int16)
+    settle = np.full(n, -1, steps_dtype(cap))
     tol_y = options["settle_tol"] * rows[:, L_TD]
     last_y, last_v = ys[:, cap], vs[:, cap]
     for period in (1, 2):
