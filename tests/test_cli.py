@@ -327,3 +327,47 @@ def test_two_writers_of_one_path_use_temporary_files_of_their_own(tmp_path, monk
     assert len(seen) == 2 and seen[0] != seen[1]
     assert leglab.load(tmp_path / "r.nc").identical(ds)  # (the last rename wins, whole)
     assert not list(tmp_path.glob("*.part"))
+
+
+def test_an_out_that_cannot_take_the_results_fails_before_any_work(tmp_path, monkeypatch):
+    """--out is made and probed when the command line is read (exit 2, naming it): a file, or
+    a folder that cannot be made, no longer fails after the whole map was computed."""
+    from leglab.sweep import maps as maps_module
+
+    def no_work(*a, **k):
+        raise AssertionError("a block ran")
+
+    monkeypatch.setattr(maps_module, "_run_block", no_work)
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    for out, match in ((a_file, "is a file, not a folder"), ("/proc/leglab/out", "cannot be made")):
+        code, text = run("map", "--sweep", "angle_of_attack_deg=64:72:3", "--speed", "5", "--out", str(out))
+        assert code == 2 and match in " ".join(text.split()), text
+    code, text = run("map", "--sweep", "angle_of_attack_deg=64:72:3", "--speed", "5", "--out",
+                     str(tmp_path / "new" / "folder"))
+    assert code != 2 and (tmp_path / "new" / "folder").is_dir()  # (made; the map then ran into no_work)
+
+
+def test_a_folder_or_checkpoint_in_use_by_another_run_is_refused(tmp_path):
+    """Two runs into one --out, or on one checkpoint, would interleave their files: while one
+    holds the folder's (the checkpoint's) lock, the other is refused, naming it; once it is
+    released, a run goes ahead."""
+    import numpy as np
+
+    import leglab
+    from leglab.io import InUse, lock
+
+    with lock(tmp_path / ".leglab.lock", "the first run"):
+        code, text = run("map", "--sweep", "angle_of_attack_deg=64:72:3", "--speed", "5", "--out", str(tmp_path))
+        assert code == 2 and "is in use by another leglab run" in " ".join(text.split()), text
+    code, text = run("map", "--sweep", "angle_of_attack_deg=64:72:3", "--speed", "5", "--out", str(tmp_path))
+    assert code == 0, text
+    ckpt = tmp_path / "c.nc"
+    runner = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, 1.2)
+    with lock(tmp_path / "c.nc.lock", "the first run"):
+        with pytest.raises(InUse, match=rf"checkpoint '{ckpt}' is in use by another leglab run"):
+            leglab.stability_map(runner, {"angle_of_attack": np.radians([64.0, 68.0])}, speed=5.0,
+                                 checkpoint=ckpt)
+    ds = leglab.stability_map(runner, {"angle_of_attack": np.radians([64.0, 68.0])}, speed=5.0,
+                              checkpoint=ckpt)
+    assert ds.attrs["complete"] == 1

@@ -246,3 +246,58 @@ def test_bad_block_sizes_are_refused_before_any_work(size):
     with pytest.raises(ValueError, match=r"block_size must be an integer >= 1 \(points per block\) or None"):
         leglab.stability_map(SLIP, {"angle_of_attack": np.radians([64.0, 68.0])}, speed=5.0,
                              block_size=size)
+
+
+def _partial_checkpoint(tmp_path, monkeypatch):
+    """A checkpoint of a sweep stopped after 20 of its 60 points."""
+    sweep = {"angle_of_attack": np.radians(np.linspace(60, 72, 12)), "stiffness": np.linspace(1e4, 3e4, 5)}
+    real, calls = maps_module._run_block, {"n": 0}
+
+    def stop_after_two(*args):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(maps_module, "_run_block", stop_after_two)
+    ckpt = tmp_path / "ckpt.nc"
+    with pytest.warns(leglab.InterruptedSweepWarning):
+        leglab.stability_map(SLIP, sweep, speed=5.0, block_size=10, checkpoint=ckpt)
+    monkeypatch.setattr(maps_module, "_run_block", real)
+    return sweep, ckpt
+
+
+@pytest.mark.parametrize("damage, match", [
+    ("values", "does not match its checksum: its data were changed or damaged"),
+    ("version", "was written by leglab 0.0.1, not by this version"),
+    ("garbage", "cannot be read as a leglab result"),
+])
+def test_a_damaged_or_foreign_checkpoint_is_refused_naming_the_file(tmp_path, monkeypatch, damage, match):
+    """A checkpoint whose stored blocks were overwritten would resume into nonsense (apex
+    heights of 2e-43 marked complete); one of another version, or not a result at all, is
+    refused too: each names the file and the reason."""
+    import h5py
+
+    sweep, ckpt = _partial_checkpoint(tmp_path, monkeypatch)
+    if damage == "values":
+        with h5py.File(ckpt, "r+") as f:
+            f["final_apex_height"][0, 0] = 2e-43
+    elif damage == "version":
+        with h5py.File(ckpt, "r+") as f:
+            f.attrs["checkpoint_version"] = "0.0.1"
+    else:
+        ckpt.write_bytes(b"not a NetCDF file" * 10)
+    with pytest.raises(ValueError, match=rf"checkpoint '{ckpt}' .*{match}"):
+        leglab.stability_map(SLIP, sweep, speed=5.0, block_size=10, checkpoint=ckpt)
+
+
+def test_a_checkpoint_that_cannot_be_written_is_refused_before_any_work(tmp_path, monkeypatch):
+    def no_work(*args):
+        raise AssertionError("a block ran")
+
+    monkeypatch.setattr(maps_module, "_run_block", no_work)
+    sweep = {"angle_of_attack": np.radians([64.0, 68.0])}
+    with pytest.raises(ValueError, match=r"checkpoint '/proc/leglab/c.nc' cannot be written: its folder '/proc/leglab' cannot be made"):
+        leglab.stability_map(SLIP, sweep, speed=5.0, checkpoint="/proc/leglab/c.nc")
+    with pytest.raises(ValueError, match=r"checkpoint '.*' is a folder, not a file"):
+        leglab.stability_map(SLIP, sweep, speed=5.0, checkpoint=tmp_path)

@@ -17,7 +17,25 @@ app = typer.Typer(help="leglab: stability of compliant legs for running robots."
                   no_args_is_help=True, add_completion=False,
                   rich_markup_mode=None)  # help texts are plain: "[deg]" is a unit, not markup
 
-Out = Annotated[Path, typer.Option("--out", "-o", help="Output folder.")]
+def _writable_out(ctx: typer.Context, path: Path) -> Path:
+    """--out, made, probed for writing and locked (``.leglab.lock`` in it, until the command
+    ends) when the command line is read: a folder that cannot take the results, or that
+    another run is writing into, fails the command before any work."""
+    from .io import lock, writable_folder
+
+    if ctx.resilient_parsing:  # (shell completion)
+        return path
+    try:
+        path = writable_folder(path, "--out")
+        held = lock(path / ".leglab.lock", f"--out {str(path)!r}")
+    except ValueError as err:
+        raise typer.BadParameter(str(err)) from None
+    ctx.call_on_close(held.release)
+    return path
+
+
+Out = Annotated[Path, typer.Option("--out", "-o", help="Output folder (made if missing).",
+                                   callback=_writable_out)]
 
 
 def _model_options(leg, rest_length, stiffness, k10, spring_stiffness, nu2, d14, preload, mass,

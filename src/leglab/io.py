@@ -8,7 +8,85 @@ from pathlib import Path
 
 import xarray as xr
 
-__all__ = ["save", "load", "is_partial", "result_path"]
+__all__ = ["save", "load", "is_partial", "result_path", "writable_folder", "writable_file",
+           "InUse", "lock"]
+
+
+class InUse(ValueError):
+    """Another run holds the lock of a checkpoint or an output folder."""
+
+
+class lock:
+    """An exclusive lock on ``path`` (a lock file, made if missing) for one run, refused with
+    :class:`InUse` where another process, or another run in this one, holds it: two runs on
+    one checkpoint or into one output folder would overwrite each other's results.  Held
+    until :meth:`release` (or the end of a ``with`` block, or of the process)."""
+
+    def __init__(self, path: str | os.PathLike, what: str):
+        self.path = Path(path)
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            import fcntl
+
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:  # (no fcntl: not a POSIX system; no lock)
+            pass
+        except OSError:
+            os.close(self._fd)
+            self._fd = None
+            raise InUse(f"{what} is in use by another leglab run (its lock {str(self.path)!r} is "
+                        "held); wait for it, or choose another path") from None
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # (closing the descriptor releases the lock)
+            self._fd = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
+
+
+def _probe(folder: Path, what: str, path: Path) -> None:
+    try:
+        fd, name = tempfile.mkstemp(prefix=".leglab-probe-", dir=folder)
+    except OSError as err:
+        raise ValueError(f"{what} {str(path)!r} cannot be written: {err.strerror or err}") from None
+    os.close(fd)
+    os.unlink(name)
+
+
+def writable_folder(path: str | os.PathLike, what: str = "out") -> Path:
+    """``path`` as a folder that exists and takes files (made, with its parents, if missing),
+    checked by writing a probe file into it; a ValueError naming ``what`` and the path
+    otherwise.  The command line checks its ``--out`` so, before any work."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ValueError(f"{what} {str(path)!r} cannot be made: {err.strerror or err}") from None
+    _probe(path, what, path)
+    return path
+
+
+def writable_file(path: str | os.PathLike, what: str = "checkpoint") -> Path:
+    """``path`` as a file that can be written (its folder made if missing, a probe written
+    beside it), or a ValueError naming ``what`` and the path: checked before the work whose
+    result goes there."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is a folder, not a file")
+    try:
+        writable_folder(path.parent, what="its folder")
+    except ValueError as err:
+        raise ValueError(f"{what} {str(path)!r} cannot be written: {err}") from None
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ValueError(f"{what} {str(path)!r} cannot be written: permission denied")
+    return path
 
 
 def save(ds: xr.Dataset, path: str | os.PathLike) -> Path:

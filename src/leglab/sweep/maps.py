@@ -314,39 +314,43 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     backend = backend_for(client, block_size)
     done = np.zeros(grid.size, bool)
     store = Checkpoint(checkpoint, spec, checkpoint_every) if checkpoint is not None else None
-    if store is not None:
-        resumed = store.resume(result, done_variable)
-        if resumed is not None:
-            done = resumed
-    todo = np.flatnonzero(~done)
-    started = time.perf_counter()
+    try:  # (the checkpoint's lock is released however the sweep ends)
+        if store is not None:
+            resumed = store.resume(result, done_variable)
+            if resumed is not None:
+                done = resumed
+        todo = np.flatnonzero(~done)
+        started = time.perf_counter()
 
-    def dataset():
-        attrs.update(complete=int(done.all()), points_done=int(done.sum()), points=grid.size,
-                     elapsed_s=time.perf_counter() - started)
-        return _dataset(grid, result, attrs, variables)
+        def dataset():
+            attrs.update(complete=int(done.all()), points_done=int(done.sum()), points=grid.size,
+                         elapsed_s=time.perf_counter() - started)
+            return _dataset(grid, result, attrs, variables)
 
-    show = progress if progress is not None else (todo.size > first_block(grid) and os.isatty(2))
-    interrupted = False
-    from rich.progress import Progress
+        show = progress if progress is not None else (todo.size > first_block(grid) and os.isatty(2))
+        interrupted = False
+        from rich.progress import Progress
 
-    with Progress(disable=not show, transient=False) as bar:
-        task = bar.add_task(f"{method} map, {grid.size:,} points", total=grid.size,
-                            completed=int(done.sum()))
-        try:
-            for flat, block in backend.blocks(grid, todo, run_block, options):
-                idx = np.unravel_index(flat, grid.shape)
-                for name, values in block.items():
-                    result[name][idx] = values
-                done[flat] = True
-                bar.update(task, advance=flat.size)
-                if store is not None and store.due():
-                    store.save(dataset())
-        except KeyboardInterrupt:
-            interrupted = True
-    ds = dataset()
-    if store is not None:
-        store.save(ds)
+        with Progress(disable=not show, transient=False) as bar:
+            task = bar.add_task(f"{method} map, {grid.size:,} points", total=grid.size,
+                                completed=int(done.sum()))
+            try:
+                for flat, block in backend.blocks(grid, todo, run_block, options):
+                    idx = np.unravel_index(flat, grid.shape)
+                    for name, values in block.items():
+                        result[name][idx] = values
+                    done[flat] = True
+                    bar.update(task, advance=flat.size)
+                    if store is not None and store.due():
+                        store.save(dataset())
+            except KeyboardInterrupt:
+                interrupted = True
+        ds = dataset()
+        if store is not None:
+            store.save(ds)
+    finally:
+        if store is not None:
+            store.close()
     if interrupted:
         where = f"; saved to {str(checkpoint)!r}, rerun to resume" if checkpoint else ""
         warnings.warn(f"sweep interrupted after {int(done.sum()):,} of {grid.size:,} points: "
