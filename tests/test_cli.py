@@ -1,5 +1,7 @@
 """The command line through typer's runner: outputs written, summaries printed, errors clear."""
 
+from pathlib import Path
+
 import pytest
 import xarray as xr
 from typer.testing import CliRunner
@@ -371,3 +373,27 @@ def test_a_folder_or_checkpoint_in_use_by_another_run_is_refused(tmp_path):
     ds = leglab.stability_map(runner, {"angle_of_attack": np.radians([64.0, 68.0])}, speed=5.0,
                               checkpoint=ckpt)
     assert ds.attrs["complete"] == 1
+
+
+def test_ctrl_c_of_the_real_command_exits_130_and_keeps_what_was_computed(tmp_path):
+    """The console script in a process of its own, sent SIGINT in the middle of a long map:
+    status 130, 'interrupted' on stderr, the partial map beside (no map.nc written)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    leglab_bin = Path(sys.executable).with_name("leglab")
+    proc = subprocess.Popen([str(leglab_bin), "map", "--method", "apex_map", "--sweep",
+                             "angle_of_attack_deg=50:80:700", "--sweep", "stiffness=5000:50000:700",
+                             "--speed", "5", "--out", str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6.0)
+    assert proc.poll() is None, "the map finished before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (out, err)
+    assert "interrupted" in err
+    assert (tmp_path / "map.partial.nc").exists() and not (tmp_path / "map.nc").exists()
+    partial = xr.load_dataset(tmp_path / "map.partial.nc", engine="h5netcdf")
+    assert partial.attrs["complete"] == 0 and 0 < partial.attrs["points_done"] < 490_000

@@ -13,9 +13,49 @@ from typing import Annotated, Optional
 
 import typer
 
+def _after_command(*_args, **_kwargs):
+    """After every command: one that wrote a partial result (stopped by Ctrl-C) exits with
+    status 130, as an interrupted program does, naming what it wrote."""
+    from .io import partial_results
+
+    written = partial_results()
+    if written:
+        typer.echo("interrupted: partial results written to " + ", ".join(map(str, written)), err=True)
+        raise typer.Exit(130)
+
+
 app = typer.Typer(help="leglab: stability of compliant legs for running robots.",
-                  no_args_is_help=True, add_completion=False,
+                  no_args_is_help=True, add_completion=False, result_callback=_after_command,
                   rich_markup_mode=None)  # help texts are plain: "[deg]" is a unit, not markup
+
+
+def main() -> None:
+    """The ``leglab`` command: :data:`app`, where a run stopped by Ctrl-C ends with status 130
+    and says so, wherever it was stopped (a sweep returns what it computed, and the command
+    writes it beside any complete result; elsewhere click would say "Aborted!" and exit 1)."""
+    import signal
+    import sys
+
+    interrupted = []
+    default = signal.getsignal(signal.SIGINT)
+
+    def on_interrupt(signum, frame):
+        interrupted.append(True)
+        if callable(default):
+            default(signum, frame)  # (Python's own handler: raises KeyboardInterrupt)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_interrupt)
+    try:
+        app()
+        code = 0
+    except SystemExit as done:
+        code = done.code
+    if interrupted and code in (0, 1, None):
+        typer.echo("interrupted", err=True)
+        code = 130
+    sys.exit(code)
+
 
 def _writable_out(ctx: typer.Context, path: Path) -> Path:
     """--out, made, probed for writing and locked (``.leglab.lock`` in it, until the command
@@ -123,7 +163,7 @@ def map_command(
     telescopic leg, L0 = 1 m, k = 20 kN/m, m = 80 kg, α0 = 68°.
     """
     from .experiments import _format_summary, summarize
-    from .io import is_partial, result_path, save
+    from .io import is_partial, save_result
     from .plot import stable_region, steps_map
     from .sweep.backends import connected
 
@@ -138,9 +178,7 @@ def map_command(
         _fail(err)
     if ds is None:
         return
-    out.mkdir(parents=True, exist_ok=True)
-    target = result_path(out / "map.nc", ds)  # (a partial map beside a complete one, never over it)
-    save(ds, target)
+    target = save_result(ds, out / "map.nc")  # (a partial map beside a complete one, never over it)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -155,7 +193,6 @@ def map_command(
         typer.echo(f"interrupted: {int(ds.attrs.get('points_done', 0)):,} of {ds.attrs.get('points', '?')} "
                    f"points computed (the rest marked not computed); {out / 'map.nc'} was left as it was",
                    err=True)
-        raise typer.Exit(130)
 
 
 def _map(experiment, sweep, method, speed, apex_height, max_steps, out, client, flags):
@@ -246,7 +283,7 @@ def _fixed_points(plot, energy, speed, apex_height, samples, out, **model_flags)
     import xarray as xr
 
     from ._version import __version__
-    from .io import save
+    from .io import save_result
     from .stability import fixed_points
 
     try:
@@ -273,7 +310,7 @@ def _fixed_points(plot, energy, speed, apex_height, samples, out, **model_flags)
         coords={"apex_height": ("apex_height", fp.samples.apex_height, {"units": "m"})},
         attrs={"energy": E, "model": repr(model), "leglab_version": __version__})
     name = "poincare" if plot else "fixed_points"
-    save(ds, out / f"{name}.nc")
+    save_result(ds, out / f"{name}.nc")
     if plot:
         import matplotlib
 
@@ -304,7 +341,7 @@ def gait_command(
     import xarray as xr
 
     from ._version import __version__
-    from .io import save
+    from .io import save_result
     from .legs import Damped
     from .stability import find_gait
 
@@ -335,7 +372,7 @@ def gait_command(
         attrs={"apex_height": gait.apex_height, "speed": gait.speed, "period": gait.period,
                "status": gait.status, "stable": int(gait.stable), "residual": gait.residual,
                "iterations": gait.iterations, "model": repr(model), "leglab_version": __version__})
-    save(ds, out / "gait.nc")
+    save_result(ds, out / "gait.nc")
     typer.echo(f"wrote {out / 'gait.nc'}")
 
 
@@ -362,10 +399,10 @@ def _save_result(ds, out: Path, name: str, draw):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .io import save
+    from .io import save_result
 
     out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / f"{name}.nc")
+    save_result(ds, out / f"{name}.nc")
     fig = draw(ds).figure
     fig.tight_layout()
     fig.savefig(out / f"{name}.png", dpi=110)
@@ -743,7 +780,7 @@ def demo_command(out: Out = Path("out")):
         lines.append("")
         sections.append(experiment_section(exp, summaries, Path(out), time.perf_counter() - started, 0.3))
     from .design import compare_designs
-    from .io import save
+    from .io import save_result
     from .plot import design_comparison
 
     typer.echo("\nLeg designs at the Cheetah's scale (docs/designs.md)")
@@ -751,7 +788,7 @@ def demo_command(out: Out = Path("out")):
     ds = compare_designs(_cheetah_designs(), [0.5, 1.0, 1.5, 2.0], alpha_deg=np.linspace(40, 89.5, 25),
                          k10=np.linspace(50, 2000, 25), robustness=True)
     Path(out).mkdir(parents=True, exist_ok=True)
-    save(ds, Path(out) / "design_comparison.nc")
+    save_result(ds, Path(out) / "design_comparison.nc")
     design_comparison(ds).savefig(Path(out) / "design_comparison.png", dpi=110)
     lines.append("## Leg designs at the Cheetah's scale\n")
     rows = []
@@ -838,7 +875,7 @@ def compare_designs_command(
     import numpy as np
 
     from .design import compare_designs
-    from .io import save
+    from .io import save_result
 
     try:
         start, stop, num = speeds.split(":")
@@ -848,7 +885,7 @@ def compare_designs_command(
     except ValueError as err:
         _fail(err)
     out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / "design_comparison.nc")
+    save_result(ds, out / "design_comparison.nc")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -873,7 +910,7 @@ def design_search_command(
     import numpy as np
 
     from .design import search_pantograph, search_two_segment
-    from .io import save
+    from .io import save_result
     from .sweep.backends import connected
 
     t0 = time.perf_counter()
@@ -887,8 +924,8 @@ def design_search_command(
     except ValueError as err:
         _fail(err)
     out.mkdir(parents=True, exist_ok=True)
-    save(panto, out / "design_search_pantograph.nc")
-    save(knee, out / "design_search_two_segment.nc")
+    save_result(panto, out / "design_search_pantograph.nc")
+    save_result(knee, out / "design_search_two_segment.nc")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -942,12 +979,12 @@ def _save_run(result, out: Path, name: str):
     import matplotlib
 
     matplotlib.use("Agg")
-    from .io import save
+    from .io import save_result
     from .plot import hopper_overview, hopper_stance_forces, swing_commands
 
     out.mkdir(parents=True, exist_ok=True)
-    save(result.steps, out / f"{name}_steps.nc")
-    save(result.trajectory, out / f"{name}_trajectory.nc")
+    save_result(result.steps, out / f"{name}_steps.nc")
+    save_result(result.trajectory, out / f"{name}_trajectory.nc")
     hopper_overview(result).savefig(out / f"{name}.png", dpi=110)
     if result.steps.sizes["step"] > 2:
         swing_commands(result, step=1).savefig(out / f"{name}_swing.png", dpi=110)
@@ -961,11 +998,11 @@ def hopper_readings(ctx: typer.Context, out: Out = Path("out")):
     import math
 
     from .control import studies
-    from .io import save
+    from .io import save_result
 
     ds = studies.readings(ctx.obj)
     out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / "readings.nc")
+    save_result(ds, out / "readings.nc")
 
     def cm(v):
         return "—" if math.isnan(v) else f"{100 * v:+.1f} cm"
@@ -998,7 +1035,7 @@ def hopper_gait(ctx: typer.Context,
 
     from .control import PID
     from .control.gait import find_hopper_gait
-    from .io import save
+    from .io import save_result
 
     hopper = ctx.obj
     try:
@@ -1017,7 +1054,7 @@ def hopper_gait(ctx: typer.Context,
                    f"energy {gait.energy:.6f} J; largest multipliers {mult} (|λ|max "
                    f"{gait.spectral_radius:.4f}: {'stable' if gait.stable else 'unstable'})")
     out.mkdir(parents=True, exist_ok=True)
-    save(gait.to_dataset(), out / "hopper_gait.nc")
+    save_result(gait.to_dataset(), out / "hopper_gait.nc")
     typer.echo(f"wrote {out / 'hopper_gait.nc'}")
 
 
@@ -1034,7 +1071,7 @@ def hopper_map_command(
     import matplotlib
 
     from .experiments import to_si
-    from .io import save
+    from .io import save_result
     from .sweep import stability_map
     from .sweep.backends import connected
 
@@ -1046,7 +1083,7 @@ def hopper_map_command(
     except ValueError as err:
         _fail(err)
     out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / "hopper_map.nc")
+    save_result(ds, out / "hopper_map.nc")
     matplotlib.use("Agg")
     from .plot import hopper_map
 
@@ -1076,7 +1113,7 @@ def hopper_design_search(
     import matplotlib
 
     from .control import studies
-    from .io import save
+    from .io import save_result
 
     t0 = time.perf_counter()
     try:
@@ -1084,7 +1121,7 @@ def hopper_design_search(
     except ValueError as err:
         _fail(err)
     out.mkdir(parents=True, exist_ok=True)
-    save(ds, out / "hopper_design_search.nc")
+    save_result(ds, out / "hopper_design_search.nc")
     matplotlib.use("Agg")
     from .plot import design_front
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import xarray as xr
 
-__all__ = ["save", "load", "is_partial", "result_path", "writable_folder", "writable_file",
-           "InUse", "lock"]
+__all__ = ["save", "load", "is_partial", "result_path", "save_result", "partial_results",
+           "writable_folder", "writable_file", "InUse", "lock"]
 
 
 class InUse(ValueError):
@@ -110,6 +110,27 @@ def is_partial(ds: xr.Dataset) -> bool:
     """Whether ``ds`` is a map that was stopped before every point was computed (its
     ``complete`` attribute is 0)."""
     return int(ds.attrs.get("complete", 1)) == 0
+
+
+_PARTIAL: list[Path] = []  # the partial results save_result wrote, until taken
+
+
+def save_result(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+    """:func:`save` a map where the command line and the experiments write it: a complete one
+    to ``path``, a partial one (stopped by Ctrl-C) beside it (:func:`result_path`), never over
+    a complete result.  Returns where it was written."""
+    target = save(ds, result_path(path, ds))
+    if is_partial(ds):
+        _PARTIAL.append(target)
+    return target
+
+
+def partial_results() -> list[Path]:
+    """The partial results :func:`save_result` wrote since the last call (and forgets them):
+    the command line exits with status 130 after a command that wrote any."""
+    taken = list(_PARTIAL)
+    _PARTIAL.clear()
+    return taken
 
 
 def result_path(path: str | os.PathLike, ds: xr.Dataset) -> Path:

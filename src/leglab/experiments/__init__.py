@@ -311,14 +311,16 @@ def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool
     """Run every map of an experiment; write NetCDF and PNG per map into ``out``.
 
     ``client``: a Dask client whose cluster runs the maps (see
-    :func:`leglab.stability_map`).  Returns one summary dict per map.
+    :func:`leglab.stability_map`).  Returns one summary dict per map.  Stopped by Ctrl-C, a
+    map writes what it computed (``<name>.partial.nc``, beside a complete result of an
+    earlier run, never over it), and the experiment ends there.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..io import save
+    from ..io import is_partial, save_result
     from ..plot import basin_map, mfpt_map, stable_region, steps_map
     from ..sweep import stability_map
 
@@ -338,8 +340,16 @@ def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool
             sweep = {("stiffness" if k == "k10" else k): v for k, v in spec.sweep.items()}
             reference = stability_map(reference_model(model), sweep, method=spec.method,
                                       progress=progress, client=client, **start)
-            save(reference, out / f"{spec.name}_slip.nc")
-        save(ds, out / f"{spec.name}.nc")
+            save_result(reference, out / f"{spec.name}_slip.nc")
+        written = save_result(ds, out / f"{spec.name}.nc")
+        if is_partial(ds) or (reference is not None and is_partial(reference)):
+            # Ctrl-C: what was computed is written (beside a complete result, never over it),
+            # and the experiment stops here
+            summaries.append({"map": spec.name, "text": f"{spec.name}: interrupted after "
+                              f"{int(ds.attrs.get('points_done', 0)):,} of {ds.attrs.get('points')} "
+                              f"points; wrote {written}", "interrupted": True})
+            echo(summaries[-1]["text"])
+            return summaries
         if len(ds.dims) <= 2:
             fig, ax = plt.subplots(figsize=(5, 4))
             if spec.method == "steps_to_fall":
