@@ -397,3 +397,35 @@ def test_ctrl_c_of_the_real_command_exits_130_and_keeps_what_was_computed(tmp_pa
     assert (tmp_path / "map.partial.nc").exists() and not (tmp_path / "map.nc").exists()
     partial = xr.load_dataset(tmp_path / "map.partial.nc", engine="h5netcdf")
     assert partial.attrs["complete"] == 0 and 0 < partial.attrs["points_done"] < 490_000
+
+
+@pytest.mark.parametrize("args, match", [
+    (["map", "--sweep", "stiffness=5000:50000:3", "--sweep", "stiffness=1000:2000:3", "--speed", "5"],
+     "--sweep stiffness is given 2 times"),
+    (["map", "--stiffness", "20000", "--sweep", "stiffness=5000:50000:3", "--speed", "5"],
+     "--stiffness 20000 is given and stiffness is swept"),
+    (["map", "--alpha-deg", "65", "--sweep", "angle_of_attack_deg=60:70:3", "--speed", "5"],
+     "--alpha-deg 65 is given and angle_of_attack is swept"),
+    (["map", "--stiffness", "20000", "--k10", "500", "--sweep", "angle_of_attack_deg=60:70:3", "--speed", "5"],
+     "give stiffness or k10, not both"),
+    (["map", "--sweep", "angle_of_attack_deg=60:70:0", "--speed", "5"], "num must be >= 1"),
+    (["fixed-points", "--energy", "1.3", "--speed", "1.5"], "give --energy, or --speed (with --apex-height), not both"),
+    (["fixed-points", "--spring-stiffness", "3000", "--k10", "600", "--energy", "1.3"],
+     "give spring_stiffness or k10, not both"),
+    (["hopper", "--alpha-deg", "1.29", "gait"], "--alpha-deg 1.29 looks like radians"),
+    (["hopper", "--alpha-deg", "95", "gait"], r"--alpha-deg must be in (0, 90) deg; got 95"),
+    (["basin", "--retraction-deg", "0.5", "--apex-heights", "0.9:1.5:3", "--speeds", "4:7:3"],
+     "--retraction-deg 0.5 looks like radians"),
+])
+def test_conflicting_options_and_wrong_units_are_refused_naming_them(tmp_path, args, match):
+    """Each of these ran before, resolving the conflict without a word (the last axis, the
+    sweep over the flag, k10 over the stiffness, the energy over the speed) or reading radians
+    as degrees; each is now refused before any work, naming both sides."""
+    code, out = run(*args, "--out", str(tmp_path))
+    assert code == 2, out
+    assert match in " ".join(out.split()), out
+
+
+def test_a_spring_given_replaces_the_commands_default_k10(tmp_path):
+    code, out = run("fixed-points", "--spring-stiffness", "3000", "--energy", "1.3", "--out", str(tmp_path))
+    assert code == 0, out

@@ -179,3 +179,39 @@ def test_seed_chapter3_regenerates_the_hopper_figures(tmp_path):
         bad = tmp_path / "bad.toml"
         bad.write_text('title = "x"\nfigure = "y"\n[hopper]\n[[hopper_figures]]\nname = "a"\nkind = "fig"\n')
         load_experiment(bad)
+
+
+_TOML = """title = "t"
+figure = "none"
+[model]
+leg = "telescopic"
+rest_length = 1.0
+stiffness = 20000.0
+mass = 80.0
+angle_of_attack_deg = 68.0
+[[maps]]
+name = "a"
+sweep = { angle_of_attack_deg = [60.0, 70.0, 10] }
+fixed = { speed = 5.0 }
+"""
+
+
+@pytest.mark.parametrize("old, new, match", [
+    ("mass = 80.0", "mass = true", r"t\.model\.mass must be a number; got True \(bool\)"),
+    ("stiffness = 20000.0", 'stiffness = "20000"', r"t\.model\.stiffness must be a number; got '20000' \(str\)"),
+    ("[60.0, 70.0, 10]", "[60.0, 70.0, 10.5]", r"t\.maps\[0\] \(a\)\.sweep\.angle_of_attack_deg\[2\] \(num\) must be an integer; got 10\.5"),
+    ("[60.0, 70.0, 10]", '[60.0, "70", 10]', r"sweep\.angle_of_attack_deg\[1\] \(stop\) must be a number"),
+    ("fixed = { speed = 5.0 }", "fixed = { speed = false }", r"t\.maps\[0\] \(a\)\.fixed\.speed must be a number"),
+    ('name = "a"', 'name = "a"\nnmae = "b"', r"t\.maps\[0\] \(a\): unknown key 'nmae'; did you mean 'name'\?"),
+    ('name = "a"', 'name = "a"\noptions = { max_steps = 25.5 }', r"options\.max_steps must be an integer; got 25\.5"),
+])
+def test_toml_values_are_checked_not_coerced(tmp_path, old, new, match):
+    """A config file's true (1 kg), "20000" (a string), 10.5 points (10) or a misspelt key
+    (ignored) each ran before; now each is refused, naming where it stands."""
+    path = tmp_path / "t.toml"
+    assert old in _TOML
+    path.write_text(_TOML.replace(old, new))
+    with pytest.raises(ValueError, match=match):
+        load_experiment(path)
+    path.write_text(_TOML)
+    assert load_experiment(path).expand()[0].sweep["angle_of_attack"].size == 10

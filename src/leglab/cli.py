@@ -115,6 +115,10 @@ Leg = Annotated[str, typer.Option(help="Leg model: telescopic or pantograph.")]
 RestLength = Annotated[Optional[float], typer.Option(help="Leg rest length L0 [m].")]
 Stiffness = Annotated[Optional[float], typer.Option(help="Telescopic leg stiffness k [N/m].")]
 K10 = Annotated[Optional[float], typer.Option(help="Stiffness at 10 % compression k10% [N/m].")]
+K10Default500 = Annotated[Optional[float], typer.Option(
+    help="Stiffness at 10 % compression k10% [N/m]; default 500 unless a stiffness is given.")]
+K10Default700 = Annotated[Optional[float], typer.Option(
+    help="Stiffness at 10 % compression k10% [N/m]; default 700 unless a stiffness is given.")]
 Spring = Annotated[Optional[float], typer.Option(help="Pantograph spring stiffness c_spring [N/m].")]
 Nu2 = Annotated[Optional[float], typer.Option(help="Pantograph shank fraction ν2.")]
 D14 = Annotated[Optional[float], typer.Option(help="Pantograph spring attachment d14 (fraction of L0).")]
@@ -126,15 +130,18 @@ Llo = Annotated[Optional[float], typer.Option(help="Lift-off leg length [m] (def
 
 
 def _parse_axis(text: str):
-    """``name=start:stop:num`` → (name, values)."""
+    """``name=start:stop:num`` → (name, values); ``num`` a whole number >= 1."""
     import numpy as np
 
     try:
         name, rng = text.split("=", 1)
         start, stop, num = rng.split(":")
-        return name.strip(), np.linspace(float(start), float(stop), int(num))
+        start, stop, num = float(start), float(stop), int(num)
     except ValueError:
         raise ValueError(f"--sweep must look like 'angle_of_attack_deg=40:90:100'; got {text!r}") from None
+    if num < 1:
+        raise ValueError(f"--sweep {name.strip()}: num must be >= 1 (points on the axis); got {num}")
+    return name.strip(), np.linspace(start, stop, num)
 
 
 Scheduler = Annotated[Optional[str], typer.Option(
@@ -153,7 +160,9 @@ def map_command(
     max_steps: Annotated[int, typer.Option(help="Step cap for steps_to_fall.")] = 25,
     leg: Leg = "telescopic", rest_length: RestLength = None, stiffness: Stiffness = None,
     k10: K10 = None, spring_stiffness: Spring = None, nu2: Nu2 = None, d14: D14 = None,
-    preload: Preload = None, mass: Mass = 80.0, alpha_deg: AlphaDeg = 68.0,
+    preload: Preload = None,
+    mass: Annotated[Optional[float], typer.Option(help="Body mass [kg] (default 80).")] = None,
+    alpha_deg: Annotated[Optional[float], typer.Option("--alpha-deg", help="Angle of attack [deg] (default 68).")] = None,
     touchdown_length: Ltd = None, liftoff_length: Llo = None,
     out: Out = Path("out"), scheduler: Scheduler = None,
 ):
@@ -208,7 +217,19 @@ def _map(experiment, sweep, method, speed, apex_height, max_steps, out, client, 
         return None, None
     if not sweep:
         raise ValueError("give an experiment file or at least one --sweep axis")
-    axes = to_si(dict(_parse_axis(s) for s in sweep), "--sweep")
+    parsed = [_parse_axis(s) for s in sweep]
+    names = [name for name, _ in parsed]
+    for name in set(names):
+        if names.count(name) > 1:
+            raise ValueError(f"--sweep {name} is given {names.count(name)} times; sweep each parameter once")
+    axes = to_si(dict(parsed), "--sweep")
+    for flag, value in flags.items():  # a fixed value beside a sweep of the same parameter
+        si = "angle_of_attack" if flag == "alpha_deg" else flag[:-4] if flag.endswith("_deg") else flag
+        if value is not None and si in axes:
+            option = "--" + ("alpha-deg" if flag == "alpha_deg" else flag.replace("_", "-"))
+            raise ValueError(f"{option} {value:g} is given and {si} is swept; give one or the other")
+    flags = flags | {"mass": 80.0 if flags["mass"] is None else flags["mass"],
+                     "alpha_deg": 68.0 if flags["alpha_deg"] is None else flags["alpha_deg"]}
     config = _model_options(**(flags | {"rest_length": flags["rest_length"] or 1.0}))
     for name, values in axes.items():  # a swept leg parameter needs no flag of its own
         if name in ("stiffness", "k10", "spring_stiffness", "nu2", "d14", "preload", "rest_length"):
@@ -230,18 +251,25 @@ def _runner(leg, rest_length, stiffness, k10, spring_stiffness, nu2, d14, preloa
                        "model flags", FLAG_NAMES)
 
 
-def _runner_with_defaults(model_flags):
-    """The runner of the commands whose defaults are the Cheetah pantograph's."""
+def _runner_with_defaults(model_flags, k10=500.0):
+    """The runner of the commands whose defaults are the Cheetah pantograph's: ``k10`` is the
+    command's default k10% where neither --k10 nor a stiffness is given (both given are
+    refused, by build_model)."""
     flags = dict(model_flags)
     if flags["leg"] == "telescopic":  # the pantograph defaults do not apply
         flags["nu2"] = flags["d14"] = None
-    if flags["stiffness"] is not None or flags["spring_stiffness"] is not None:
-        flags["k10"] = None  # an explicit spring replaces the default k10%
+    if flags["k10"] is None and flags["stiffness"] is None and flags["spring_stiffness"] is None:
+        flags["k10"] = k10
     return _runner(**flags)
 
 
 def _energy(model, energy, speed, apex_height):
     if energy is not None:
+        if speed is not None or apex_height is not None:
+            given = " and ".join(f"--{n} {v:g}" for n, v in (("speed", speed), ("apex-height", apex_height))
+                                 if v is not None)
+            raise ValueError(f"give --energy, or --speed (with --apex-height), not both; got --energy "
+                             f"{energy:g} and {given}")
         return energy
     if speed is None:
         raise ValueError("give --energy, or --speed (with --apex-height, default L0)")
@@ -255,12 +283,12 @@ def poincare_command(
     apex_height: Annotated[Optional[float], typer.Option(help="Apex height [m] for E (default L0).")] = None,
     samples: Annotated[int, typer.Option(help="Samples of the map.")] = 200,
     leg: Leg = "pantograph", rest_length: RestLength = 0.16, stiffness: Stiffness = None,
-    k10: K10 = 700.0, spring_stiffness: Spring = None, nu2: Nu2 = 0.5, d14: D14 = 0.1,
+    k10: K10Default700 = None, spring_stiffness: Spring = None, nu2: Nu2 = 0.5, d14: D14 = 0.1,
     preload: Preload = None, mass: Mass = 0.5, alpha_deg: AlphaDeg = 65.0,
     touchdown_length: Ltd = None, liftoff_length: Llo = None, out: Out = Path("out"),
 ):
     """Apex return (Poincaré) map with its fixed points (seed Fig. 2.6)."""
-    return _fixed_points(True, **locals())
+    return _fixed_points(True, k10_default=700.0, **locals())
 
 
 @app.command("fixed-points")
@@ -270,15 +298,15 @@ def fixed_points_command(
     apex_height: Annotated[Optional[float], typer.Option(help="Apex height [m] for E (default L0).")] = None,
     samples: Annotated[int, typer.Option(help="Samples of the map.")] = 200,
     leg: Leg = "pantograph", rest_length: RestLength = 0.16, stiffness: Stiffness = None,
-    k10: K10 = 500.0, spring_stiffness: Spring = None, nu2: Nu2 = 0.5, d14: D14 = 0.1,
+    k10: K10Default500 = None, spring_stiffness: Spring = None, nu2: Nu2 = 0.5, d14: D14 = 0.1,
     preload: Preload = None, mass: Mass = 0.5, alpha_deg: AlphaDeg = 65.0,
     touchdown_length: Ltd = None, liftoff_length: Llo = None, out: Out = Path("out"),
 ):
     """All fixed points of the apex return map, with Floquet multipliers."""
-    return _fixed_points(False, **locals())
+    return _fixed_points(False, k10_default=500.0, **locals())
 
 
-def _fixed_points(plot, energy, speed, apex_height, samples, out, **model_flags):
+def _fixed_points(plot, energy, speed, apex_height, samples, out, k10_default, **model_flags):
     import numpy as np
     import xarray as xr
 
@@ -287,7 +315,7 @@ def _fixed_points(plot, energy, speed, apex_height, samples, out, **model_flags)
     from .stability import fixed_points
 
     try:
-        model = _runner_with_defaults(model_flags)
+        model = _runner_with_defaults(model_flags, k10_default)
         E = _energy(model, energy, speed, apex_height)
         fp = fixed_points(model, E, samples=samples)
     except ValueError as err:
@@ -331,7 +359,7 @@ def gait_command(
     period: Annotated[int, typer.Option(help="Steps per period.")] = 1,
     damping: Annotated[Optional[float], typer.Option(help="Leg damping d [N·s/m] (default none).")] = None,
     leg: Leg = "pantograph", rest_length: RestLength = 0.16, stiffness: Stiffness = None,
-    k10: K10 = 500.0, spring_stiffness: Spring = None, nu2: Nu2 = 0.5, d14: D14 = 0.1,
+    k10: K10Default500 = None, spring_stiffness: Spring = None, nu2: Nu2 = 0.5, d14: D14 = 0.1,
     preload: Preload = None, mass: Mass = 0.5, alpha_deg: AlphaDeg = 65.0,
     touchdown_length: Ltd = None, liftoff_length: Llo = None, out: Out = Path("out"),
 ):
@@ -605,6 +633,7 @@ def basin_command(
     """Basin of attraction: where each start apex of a grid leads (a fall, or a gait, and
     after how many steps).  Without flags: the Seyfarth et al. (2002) SLIP at α0 = 68°."""
 
+    from .experiments import to_si
     from .robustness import basin
     from .sweep.backends import connected
 
@@ -612,7 +641,8 @@ def basin_command(
     try:
         model = _gait_runner(leg, damping, model_flags)
         if retraction_deg is not None:
-            model = model.replace(retraction_speed=math.radians(retraction_deg))
+            model = model.replace(**to_si({"retraction_speed_deg": retraction_deg}, "basin",
+                                          {"retraction_speed_deg": "--retraction-deg"}))
         ys, vs = _range(apex_heights, "--apex-heights"), _range(speeds, "--speeds")
         t0 = time.perf_counter()
         with connected(scheduler) as client:
@@ -962,9 +992,14 @@ def hopper_options(
 
     from .control import studies
 
+    from .experiments import to_si
+
     changes = {"damper": damper, "stance_motor": stance_motor}
-    if alpha_deg is not None:
-        changes["angle_of_attack"] = math.radians(alpha_deg)
+    try:
+        if alpha_deg is not None:  # (degrees, checked as every command checks them)
+            changes |= to_si({"angle_of_attack_deg": alpha_deg}, "hopper", FLAG_NAMES)
+    except ValueError as err:
+        _fail(err)
     if k_rot is not None:
         changes["rotational_stiffness"] = k_rot
     if swing_fraction is not None:

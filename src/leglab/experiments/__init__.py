@@ -43,6 +43,41 @@ _ANGLES = {"angle_of_attack": (0.0, 90.0), "rest_angle": (0.0, 180.0),
            "retraction_speed": (-3600.0, 3600.0)}  # deg/s
 
 
+#: the keys of a [[maps]] entry
+_MAP_KEYS = ("name", "method", "fixed", "sweep", "vary", "demo_vary", "reference_leg", "options")
+#: the map options that count (integers) and the others (numbers)
+_INTEGER_OPTIONS = ("samples", "max_steps", "trials", "seed")
+
+
+def _unknown_key(name, valid, where):
+    import difflib
+
+    close = difflib.get_close_matches(name, list(valid), n=1)
+    return ValueError(f"{where}: unknown key {name!r}" + (f"; did you mean {close[0]!r}?" if close else "")
+                      + f"; valid keys: {', '.join(valid)}")
+
+
+def check_number(value, where: str, *, integer: bool = False):
+    """``value`` if it is a real number (an integer where ``integer``), else a ValueError
+    naming ``where``: a config file's ``true``, ``"20000"`` or ``10.5`` for a count is refused,
+    not coerced."""
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{where} must be a number; got {value!r} ({type(value).__name__})")
+    if integer and not isinstance(value, numbers.Integral):
+        raise ValueError(f"{where} must be an integer; got {value!r}")
+    return value
+
+
+def check_numbers(values, where: str):
+    """Every value of a mapping (or a list's items) a number: :func:`check_number` each."""
+    for key, value in values.items():
+        items = value if isinstance(value, (list, tuple)) else [value]
+        for item in items:
+            check_number(item, f"{where}.{key}")
+
+
 def to_si(values: dict, where: str, names: dict | None = None) -> dict:
     """Convert a human-edge mapping (``*_deg`` angles) to SI/radian names and values.
 
@@ -61,7 +96,8 @@ def to_si(values: dict, where: str, names: dict | None = None) -> dict:
                 raise ValueError(f"{where}: {key!r} is not an angle parameter")
             arr = np.asarray(value, dtype=float)
             if arr.size and np.all(np.abs(arr) <= math.pi / 2) and np.any(arr != 0):
-                raise ValueError(f"{where}: {key} = {value!r} looks like radians; "
+                shown = f"{names[key]} {value!r}" if key in names else f"{key} = {value!r}"
+                raise ValueError(f"{where}: {shown} looks like radians; "
                                  "give degrees (e.g. 68), as the name says")
             low, high = _ANGLES[name]
             try:
@@ -81,6 +117,7 @@ def to_si(values: dict, where: str, names: dict | None = None) -> dict:
 def build_model(config: dict, where: str = "model", names: dict | None = None) -> SpringMass:
     """A :class:`SpringMass` from a ``[model]`` table (degrees converted; ``names`` as in
     :func:`to_si`)."""
+    check_numbers({k: v for k, v in config.items() if k != "leg"}, where)
     config = to_si(dict(config), where, names)
     kind = config.pop("leg", None)
     if kind not in LEGS:
@@ -102,6 +139,9 @@ def build_model(config: dict, where: str = "model", names: dict | None = None) -
               "two_segment": "knee_stiffness", "power_law": "stiffness"}[kind]
     if k10 is None and needed not in leg_args:
         raise ValueError(f"{where}: a {kind} leg needs {needed} or k10 (N/m)")
+    if k10 is not None and needed in leg_args:
+        raise ValueError(f"{where}: give {needed} or k10, not both; got {needed} = "
+                         f"{leg_args[needed]:g} and k10 = {k10:g}")
     if kind == "telescopic":
         if k10 is not None:
             leg_args["stiffness"] = k10
@@ -237,6 +277,20 @@ def load_experiment(name_or_path) -> Experiment:
                      {"min_speed": data.get("published_min_speed", {})}, path,
                      data.get("branches", []), data.get("boundaries", []),
                      data.get("published", []), data.get("hopper", {}), data.get("hopper_figures", []))
+    for k, entry in enumerate(exp.maps):
+        where = f"{name}.maps[{k}]" + (f" ({entry['name']})" if isinstance(entry.get("name"), str) else "")
+        for key in entry:
+            if key not in _MAP_KEYS:
+                raise _unknown_key(key, _MAP_KEYS, where)
+        for axis, bounds in entry.get("sweep", {}).items():
+            if not (isinstance(bounds, list) and len(bounds) == 3):
+                raise ValueError(f"{where}.sweep.{axis} must be [start, stop, num]; got {bounds!r}")
+            check_number(bounds[0], f"{where}.sweep.{axis}[0] (start)")
+            check_number(bounds[1], f"{where}.sweep.{axis}[1] (stop)")
+            check_number(bounds[2], f"{where}.sweep.{axis}[2] (num)", integer=True)
+        check_numbers(entry.get("fixed", {}), f"{where}.fixed")
+        for key, value in entry.get("options", {}).items():
+            check_number(value, f"{where}.options.{key}", integer=key in _INTEGER_OPTIONS)
     for entry in exp.published_table:
         missing = {"quantity", "published", "map", "measure"} - set(entry)
         if missing:

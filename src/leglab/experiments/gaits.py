@@ -34,7 +34,7 @@ _BOUNDARY_KEYS = {"name", "sweep", "fixed", "over"}
 def check_entries(exp):
     """Validate the gait entries of an experiment before any work."""
     from ..parameters import PARAMETERS
-    from . import to_si
+    from . import check_number, to_si
 
     for kind, entries, keys in (("branches", exp.branches, _BRANCH_KEYS),
                                 ("boundaries", exp.boundaries, _BOUNDARY_KEYS)):
@@ -47,6 +47,8 @@ def check_entries(exp):
                 rng = entry.get("range")
                 if not (isinstance(rng, list) and len(rng) == 2):
                     raise ValueError(f"{where}: range must be [low, high]; got {rng!r}")
+                for i, value in enumerate(rng):
+                    check_number(value, f"{where}.range[{i}]")
                 name = str(entry.get("parameter", ""))
                 si = to_si({name: np.asarray(rng, dtype=float)}, where)
                 if next(iter(si)) not in PARAMETERS:
@@ -56,6 +58,9 @@ def check_entries(exp):
                 if len(sweep) != 2 or not all(isinstance(v, list) and len(v) == 2
                                               for v in sweep.values()):
                     raise ValueError(f"{where}: sweep must hold two ranges [low, high]; got {sweep!r}")
+                for axis, values in sweep.items():
+                    for i, value in enumerate(values):
+                        check_number(value, f"{where}.sweep.{axis}[{i}]")
                 to_si({k: np.asarray(v, dtype=float) for k, v in sweep.items()}, where)
 
 
