@@ -71,7 +71,7 @@ def test_bad_input(tmp_path):
     traj = leglab.simulate(SLIP, 1.0, 5.0)
     with pytest.raises(ValueError, match="path must end in .gif or .mp4"):
         leglab.animate(traj, tmp_path / "a.avi")
-    with pytest.raises(ValueError, match="speed must be a positive number"):
+    with pytest.raises(ValueError, match="speed must be > 0; got 0"):
         leglab.animate(traj, tmp_path / "a.gif", speed=0)
     with pytest.raises(ValueError, match="animate takes a leglab.Trajectory or a HopperRun"):
         leglab.animate("run", tmp_path / "a.gif")

@@ -429,3 +429,38 @@ def test_conflicting_options_and_wrong_units_are_refused_naming_them(tmp_path, a
 def test_a_spring_given_replaces_the_commands_default_k10(tmp_path):
     code, out = run("fixed-points", "--spring-stiffness", "3000", "--energy", "1.3", "--out", str(tmp_path))
     assert code == 0, out
+
+
+def _number_options():
+    """(command path, option, its kind) for every float and integer option of every command."""
+    import typer.main
+
+    for path, command in _commands(typer.main.get_command(app)):
+        if not path or getattr(command, "commands", None):
+            continue
+        for param in command.params:
+            kind = str(param.bare_type()) if hasattr(param, "bare_type") else ""
+            if param.opts and param.opts[0].startswith("--") and not param.is_flag and kind in ("float", "integer"):
+                yield path, param.opts[0], kind
+
+
+_BASE = {("map",): ["--sweep", "angle_of_attack_deg=64:72:3", "--speed", "5"],
+         ("boundary",): ["--sweep", "angle_of_attack_deg=60:75", "--sweep", "stiffness=15000:30000"]}
+
+
+@pytest.mark.parametrize("path, option, kind", list(_number_options()),
+                         ids=lambda v: " ".join(v) if isinstance(v, tuple) else str(v))
+def test_every_number_option_of_every_command_refuses_a_bad_value_naming_it(tmp_path, path, option, kind):
+    """The command line's float type takes 'nan' and 'inf', and its integers any sign: every
+    number option of every command (found by walking the app) refuses NaN or a negative count
+    with exit 2, naming the option (or its parameter), before any work."""
+    bad = "nan" if kind == "float" else "-5"
+    args = list(path) + _BASE.get(path, [])
+    if path == ("animate",):
+        args.append(str(tmp_path / "a.gif"))
+    else:
+        args += ["--out", str(tmp_path)]
+    code, out = run(*args, option, bad)
+    name = option[2:]
+    text = " ".join(out.split())
+    assert code == 2 and (name in text or name.replace("-", "_") in text), text[-300:]

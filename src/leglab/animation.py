@@ -112,9 +112,12 @@ def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
     path = Path(path)
     if path.suffix.lower() not in (".gif", ".mp4"):
         raise ValueError(f"path must end in .gif or .mp4; got {str(path)!r}")
-    for name, value in (("fps", fps), ("speed", speed)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a positive number; got {value!r}")
+    from ._validate import check_positive
+
+    check_positive("fps", fps, "frames/s", scalar=True)
+    check_positive("speed", speed, "", scalar=True)
+    if isinstance(dpi, bool) or not isinstance(dpi, (int, np.integer)) or dpi < 1:
+        raise ValueError(f"dpi must be an integer >= 1; got {dpi!r}")
     frames = frames_of(source, fps=fps, speed=speed)
     runner = model if model is not None else source._animation_runner()
     leg = runner.leg if runner is not None else None

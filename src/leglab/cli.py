@@ -1245,7 +1245,10 @@ def hopper_sensing(ctx: typer.Context, error: Annotated[float, typer.Option(help
 
     from .control import studies
 
-    beta, err, rel = studies.sensing_error_curve(error=error)
+    try:
+        beta, err, rel = studies.sensing_error_curve(error=error)
+    except ValueError as problem:
+        _fail(problem)
     k = int(np.nanargmax(err))
     out.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -1260,5 +1263,27 @@ def hopper_sensing(ctx: typer.Context, error: Annotated[float, typer.Option(help
     typer.echo(f"apex-speed measurement error tolerated for 60 steps: ±{100 * tol:.1f} %")
 
 
+
+def _finite_numbers(command):
+    """``command`` with its number options checked first: a NaN or an infinity (which the
+    command line's float type accepts) is refused naming the flag, before a derived quantity
+    (an energy from --speed, a stiffness from --k10) could carry it on under another name."""
+    import functools
+
+    @functools.wraps(command)
+    def checked(*args, **kwargs):
+        for name, value in kwargs.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                _fail(ValueError(f"--{name.replace('_', '-')} must be a finite number; got {value}"))
+        return command(*args, **kwargs)
+
+    return checked
+
+
+for _group in (app, hopper_app):  # (every command, once all are registered)
+    for _info in _group.registered_commands:
+        _info.callback = _finite_numbers(_info.callback)
+
+
 if __name__ == "__main__":
-    app()
+    main()

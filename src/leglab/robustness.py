@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from ._validate import check_interval, check_positive
+from ._validate import check_finite, check_interval, check_positive
 from .model import implementation
 from .runner import SpringMass, pack_models
 from .stability.gaits import Gait, find_gait
@@ -199,7 +199,7 @@ def basin_extent(model: SpringMass, gait: Gait, *, max_steps: int = 100,
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
     L0 = model.leg.rest_length
-    res = 1e-3 * L0 if resolution is None else float(check_positive("resolution", resolution, "m"))
+    res = 1e-3 * L0 if resolution is None else float(check_positive("resolution", resolution, "m", scalar=True))
     tol = 1e-3 * model.touchdown_length
     energy = float(model.energy(gait.apex_height, gait.speed))
     y_star = gait.apex_height
@@ -297,8 +297,10 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
             raise ValueError(f"start must be a Gait or (apex_height, speed); got {start!r}") from None
     check_positive("apex_height", y0, "m")
     check_positive("speed", v0, "m/s")
-    check_interval("sigma", sigma, 0.0, 1.0, closed="right", unit="m")
-    check_interval("level", level, 0.0, 1.0)
+    check_interval("sigma", sigma, 0.0, 1.0, closed="right", unit="m", scalar=True)
+    check_interval("level", level, 0.0, 1.0, scalar=True)
+    if patch is not None:  # (the controlled hopper's patch length; checked for any model)
+        check_positive("patch", patch, "m", scalar=True)
     for name, value, low, high in (("trials", trials, 1, 10_000_000), ("max_steps", max_steps, 1, 100_000),
                                    ("seed", seed, 0, 2**63 - 1)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
@@ -362,6 +364,8 @@ def gait_sensitivity(gait: Gait, *, steps: int = 200) -> dict:
     dict
         ``{"ground_height": norm, "push": norm}``.
     """
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
     from .stability.gaits import jacobian
 
     if not isinstance(gait, Gait) or not gait.converged:
@@ -406,9 +410,8 @@ def recovery_steps(gait: Gait, *, push: float = 0.0, ground: float = 0.0, tol: f
     if not isinstance(gait, Gait) or not gait.converged:
         raise ValueError(f"gait must be a converged leglab.Gait; got {gait!r}")
     check_interval("tol", tol, 0.0, 0.1, closed="right")
-    for name, value in (("push", push), ("ground", ground)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value)):
-            raise ValueError(f"{name} must be a finite number; got {value!r}")
+    for name, value, unit in (("push", push, "m/s"), ("ground", ground, "m")):
+        check_finite(name, value, scalar=True)
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 4:
         raise ValueError(f"max_steps must be an integer >= 4; got {max_steps!r}")
     rows, aux = pack_models([gait.model])

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import check_angle, check_interval, check_positive
+from ._validate import check_angle, check_interval, check_positive, check_tolerances
 from .engine.batch import run_batch
 from .engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, MODEL_WIDTH,
                              OUT_APEX, OUT_SPEED, OUT_WIDTH, RETRACTION_SPEED)
@@ -85,18 +85,18 @@ class SpringMass:
         set_ = object.__setattr__
         if not isinstance(self.leg, AbstractLeg):
             raise ValueError(f"leg must be a leglab leg model (e.g. leglab.Telescopic); got {self.leg!r}")
-        set_(self, "mass", check_positive("mass", self.mass, "kg"))
-        set_(self, "angle_of_attack", check_angle("angle_of_attack", self.angle_of_attack))
-        set_(self, "gravity", check_positive("gravity", self.gravity, "m/s²"))
+        set_(self, "mass", check_positive("mass", self.mass, "kg", scalar=True))
+        set_(self, "angle_of_attack", check_angle("angle_of_attack", self.angle_of_attack, scalar=True))
+        set_(self, "gravity", check_positive("gravity", self.gravity, "m/s²", scalar=True))
         set_(self, "retraction_speed", check_interval("retraction_speed", self.retraction_speed,
-                                                      -1e3, 1e3, closed="both", unit="rad/s"))
+                                                      -1e3, 1e3, closed="both", unit="rad/s", scalar=True))
         L0 = self.leg.rest_length
         for name in ("touchdown_length", "liftoff_length"):
             value = getattr(self, name)
             default = L0 if name == "touchdown_length" else self.touchdown_length
             value = default if value is None else check_interval(
                 name, value, self.leg.min_length, L0, closed="right", unit="m",
-                hint="between the leg's shortest geometric length and its rest length",
+                hint="between the leg's shortest geometric length and its rest length", scalar=True,
             )
             set_(self, name, float(value))
 
@@ -172,6 +172,7 @@ class SpringMass:
             raise ValueError(f"states must be rows of (apex_height, speed); got shape {states.shape}")
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
             raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
+        rtol, atol = check_tolerances(rtol, atol)
         n = states.shape[0]
         y, v = np.ascontiguousarray(states[:, 0]), np.ascontiguousarray(states[:, 1])
         check_retraction(self, y[np.isfinite(y) & (y >= self.touchdown_height)])

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import compile_notice
-from ._validate import check_interval, check_positive
+from ._validate import check_interval, check_positive, check_tolerances
 from .engine import step as _k
 from .engine.batch import run_batch
 from .engine._layout import (OUT_APEX, OUT_FLIGHT_TIME, OUT_LIFTOFF, OUT_SPEED, OUT_STANCE_TIME,
@@ -84,10 +84,9 @@ def _batch_repr(result, *fields):
 
 
 def _check_tolerances(rtol, atol):
-    if rtol is DEFAULT_RTOL and atol is DEFAULT_ATOL:
+    if rtol is DEFAULT_RTOL and atol is DEFAULT_ATOL:  # (the defaults: a single step's fast path)
         return
-    check_interval("rtol", rtol, 1e-14, 1e-3, closed="both")
-    check_interval("atol", atol, 1e-16, 1e-3, closed="both")
+    check_tolerances(rtol, atol)
 
 
 def _prepare(model, apex_height, speed):
@@ -124,7 +123,8 @@ def _prepare(model, apex_height, speed):
 def _scalar_start(model, apex_height, speed):
     """Fast validation for one model and a scalar start; None if not that case."""
     if not (isinstance(model, SpringMass) and isinstance(apex_height, (float, int))
-            and isinstance(speed, (float, int)) and not isinstance(apex_height, bool)):
+            and isinstance(speed, (float, int)) and not isinstance(apex_height, bool)
+            and not isinstance(speed, bool)):
         return None
     y, v = float(apex_height), float(speed)
     if not (math.isfinite(y) and math.isfinite(v) and v > 0 and y >= model.touchdown_height):

@@ -166,6 +166,10 @@ def simulate(model, apex_height, speed, steps: int = 1, *, dt: float | None = No
     _check_tolerances(rtol, atol)
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
         raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
+    from ._validate import check_positive
+
+    for name, value, unit in (("apex_height", apex_height, "m"), ("speed", speed, "m/s")):
+        check_positive(name, value, unit, scalar=True)
     rows, aux, y0, v0, _, scalar = _prepare(model, apex_height, speed)
     if not scalar:
         raise ValueError("simulate takes one SpringMass and a scalar start state")
@@ -173,9 +177,7 @@ def simulate(model, apex_height, speed, steps: int = 1, *, dt: float | None = No
     g, L0 = model.gravity, model.leg.rest_length
     if dt is None:
         dt = math.sqrt(L0 / g) / 400
-    from ._validate import check_positive
-
-    dt = check_positive("dt", dt, "s")
+    dt = check_positive("dt", dt, "s", scalar=True)
     cap = int(_k.STANCE_TIME_LIMIT * math.sqrt(L0 / g) / dt) + 3
     buf_t = np.empty(cap)
     buf_y = np.empty((cap, 4))

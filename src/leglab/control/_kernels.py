@@ -452,7 +452,13 @@ def flight(p, aux, theta0, rate0, t_max, sample_dt, buf_t, buf_y, ws):
     tau_a = 0.0  # the last look, from t_ref
     t_end = t_max
     steps = 0
+    looks = 0
     while True:
+        looks += 1
+        if looks > driver.STEP_BUDGET:  # (a leg so light its scan never ends: a failed step)
+            code = driver.STEP_FAILED
+            t_end = t_ref
+            break
         if swinging:
             swing_series(p, sc, t_ref, theta, rate)
             steps += 1

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .._validate import check_finite
+from .._validate import check_finite, check_positive
 
 __all__ = ["PID", "FixedLiftoff"]
 
@@ -36,7 +36,9 @@ class PID:
 
     def __post_init__(self):
         for name in ("kp", "ki", "kd"):
-            check_finite(name, getattr(self, name))
+            setattr(self, name, check_finite(name, getattr(self, name), scalar=True))
+        if self.setpoint is not None:
+            self.setpoint = check_positive("setpoint", self.setpoint, "J", scalar=True)
         if not 0.0 < self.lower < self.upper <= 1.0:
             raise ValueError(f"lower and upper must satisfy 0 < lower < upper <= 1 (fractions of the "
                              f"rest length); got lower={self.lower!r}, upper={self.upper!r}")

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import compile_notice
-from .._validate import check_angle, check_interval, check_positive
+from .._validate import check_angle, check_finite, check_interval, check_positive
 from ..engine.status import StepStatus
 from ..legs import AbstractLeg
 from ..legs._laws import LEG_WIDTH, TAB_AUX_START, axial_force
@@ -112,22 +112,22 @@ class ControlledHopper:
         if not isinstance(self.leg, AbstractLeg):
             raise ValueError(f"leg must be a leglab leg model; got {self.leg!r}")
         L0 = self.leg.rest_length
-        set_(self, "angle_of_attack", check_angle("angle_of_attack", self.angle_of_attack))
-        set_(self, "mass", check_positive("mass", self.mass, "kg"))
-        set_(self, "leg_mass", check_positive("leg_mass", self.leg_mass, "kg"))
+        set_(self, "angle_of_attack", check_angle("angle_of_attack", self.angle_of_attack, scalar=True))
+        set_(self, "mass", check_positive("mass", self.mass, "kg", scalar=True))
+        set_(self, "leg_mass", check_positive("leg_mass", self.leg_mass, "kg", scalar=True))
         set_(self, "rotational_stiffness", check_interval("rotational_stiffness", self.rotational_stiffness,
-                                                          0.0, math.inf, closed="left", unit="N·m/rad"))
+                                                          0.0, math.inf, closed="left", unit="N·m/rad", scalar=True))
         set_(self, "rotational_damping", check_interval("rotational_damping", self.rotational_damping,
-                                                        0.0, math.inf, closed="left", unit="N·m·s/rad"))
+                                                        0.0, math.inf, closed="left", unit="N·m·s/rad", scalar=True))
         td = 0.96 * L0 if self.touchdown_length is None else self.touchdown_length
         set_(self, "touchdown_length", check_interval("touchdown_length", td, self.leg.min_length, L0,
-                                                      closed="right", unit="m"))
+                                                      closed="right", unit="m", scalar=True))
         ret = 0.2 * L0 if self.retraction is None else self.retraction
         set_(self, "retraction", check_interval("retraction", ret, 0.0, self.touchdown_length - self.leg.min_length,
                                                 closed="left", unit="m",
-                                                hint="the retracted leg must stay longer than its shortest length"))
+                                                hint="the retracted leg must stay longer than its shortest length", scalar=True))
         set_(self, "swing_fraction", check_interval("swing_fraction", self.swing_fraction, 0.0, 1.0,
-                                                    closed="right", hint="the swing must end before touchdown"))
+                                                    closed="right", hint="the swing must end before touchdown", scalar=True))
         for name, options in (("predictor", PREDICTORS), ("damper", DAMPERS),
                               ("stance_motor", STANCE_MOTORS)):
             if getattr(self, name) not in options:
@@ -136,7 +136,7 @@ class ControlledHopper:
         limit = 0.3 * L0 if self.min_length is None else self.min_length
         set_(self, "min_length", check_interval(
             "min_length", limit, self.leg.min_length, self.touchdown_length, closed="left", unit="m",
-            hint="the compression limit lies between the leg's shortest length and its touchdown length"))
+            hint="the compression limit lies between the leg's shortest length and its touchdown length", scalar=True))
         if self.controller is None:
             set_(self, "controller", FixedLiftoff())
         for method in ("reset", "liftoff_length"):
@@ -147,7 +147,7 @@ class ControlledHopper:
         if self.terrain.largest_rise >= self.touchdown_length:
             raise ValueError(f"terrain steps must be lower than the leg: largest rise "
                              f"{self.terrain.largest_rise:g} m >= touchdown length {self.touchdown_length:g} m")
-        set_(self, "gravity", check_positive("gravity", self.gravity, "m/s²"))
+        set_(self, "gravity", check_positive("gravity", self.gravity, "m/s²", scalar=True))
 
     def replace(self, **changes) -> ControlledHopper:
         """A copy with some fields, or some of its PID's (``kp``, ``ki``, ``kd``,
@@ -244,7 +244,7 @@ HOPPER_QUANTITIES = (
     Quantity("angle_of_attack", "rad", "angle of attack α0", 0.0, math.pi / 2),
     Quantity("mass", "kg", "body mass", 0.0, math.inf),
     Quantity("leg_mass", "kg", "leg mass", 0.0, math.inf, "low"),
-    Quantity("rotational_stiffness", "N·m/rad", "series spring between motor and leg k_rot", 0.0, math.inf),
+    Quantity("rotational_stiffness", "N·m/rad", "series spring between motor and leg k_rot", 0.0, math.inf, "low"),
     Quantity("rotational_damping", "N·m·s/rad", "damper between motor and leg d_rot", 0.0, math.inf, "low"),
     Quantity("touchdown_length", "m", "leg length at touchdown", 0.0, math.inf),
     Quantity("retraction", "m", "largest leg shortening in the swing L_ret", 0.0, math.inf, "low"),
@@ -427,6 +427,7 @@ def run(hopper: ControlledHopper, apex_height: float | None = None, speed: float
         x0, apex_height, speed = start.apex(hopper.gravity)
     elif apex_height is None or speed is None:
         raise ValueError("run needs the start apex: apex_height and speed (or start=)")
+    energy_kick = _checked_kick(energy_kick, steps)
     sim = _Simulation(hopper, apex_height, speed, steps, x0, dt, sensing_error, rtol, atol)
     seen = sim.seen_factors(steps, seed)
     if start is not None:
@@ -550,6 +551,24 @@ class _FlightStart:
         if vx2 <= 0:
             raise ValueError(f"energy_kick removes more than the kinetic energy at step {index}")
         return dataclasses.replace(self, vx=math.sqrt(vx2))
+
+
+def _checked_kick(energy_kick, steps):
+    """``energy_kick`` as ``(step, ΔE)`` if its step is an apex of the run (0 to steps - 1) and
+    its ΔE a finite energy; a kick the run would never reach, or that is not a number, is
+    refused."""
+    if energy_kick is None:
+        return None
+    try:
+        step, delta = energy_kick
+    except (TypeError, ValueError):
+        raise ValueError(f"energy_kick must be (step, ΔE in J); got {energy_kick!r}") from None
+    top = steps - 1 if isinstance(steps, (int, np.integer)) and not isinstance(steps, bool) else None
+    if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or step < 0 or \
+            (top is not None and step > top):
+        raise ValueError(f"energy_kick's step must be an apex of the run, an integer in [0, {top}] "
+                         f"(steps = {steps}); got {step!r}")
+    return int(step), float(check_finite("energy_kick's ΔE (J)", delta))
 
 
 def _compiled_controller(controller) -> bool:

@@ -98,7 +98,8 @@ LS_ARMED = 2  # 1 once the leg has compressed: lift-off may count
 LS_REJECTED = 3  # 1 once the current step has been rejected
 LS_LIVE = 4  # 1 while the lane has a point
 LS_G = 5  # event values at the state (4)
-LS_WIDTH = LS_G + st.N_EVENTS
+LS_CHECKS = LS_G + st.N_EVENTS  # steps judged in this stance (the driver's STEP_BUDGET)
+LS_WIDTH = LS_CHECKS + 1
 N = st.STATE_SIZE
 
 #: once a chunk has no more points to hand out and at most this many lanes run,
@@ -152,6 +153,7 @@ def _lane_take(ws, lane, lanes):
     ls[lane, LS_T_MAX] = sc[driver.S_T_MAX]
     ls[lane, LS_ARMED] = sc[driver.S_ARMED]
     ls[lane, LS_REJECTED] = 0.0
+    ls[lane, LS_CHECKS] = sc[driver.S_N_CHECKS]
 
 
 @njit(**KERNEL)
@@ -174,6 +176,7 @@ def _lane_give(ws, lane, lanes):
     sc[driver.S_ARMED] = ls[lane, LS_ARMED]
     sc[driver.S_REJECTED] = ls[lane, LS_REJECTED]
     sc[driver.S_T_MAX] = ls[lane, LS_T_MAX]
+    sc[driver.S_N_CHECKS] = ls[lane, LS_CHECKS]
 
 
 @njit(**KERNEL)
@@ -214,6 +217,12 @@ def _lane_judge(batch, lane, lanes, ws):
     own = _lane(lanes, lane)
     h = lin[LIN_H * LANES + lane]
     err = lout[LOUT_ERR * LANES + lane]
+    ls[lane, LS_CHECKS] += 1.0
+    if ls[lane, LS_CHECKS] > driver.STEP_BUDGET:  # (out of its budget: a failed step)
+        _lane_give(ws, lane, lanes)
+        for k in range(N):
+            ws.y_end[k] = ws.y[k]
+        return lane_stance_over(batch, own, ws, st.STEP_FAILED)
     if not (err < 1.0):
         h, failed = driver.after_rejection(h, lout[LOUT_SHRINK * LANES + lane], ls[lane, LS_T_MAX])
         lin[LIN_H * LANES + lane] = h

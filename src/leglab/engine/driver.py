@@ -46,7 +46,11 @@ from .dop853 import reject_factor, step_factor
 #: at most this many events per model; the codes after them end an integration otherwise
 N_EVENTS_MAX = 5
 TIMEOUT = 5  # the time limit was reached
-STEP_FAILED = 6  # the step size underflowed
+STEP_FAILED = 6  # the step size underflowed, or the integration ran out of its step budget
+#: the most steps (accepted or rejected) one integration may take: far beyond what any
+#: well-posed stance or flight needs (tens); absurd inputs that pass validation (a stiffness
+#: of 1e150, a mass of 1e-200) end in STEP_FAILED instead of running without end
+STEP_BUDGET = 100_000
 ACCEPTED = -1  # check: the step is accepted and crosses no event: advance
 REJECTED = -2  # check: the error is too large; the step size is reduced, repeat the step
 
@@ -64,7 +68,8 @@ S_H_WANTED = 9  # the step size the control chose before the step was cut at the
 S_CUT = 10  # 1 when the current step was cut to end on the kink
 S_N_STEPS = 11  # steps :func:`integrate` took (its diagnostics, like SciPy's nfev)
 S_N_REJECTED = 12  # and of them, rejected
-N_SCALARS = 13
+S_N_CHECKS = 13  # steps judged so far (the budget: STEP_BUDGET)
+N_SCALARS = 14
 
 
 class Workspace(NamedTuple):
@@ -435,6 +440,7 @@ def begin(model, y0, t_max, rtol, atol, ws):
     sc[S_T_BREAK] = breakpoint_of(model)
     sc[S_N_STEPS] = 0.0
     sc[S_N_REJECTED] = 0.0
+    sc[S_N_CHECKS] = 0.0
     _plan(sc)
 
 
@@ -443,12 +449,18 @@ def check(model, rtol, atol, ws):
     """Judge the step ``rk_step`` just took (size ``S_H`` from ``y``).
 
     Returns REJECTED (``S_H`` reduced: take the step again), STEP_FAILED (the step size
-    underflowed; ``y_end`` holds the last state), ACCEPTED (no event: call
+    underflowed, or the integration has judged :data:`STEP_BUDGET` steps; ``y_end`` holds
+    the last state), ACCEPTED (no event: call
     :func:`advance`) or the first event, its state in ``y_end`` and its fraction of the
     step in ``S_EVENT``.
     """
     K, y, y_new, y_end = ws.K, ws.y, ws.y_new, ws.y_end
     g_old, g_new, sc = ws.g_old, ws.g_new, ws.scalars
+    sc[S_N_CHECKS] += 1.0
+    if sc[S_N_CHECKS] > STEP_BUDGET:  # (out of its budget: fails as an underflowed step does)
+        for k in range(y.shape[0]):
+            y_end[k] = y[k]
+        return STEP_FAILED
     h = sc[S_H]
     err = error_norm(model, K, h, y, y_new, rtol, atol)
     if not (err < 1.0):

@@ -36,6 +36,10 @@ _LEG_FIELDS = {"telescopic": ("rest_length", "stiffness", "k10"),
                "power_law": ("rest_length", "stiffness", "exponent", "k10")}
 _RUNNER_FIELDS = ("mass", "angle_of_attack", "touchdown_length", "liftoff_length", "gravity",
                   "retraction_speed")
+#: the geometry each leg needs besides its stiffness (k10% or its own), as alternatives
+_LEG_NEEDS = {"telescopic": [("rest_length",)], "pantograph": [("rest_length",), ("nu2",), ("d14",)],
+              "two_segment": [("rest_angle",), ("rest_length", "thigh_length")],
+              "power_law": [("rest_length",), ("exponent",)]}
 
 
 #: angle parameters given in degrees at the human edges, with their valid range (deg)
@@ -134,6 +138,13 @@ def build_model(config: dict, where: str = "model", names: dict | None = None) -
         raise ValueError(f"{where}: unknown parameter {name!r}"
                          + (f"; did you mean {close[0]!r}?" if close else "")
                          + f"; valid names: {', '.join(valid)}")
+    for options in _LEG_NEEDS[kind]:
+        if not any(o in leg_args for o in options):
+            raise ValueError(f"{where}: a {kind} leg needs {' or '.join(options)}"
+                             + (" (with shank_length)" if "thigh_length" in options else ""))
+    if kind == "two_segment" and "rest_length" not in leg_args and \
+            not {"thigh_length", "shank_length"} <= set(leg_args):
+        raise ValueError(f"{where}: a two_segment leg needs rest_length, or thigh_length and shank_length")
     k10 = leg_args.pop("k10", None)
     needed = {"telescopic": "stiffness", "pantograph": "spring_stiffness",
               "two_segment": "knee_stiffness", "power_law": "stiffness"}[kind]

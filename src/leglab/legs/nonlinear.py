@@ -44,15 +44,15 @@ class PowerLaw(AbstractLeg):
 
     def __post_init__(self):
         set_ = object.__setattr__
-        set_(self, "rest_length", check_positive("rest_length", self.rest_length, "m"))
-        set_(self, "stiffness", check_positive("stiffness", self.stiffness, "N/m^p"))
-        set_(self, "exponent", check_interval("exponent", self.exponent, 0.0, 5.0, closed="right"))
+        set_(self, "rest_length", check_positive("rest_length", self.rest_length, "m", scalar=True))
+        set_(self, "stiffness", check_positive("stiffness", self.stiffness, "N/m^p", scalar=True))
+        set_(self, "exponent", check_interval("exponent", self.exponent, 0.0, 5.0, closed="right", scalar=True))
 
     @classmethod
     def from_k10(cls, k10: float, *, rest_length: float, exponent: float) -> PowerLaw:
         """The power-law leg whose k10% equals ``k10`` (N/m)."""
-        k10 = check_positive("k10", k10, "N/m")
-        dl = 0.1 * check_positive("rest_length", rest_length, "m")
+        k10 = check_positive("k10", k10, "N/m", scalar=True)
+        dl = 0.1 * check_positive("rest_length", rest_length, "m", scalar=True)
         return cls(rest_length, k10 * dl / dl**exponent, exponent)
 
     @property
@@ -192,7 +192,7 @@ class Damped(AbstractLeg):
         if not isinstance(self.leg, AbstractLeg) or isinstance(self.leg, Damped):
             raise ValueError(f"leg must be an undamped leglab leg model; got {self.leg!r}")
         object.__setattr__(self, "damping", check_interval("damping", self.damping, 0.0, np.inf,
-                                                           closed="left", unit="N·s/m"))
+                                                           closed="left", unit="N·s/m", scalar=True))
 
     @property
     def rest_length(self) -> float:

@@ -61,16 +61,16 @@ class Pantograph(AbstractLeg):
 
     def __post_init__(self):
         set_ = object.__setattr__
-        set_(self, "rest_length", check_positive("rest_length", self.rest_length, "m"))
-        set_(self, "nu2", check_interval("nu2", self.nu2, 0.0, 1.0))
+        set_(self, "rest_length", check_positive("rest_length", self.rest_length, "m", scalar=True))
+        set_(self, "nu2", check_interval("nu2", self.nu2, 0.0, 1.0, scalar=True))
         set_(self, "d14", check_interval(
             "d14", self.d14, 0.0, 1.0 - self.nu2, closed="right",
-            hint="the spring attachment i = d14·L0 must lie on the segment j = (1 - nu2)·L0",
+            hint="the spring attachment i = d14·L0 must lie on the segment j = (1 - nu2)·L0", scalar=True,
         ))
-        set_(self, "spring_stiffness", check_positive("spring_stiffness", self.spring_stiffness, "N/m"))
+        set_(self, "spring_stiffness", check_positive("spring_stiffness", self.spring_stiffness, "N/m", scalar=True))
         set_(self, "preload", check_interval(
             "preload", self.preload, 0.0, 1.0, closed="left",
-            hint="a fraction of the maximal spring length d0, e.g. 0.02 for 2 %",
+            hint="a fraction of the maximal spring length d0, e.g. 0.02 for 2 %", scalar=True,
         ))
 
     @classmethod
@@ -81,7 +81,7 @@ class Pantograph(AbstractLeg):
         ``c_spring = k10 / (F(0.9 L0) / (0.1 L0))|_{c=1}`` (seed eq. 2.2.12); the preload
         does not enter the conversion.
         """
-        k10 = check_positive("k10", k10, "N/m")
+        k10 = check_positive("k10", k10, "N/m", scalar=True)
         unit = cls(rest_length, nu2, d14, 1.0)._k10()
         return cls(rest_length, nu2, d14, k10 / unit, preload)
 

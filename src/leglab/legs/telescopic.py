@@ -40,13 +40,13 @@ class Telescopic(AbstractLeg):
     stiffness: float
 
     def __post_init__(self):
-        object.__setattr__(self, "rest_length", check_positive("rest_length", self.rest_length, "m"))
-        object.__setattr__(self, "stiffness", check_positive("stiffness", self.stiffness, "N/m"))
+        object.__setattr__(self, "rest_length", check_positive("rest_length", self.rest_length, "m", scalar=True))
+        object.__setattr__(self, "stiffness", check_positive("stiffness", self.stiffness, "N/m", scalar=True))
 
     @classmethod
     def from_k10(cls, k10: float, *, rest_length: float) -> Telescopic:
         """A linear leg whose k10% equals ``k10`` (N/m): for this leg k10% is k."""
-        return cls(rest_length=rest_length, stiffness=check_positive("k10", k10, "N/m"))
+        return cls(rest_length=rest_length, stiffness=check_positive("k10", k10, "N/m", scalar=True))
 
     @property
     def min_length(self) -> float:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import check_interval, check_positive
+from .._validate import check_finite, check_interval, check_positive
 from ._base import AbstractLeg
 from ._laws import TWO_SEGMENT
 
@@ -54,12 +54,13 @@ class TwoSegment(AbstractLeg):
 
     def __post_init__(self):
         set_ = object.__setattr__
-        set_(self, "thigh_length", check_positive("thigh_length", self.thigh_length, "m"))
-        set_(self, "shank_length", check_positive("shank_length", self.shank_length, "m"))
-        set_(self, "knee_stiffness", check_positive("knee_stiffness", self.knee_stiffness, "N·m/rad"))
-        hint = "degrees? use numpy.radians" if 3.2 < float(np.asarray(self.rest_angle)) < 180 else ""
+        set_(self, "thigh_length", check_positive("thigh_length", self.thigh_length, "m", scalar=True))
+        set_(self, "shank_length", check_positive("shank_length", self.shank_length, "m", scalar=True))
+        set_(self, "knee_stiffness", check_positive("knee_stiffness", self.knee_stiffness, "N·m/rad", scalar=True))
+        angle = check_finite("rest_angle", self.rest_angle, scalar=True)
+        hint = "degrees? use numpy.radians" if 3.2 < angle < 180 else ""
         set_(self, "rest_angle", check_interval("rest_angle", self.rest_angle, 0.0, math.pi, unit="rad",
-                                                hint=hint or "π is a straight knee, which carries no force"))
+                                                hint=hint or "π is a straight knee, which carries no force", scalar=True))
 
     @property
     def rest_length(self) -> float:
@@ -108,8 +109,8 @@ class TwoSegment(AbstractLeg):
     def from_rest_length(cls, rest_length: float, rest_angle: float, *, k10: float) -> TwoSegment:
         """Equal segments sized so that the knee at ``rest_angle`` gives ``rest_length`` (m),
         with the knee spring that makes k10% equal ``k10`` (N/m)."""
-        rest_length = check_positive("rest_length", rest_length, "m")
-        rest_angle = check_interval("rest_angle", rest_angle, 0.0, math.pi, unit="rad")
+        rest_length = check_positive("rest_length", rest_length, "m", scalar=True)
+        rest_angle = check_interval("rest_angle", rest_angle, 0.0, math.pi, unit="rad", scalar=True)
         segment = rest_length / (2.0 * math.sin(rest_angle / 2.0))
         return cls.from_k10(k10, thigh_length=segment, shank_length=segment, rest_angle=rest_angle)
 
@@ -117,7 +118,7 @@ class TwoSegment(AbstractLeg):
     def from_k10(cls, k10: float, *, thigh_length: float, shank_length: float,
                  rest_angle: float) -> TwoSegment:
         """The two-segment leg whose k10% (``F(0.9 L0)/(0.1 L0)``) equals ``k10`` (N/m)."""
-        k10 = check_positive("k10", k10, "N/m")
+        k10 = check_positive("k10", k10, "N/m", scalar=True)
         unit = cls(thigh_length, shank_length, 1.0, rest_angle)
         if 0.9 * unit.rest_length <= unit.min_length:
             raise ValueError("k10 is undefined for this geometry: 10 % compression passes full flexion")

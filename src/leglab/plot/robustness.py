@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import BoundaryNorm, ListedColormap
@@ -67,6 +69,10 @@ def _basin_line(ds, ax, title):
     return ax
 
 
+#: the most bars of a first-passage histogram
+MAX_BARS = 200
+
+
 def first_passage(runs, ax=None, title=None):
     """Histogram of the steps before the fall of :func:`leglab.rough_ground`'s runs, with
     the mean first-passage time and its interval.  Returns the axes."""
@@ -74,7 +80,11 @@ def first_passage(runs, ax=None, title=None):
         _, ax = plt.subplots(figsize=(5, 3.5))
     steps = runs["steps"].values
     cap = int(runs.attrs["max_steps"])
-    ax.hist(steps, bins=np.arange(0, cap + 2) - 0.5, color="0.3")
+    # at most MAX_BARS bars, each a whole number of steps wide, drawn as one artist: a bar per
+    # step count of a 40,000-step cap took longer to draw than the runs took
+    width = max(1, math.ceil((cap + 1) / MAX_BARS))
+    counts, edges = np.histogram(steps, bins=np.arange(0, cap + width + 1, width) - 0.5)
+    ax.stairs(counts, edges, fill=True, color="0.3")
     a = runs.attrs
     ax.set_xlabel("steps before the fall")
     ax.set_ylabel("runs")

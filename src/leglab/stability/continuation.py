@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from .._validate import check_finite
+from .._validate import check_finite, check_positive
 from ..runner import SpringMass, pack_models
 from .._warnings import InterruptedSweepWarning
 from ..model import implementation
@@ -476,6 +476,9 @@ def _check_start(gait, model, parameter, stop):
         raise ValueError(f"gait must be converged to continue it; its status is {gait.status!r}")
     if not isinstance(model, SpringMass):
         raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
+    if gait.model != model:
+        raise ValueError("gait belongs to another model: find it with find_gait(model, ...) for this "
+                         f"runner, or continue it on its own (gait.model = {gait.model!r})")
     if not isinstance(parameter, str):
         raise ValueError(f"parameter must be a parameter name (str); got {parameter!r}")
     names = [n for n in PARAMETERS if n != "apex_height"]
@@ -490,7 +493,7 @@ def _check_start(gait, model, parameter, stop):
         raise ValueError(f"a conservative runner leaves its family of gaits when {parameter} "
                          "moves off its conservative value; start from a non-conservative gait "
                          "(find_gait of the damped or pre-compressed runner)")
-    stop = float(check_finite("stop", stop))
+    stop = float(check_finite("stop", stop, scalar=True))
     start = (float(model.energy(gait.apex_height, gait.speed)) if parameter == "energy"
              else gait.speed if parameter == "speed" else float(current_value(model, parameter)))
     if stop == start:
@@ -573,7 +576,7 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
     for name, value, low in (("max_points", max_points, 2),):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
-    step = float(check_finite("step", step))
+    step = float(check_positive("step", step, scalar=True))
     if not 0 < step <= 0.5:
         raise ValueError(f"step must be in (0, 0.5] (a fraction of |stop - start|); got {step:.6g}")
     energy = float(model.energy(gait.apex_height, gait.speed))
@@ -897,6 +900,11 @@ def stability_boundary(model: SpringMass, sweep: dict, *, apex_height: float | N
         bounds.append((lo, hi))
     if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 4:
         raise ValueError(f"max_points must be an integer >= 4; got {max_points!r}")
+    check_positive("step", step, scalar=True)
+    for name, value, unit in (("apex_height", apex_height, "m"), ("speed", speed, "m/s"),
+                              ("energy", energy, "J")):
+        if value is not None:
+            check_positive(name, value, unit, scalar=True)
     # the start gaits
     if model.conservative:
         if energy is None:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import compile_notice
-from .._validate import check_interval, check_positive
+from .._validate import check_interval, check_positive, check_tolerances
 from ..engine.stance import workspace
 from ..runner import SpringMass, require_conservative
 from . import _kernels as k
@@ -103,7 +103,7 @@ def _check(model, energy, what):
     if not isinstance(model, SpringMass):
         raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
     require_conservative(model, what)
-    energy = check_positive("energy", energy, "J")
+    energy = check_positive("energy", energy, "J", scalar=True)
     lo = model.touchdown_height
     e_min = model.mass * model.gravity * lo
     if energy <= e_min:
@@ -135,6 +135,7 @@ def apex_map(model: SpringMass, apex_height, energy: float, *, rtol=FIXED_POINT_
     [0, 0]
     """
     energy = _check(model, energy, "apex_map")
+    rtol, atol = check_tolerances(rtol, atol)
     y = np.atleast_1d(np.asarray(apex_height, dtype=float))
     check_interval("apex_height", y, 0.0, np.inf, unit="m")
     row = model._engine_row()
@@ -167,6 +168,7 @@ def fixed_points(model: SpringMass, energy: float, *, samples: int = 200, xtol: 
     [0.1473]
     """
     energy = _check(model, energy, "fixed_points")
+    rtol, atol = check_tolerances(rtol, atol)
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 3:
         raise ValueError(f"samples must be an integer >= 3; got {samples!r}")
     check_interval("xtol", xtol, 0.0, 1e-3, closed="right", unit="m")

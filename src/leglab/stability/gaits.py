@@ -322,8 +322,8 @@ def _runner_gait(model, apex_height, speed, *, period=1, max_iterations=20, jaco
                          "(apex_height, speed)")
     if apex_height is None or speed is None:
         raise ValueError("find_gait needs a guess: apex_height and speed")
-    y = float(check_positive("apex_height", apex_height, "m"))
-    v = float(check_positive("speed", speed, "m/s"))
+    y = float(check_positive("apex_height", apex_height, "m", scalar=True))
+    v = float(check_positive("speed", speed, "m/s", scalar=True))
     if y < model.touchdown_height:
         raise ValueError(f"apex_height must be >= the touchdown height L_td·sin(angle_of_attack) = "
                          f"{model.touchdown_height:.6g} m; got {y:.6g} m")

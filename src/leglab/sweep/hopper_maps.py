@@ -84,11 +84,14 @@ class HopperGrid:
         self.axes = {name: ensure_array(name, values) for name, values in sweep.items()}
         self.shape = tuple(v.size for v in self.axes.values())
         self.size = int(np.prod(self.shape))
+        for name, value in (("apex_height", apex_height), ("speed", speed)):
+            if value is not None:
+                check_interval(name, value, 0.0, math.inf, unit=UNITS[name], scalar=True)
         self.fixed = {"apex_height": START[0] if apex_height is None else float(apex_height),
                       "speed": START[1] if speed is None else float(speed)}
         for name in ("apex_height", "speed"):
             values = self.axes.get(name, self.fixed[name])
-            check_interval(name, values, 0.0, math.inf, unit=UNITS[name])
+            check_interval(name, values, 0.0, math.inf, unit=UNITS[name], scalar=name not in self.axes)
         if "angle_of_attack" in self.axes:
             a = self.axes["angle_of_attack"]
             check_interval("angle_of_attack", a, 0.0, math.pi / 2, unit="rad",

@@ -43,7 +43,8 @@ def _memory_budget():
 class _Grid:
     """The validated sweep: axes, fixed start values, per-leg packed rows."""
 
-    def __init__(self, model, sweep, method, apex_height, speed, energy):
+    def __init__(self, model, sweep, method, apex_height, speed, energy, *, bytes_per_point,
+                 memory_limit=None):
         if not isinstance(model, SpringMass):
             raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
         if method not in METHODS:
@@ -71,6 +72,8 @@ class _Grid:
                            hint="degrees? use numpy.radians" if a.max() > math.pi / 2 else "")
         self.shape = tuple(v.size for v in self.axes.values())
         self.size = int(np.prod(self.shape))
+        self.bytes_per_point = bytes_per_point
+        check_memory(self, memory_limit)  # (before one runner of the grid is built)
 
         # start state: y0 defaults to the rest length (seed); speed needed unless energy given
         if not at_energy and ("energy" in self.axes or energy is not None):
@@ -85,8 +88,9 @@ class _Grid:
                              + (f" (or energy, for method={method!r})" if at_energy else ""))
         for name in ("apex_height", "speed", "energy"):
             values = self.axes.get(name, self.fixed[name])
-            if values is not None:
-                check_interval(name, values, 0.0, math.inf, unit=PARAMETERS[name].units)
+            if values is not None:  # (a fixed start is one number; an axis, a sweep of them)
+                check_interval(name, values, 0.0, math.inf, unit=PARAMETERS[name].units,
+                               scalar=name not in self.axes)
 
         # legs: one per combination of swept leg parameters, validated before any work
         self.leg_names = [n for n in self.axes if PARAMETERS[n].kind == "leg"]
@@ -368,13 +372,15 @@ def _runner_map(model, sweep, *, method, apex_height, speed, energy, max_steps, 
     with these arguments and this result."""
     if study is not None:
         raise ValueError("study applies to a ControlledHopper's map")
-    grid = _Grid(model, sweep, method, apex_height, speed, energy)
-    chosen = grid.method_object
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {tuple(METHODS)}; got {method!r}")
+    chosen = METHODS[method]
     options = _options(chosen, max_steps, samples, xtol, rtol, atol)
     options |= chosen.options(max_steps=options["max_steps"], settle_tol=settle_tol, sigma=sigma,
                               trials=trials, seed=seed, tolerances=tolerances)
-    grid.bytes_per_point = chosen.bytes_per_point(options)
-    check_memory(grid, memory_limit)
+    # (the grid checks its memory as soon as it knows its size, before it builds a runner)
+    grid = _Grid(model, sweep, method, apex_height, speed, energy,
+                 bytes_per_point=chosen.bytes_per_point(options), memory_limit=memory_limit)
     spec = _spec(grid, options)
     attrs = _attrs(grid, options, spec)
     return (grid, options, spec, attrs, chosen.empty(grid.shape, options), _run_block,

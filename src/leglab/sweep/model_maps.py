@@ -60,6 +60,9 @@ class ModelGrid:
             axis = ensure_array(name, values)
             self.quantities[name].check(axis)
             self.axes[name] = axis
+        for n, v in start.items():
+            if np.ndim(v) != 0:
+                raise ValueError(f"start {n} must be a single number; got {v!r} (shape {np.shape(v)})")
         self.fixed = {n: float(self.section[n].check(v)) for n, v in start.items()}
         self.shape = tuple(v.size for v in self.axes.values())
         self.size = int(np.prod(self.shape))
