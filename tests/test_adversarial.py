@@ -181,3 +181,45 @@ def test_a_first_passage_histogram_has_a_bounded_number_of_bars():
     counts, edges = bars.get_data().values, bars.get_data().edges
     assert len(counts) <= lp.robustness.MAX_BARS and counts.sum() == 500
     assert np.all(np.diff(edges) == np.diff(edges)[0]) and float(np.diff(edges)[0]).is_integer()
+
+
+def test_a_batch_in_chunks_gives_the_same_numbers(monkeypatch):
+    from leglab import stepping
+
+    y = np.linspace(0.95, 1.3, 37)
+    whole = leglab.steps_to_fall(SLIP, y, 5.0, max_steps=10)
+    one = leglab.step(SLIP, y, 5.0)
+    monkeypatch.setattr(stepping, "CHUNK", 5)
+    chunked = leglab.steps_to_fall(SLIP, y, 5.0, max_steps=10)
+    np.testing.assert_array_equal(chunked.steps, whole.steps)
+    np.testing.assert_array_equal(chunked.apex_height, whole.apex_height)
+    np.testing.assert_array_equal(leglab.step(SLIP, y, 5.0).apex_height, one.apex_height)
+
+
+def test_ctrl_c_stops_a_long_batch():
+    """SIGINT in the middle of a batch of steps that takes half a minute: the process ends
+    with KeyboardInterrupt within seconds (a single compiled call could not be stopped)."""
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+    import time
+
+    script = textwrap.dedent("""
+        import numpy as np, leglab
+        slip = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, 1.18682)
+        print("ready", flush=True)
+        leglab.steps_to_fall(slip, np.full(4_000_000, 1.0), 5.0, max_steps=25)
+        print("finished", flush=True)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    try:  # (the whole batch takes 50-100 s on two cores; one chunk a second or two)
+        out, err = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError("Ctrl-C did not stop the batch") from None
+    assert "finished" not in out and "KeyboardInterrupt" in err

@@ -301,3 +301,16 @@ def test_a_checkpoint_that_cannot_be_written_is_refused_before_any_work(tmp_path
         leglab.stability_map(SLIP, sweep, speed=5.0, checkpoint="/proc/leglab/c.nc")
     with pytest.raises(ValueError, match=r"checkpoint '.*' is a folder, not a file"):
         leglab.stability_map(SLIP, sweep, speed=5.0, checkpoint=tmp_path)
+
+
+def test_every_fixed_value_and_multiplier_in_a_result_has_its_units():
+    """The fixed values of a map (attrs) carry their units beside them (fixed_<name>_units),
+    and the multipliers of a branch theirs (dimensionless: '1')."""
+    ds = leglab.stability_map(CHEETAH, {"angle_of_attack": np.radians([60.0, 65.0])}, speed=1.5, max_steps=5)
+    fixed = [k for k in ds.attrs if k.startswith("fixed_") and not k.endswith("_units")]
+    assert fixed and all(f"{k}_units" in ds.attrs for k in fixed)
+    assert ds.attrs["fixed_speed_units"] == "m/s" and ds.attrs["fixed_k10_units"] == "N/m"
+    gait = leglab.find_gait(CHEETAH, 0.1473, 1.581)
+    branch = leglab.continue_gait(gait, CHEETAH, "angle_of_attack", math.radians(66.0), max_points=5)
+    for name in ("multiplier_real", "multiplier_imag", "multiplier_error"):
+        assert branch.points[name].attrs["units"] == "1"

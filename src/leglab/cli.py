@@ -333,7 +333,8 @@ def _fixed_points(plot, energy, speed, apex_height, samples, out, k10_default, *
          "status": ("apex_height", fp.samples.status),
          "fixed_point_apex_height": ("fixed_point", np.array([p.apex_height for p in fp]), {"units": "m"}),
          "fixed_point_speed": ("fixed_point", np.array([p.speed for p in fp]), {"units": "m/s"}),
-         "multiplier": ("fixed_point", np.array([p.multiplier for p in fp])),
+         "multiplier": ("fixed_point", np.array([p.multiplier for p in fp]),
+                        {"units": "1", "long_name": "Floquet multiplier λ = P'(y*)"}),
          "stable": ("fixed_point", np.array([int(p.stable) for p in fp], dtype=np.int8))},
         coords={"apex_height": ("apex_height", fp.samples.apex_height, {"units": "m"})},
         attrs={"energy": E, "model": repr(model), "leglab_version": __version__})
@@ -394,8 +395,8 @@ def gait_command(
                    f"{'stable' if gait.stable else 'unstable'}")
     out.mkdir(parents=True, exist_ok=True)
     ds = xr.Dataset(
-        {"multiplier_real": ("multiplier", gait.multipliers.real),
-         "multiplier_imag": ("multiplier", gait.multipliers.imag),
+        {"multiplier_real": ("multiplier", gait.multipliers.real, {"units": "1", "long_name": "Floquet multiplier, real part"}),
+         "multiplier_imag": ("multiplier", gait.multipliers.imag, {"units": "1", "long_name": "Floquet multiplier, imaginary part"}),
          "trivial": ("multiplier", gait.trivial.astype(np.int8))},
         attrs={"apex_height": gait.apex_height, "speed": gait.speed, "period": gait.period,
                "status": gait.status, "stable": int(gait.stable), "residual": gait.residual,

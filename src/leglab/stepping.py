@@ -83,6 +83,24 @@ def _batch_repr(result, *fields):
     return R.block(f"{name}: a batch of {np.size(result.status)}", lines)
 
 
+#: points per compiled call of a large batch: Python acts on Ctrl-C between two calls only (a
+#: kernel releases the GIL but cannot be interrupted), so a long batch runs in chunks
+CHUNK = 1 << 16
+
+
+def _run_chunked(rows, aux, y, v, steps, rtol, atol, out, count, status, keep_apex):
+    """:func:`run_batch` over the points in chunks of :data:`CHUNK` (each point's result is its
+    own: the same numbers as one call), so that Ctrl-C stops a long batch between chunks."""
+    n = y.size
+    if n <= CHUNK:
+        run_batch(rows, aux, y, v, steps, rtol, atol, out, count, status, keep_apex)
+        return
+    for a in range(0, n, CHUNK):
+        b = min(n, a + CHUNK)
+        run_batch(rows[a:b], aux, y[a:b], v[a:b], steps, rtol, atol, out[a:b], count[a:b],
+                  status[a:b], keep_apex)
+
+
 def _check_tolerances(rtol, atol):
     if rtol is DEFAULT_RTOL and atol is DEFAULT_ATOL:  # (the defaults: a single step's fast path)
         return
@@ -203,7 +221,7 @@ def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> 
     out = np.empty((y.size, OUT_WIDTH))
     count = np.empty(y.size, dtype=np.int32)
     status = np.empty(y.size, dtype=np.int8)
-    run_batch(rows, aux, y, v, 1, rtol, atol, out, count, status, False)
+    _run_chunked(rows, aux, y, v, 1, rtol, atol, out, count, status, False)
     fields = [out[:, k].reshape(shape) for k in _FIELDS]
     status = status.reshape(shape)
     liftoff = _liftoff(out[:, OUT_LIFTOFF]).reshape(shape)
@@ -234,7 +252,7 @@ def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,
     out = np.empty((y.size, OUT_WIDTH))
     count = np.empty(y.size, dtype=np.int32)
     status = np.empty(y.size, dtype=np.int8)
-    run_batch(rows, aux, y, v, int(max_steps), rtol, atol, out, count, status, True)
+    _run_chunked(rows, aux, y, v, int(max_steps), rtol, atol, out, count, status, True)
     ya, va = out[:, OUT_APEX].reshape(shape), out[:, OUT_SPEED].reshape(shape)
     if scalar:
         return FallResult(int(count[0]), StepStatus(int(status[0])), float(ya), float(va))

@@ -134,8 +134,9 @@ class HopperGait:
         from .._version import __version__
 
         m = self.multipliers
-        data = {"multiplier_real": ("multiplier", m.real), "multiplier_imag": ("multiplier", m.imag),
-                "multiplier_modulus": ("multiplier", np.abs(m))}
+        data = {"multiplier_real": ("multiplier", m.real, {"units": "1", "long_name": "multiplier, real part"}),
+                "multiplier_imag": ("multiplier", m.imag, {"units": "1", "long_name": "multiplier, imaginary part"}),
+                "multiplier_modulus": ("multiplier", np.abs(m), {"units": "1", "long_name": "multiplier, modulus"})}
         attrs = {"apex_height": self.apex_height, "speed": self.speed, "energy": self.energy,
                  "period": self.period, "status": self.status, "stable": int(self.stable),
                  "spectral_radius": self.spectral_radius, "multiplier_error": self.multiplier_error,

@@ -267,10 +267,12 @@ def attrs(grid, options):
         if name in grid.fixed:
             if not (grid.method == "minimal_speed" and name == "speed"):
                 out[f"fixed_{name}"] = grid.fixed[name]
+                out[f"fixed_{name}_units"] = UNITS[name]
             continue
         value = value_of(hopper, name)
         if value is not None:
             out[f"fixed_{name}"] = float(value)
+            out[f"fixed_{name}_units"] = UNITS[name]
     return out
 
 

@@ -442,4 +442,5 @@ def _attrs(grid, options, spec):
         value = grid.fixed.get(name) if PARAMETERS[name].kind == "start" else current_value(model, name)
         if value is not None:
             attrs[f"fixed_{name}"] = float(value)
+            attrs[f"fixed_{name}_units"] = PARAMETERS[name].units
     return attrs

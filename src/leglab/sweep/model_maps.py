@@ -151,5 +151,6 @@ def setup(model, sweep, *, method, apex_height, speed, start, max_steps, memory_
     attrs = {"method": method, "model": repr(model), "leglab_version": __version__,
              "swept": " ".join(grid.axes), "spec": spec,
              **{f"option_{k}": v for k, v in o.items()},
-             **{f"fixed_{k}": v for k, v in grid.fixed.items()}}
+             **{f"fixed_{k}": v for k, v in grid.fixed.items()},
+             **{f"fixed_{k}_units": grid.section[k].unit for k in grid.fixed}}
     return grid, o, spec, attrs, empty_result(grid), run_block, "status", variables(grid)
