@@ -69,17 +69,22 @@ def test_a_slow_first_call_is_announced_once_on_stderr(capsys, monkeypatch):
     from leglab import _jit
 
     monkeypatch.setattr(_jit, "NOTICE_AFTER", 0.05)
-    fresh = SimpleNamespace(signatures=[])
+    fresh = SimpleNamespace(signatures=[], overloads={})
     for _ in range(2):
         with _jit.compile_notice(fresh, "a test kernel"):
             time.sleep(0.3)
-    with _jit.compile_notice(SimpleNamespace(signatures=["compiled"]), "a warm kernel"):
+    with _jit.compile_notice(SimpleNamespace(signatures=["compiled"], overloads={"f8": 1}), "a warm kernel"):
         time.sleep(0.3)
-    with _jit.compile_notice(SimpleNamespace(signatures=[]), "a quick kernel"):
+    with _jit.compile_notice(SimpleNamespace(signatures=[], overloads={}), "a quick kernel"):
         pass
+    # compiled (or loaded) at once, then slow for its work: not a compile, so not announced
+    busy = SimpleNamespace(signatures=[], overloads={})
+    with _jit.compile_notice(busy, "a busy kernel"):
+        busy.overloads["f8"] = 1
+        time.sleep(0.3)
     err = capsys.readouterr().err
     assert err.count("leglab: compiling the engine for a test kernel (first run only") == 1
-    assert "warm" not in err and "quick" not in err
+    assert "warm" not in err and "quick" not in err and "busy" not in err
 
 
 def test_each_engine_version_caches_in_a_folder_of_its_own():

@@ -464,3 +464,21 @@ def test_every_number_option_of_every_command_refuses_a_bad_value_naming_it(tmp_
     name = option[2:]
     text = " ".join(out.split())
     assert code == 2 and (name in text or name.replace("-", "_") in text), text[-300:]
+
+
+def test_a_large_map_says_its_size_first_and_a_huge_one_needs_yes(tmp_path, monkeypatch):
+    from leglab import cli
+    from leglab.sweep import maps as maps_module
+
+    def no_work(*a, **k):
+        raise AssertionError("a block ran")
+
+    monkeypatch.setattr(maps_module, "_run_block", no_work)
+    big = ["map", "--sweep", "angle_of_attack_deg=50:80:2000", "--sweep", "stiffness=5000:50000:2000",
+           "--sweep", "speed=3:7:100", "--out", str(tmp_path)]
+    code, out = run(*big)  # 4 * 10^8 points, about 8 GiB of results: refused before any work
+    assert code == 2 and "400,000,000 points" in out and "add --yes to run it" in " ".join(out.split())
+    monkeypatch.setattr(cli, "ESTIMATE_POINTS", 5)
+    code, out = run("map", "--sweep", "angle_of_attack_deg=64:72:3", "--sweep", "stiffness=15000:25000:3",
+                    "--speed", "5", "--out", str(tmp_path / "small"))
+    assert "this map holds 9 points" in out and "min of work" in out

@@ -148,24 +148,29 @@ _WARM: set = set()  # kernels (by id; batch kernels by id and argument types) ru
 
 class compile_notice:
     """Context manager around a kernel call: if the kernel has not run in this process
-    and the call takes over ``NOTICE_AFTER`` seconds (numba compiling it, or loading it
-    from the cache slowly), say so once on stderr, so a first run is not silent.  ``key``
-    names the call's specialisation (a batch kernel's argument types) where the kernel
-    compiles one per call type."""
+    and the call takes over ``NOTICE_AFTER`` seconds while numba is still compiling it (or
+    loading it from the cache slowly), say so once on stderr, so a first run is not silent.
+    A first call that is slow for its work, its kernel ready (numba has added the compiled
+    version by then), says nothing: "compiling" is said only when compiling.  ``key`` names
+    the call's specialisation (a batch kernel's argument types) where the kernel compiles
+    one per call type."""
 
     def __init__(self, dispatcher, what: str, key=None):
         self._timer = None
+        self._dispatcher = dispatcher
         self._key = id(dispatcher) if key is None else key
         if QUIET or self._key in _WARM or what in _NOTICED:
             return
         if key is None and dispatcher.signatures:  # (asking numba costs microseconds: once per kernel)
             _WARM.add(self._key)
             return
+        self._compiled = len(dispatcher.overloads)
         self._timer = threading.Timer(NOTICE_AFTER, self._say, args=(what,))
         self._timer.daemon = True
 
-    @staticmethod
-    def _say(what):
+    def _say(self, what):
+        if len(self._dispatcher.overloads) > self._compiled:  # (ready: the time is the work's)
+            return
         if what not in _NOTICED:
             _NOTICED.add(what)
             print(f"leglab: compiling the engine for {what} (first run only; cached afterwards)",

@@ -165,8 +165,12 @@ def map_command(
     alpha_deg: Annotated[Optional[float], typer.Option("--alpha-deg", help="Angle of attack [deg] (default 68).")] = None,
     touchdown_length: Ltd = None, liftoff_length: Llo = None,
     out: Out = Path("out"), scheduler: Scheduler = None,
+    yes: Annotated[bool, typer.Option("--yes", help="Run a map whose results would take over 1 GiB.")] = False,
 ):
     """Compute a stability map from flags or a TOML experiment file.
+
+    A map of over a million points says how large it is and how long it may take before it
+    starts; one whose results would take over 1 GiB runs only with --yes.
 
     Without model flags this is the Seyfarth et al. (2002) reference runner:
     telescopic leg, L0 = 1 m, k = 20 kN/m, m = 80 kg, α0 = 68°.
@@ -178,7 +182,7 @@ def map_command(
 
     try:
         with connected(scheduler) as client:
-            ds, t0 = _map(experiment, sweep, method, speed, apex_height, max_steps, out, client,
+            ds, t0 = _map(experiment, sweep, method, speed, apex_height, max_steps, out, client, yes,
                           dict(leg=leg, rest_length=rest_length, stiffness=stiffness, k10=k10,
                                spring_stiffness=spring_stiffness, nu2=nu2, d14=d14, preload=preload,
                                mass=mass, alpha_deg=alpha_deg, touchdown_length=touchdown_length,
@@ -204,7 +208,7 @@ def map_command(
                    err=True)
 
 
-def _map(experiment, sweep, method, speed, apex_height, max_steps, out, client, flags):
+def _map(experiment, sweep, method, speed, apex_height, max_steps, out, client, yes, flags):
     """The map command's work: an experiment file run into ``out`` (returns None, None), or
     the map from the flags' runner and its start time."""
     from .experiments import build_model, load_experiment, run_experiment, to_si
@@ -237,9 +241,40 @@ def _map(experiment, sweep, method, speed, apex_height, max_steps, out, client, 
     if flags["leg"] == "telescopic" and "stiffness" not in config and "k10" not in config:
         config["stiffness"] = 20e3  # the Seyfarth et al. 2002 reference leg
     model = build_model(config, "model flags", FLAG_NAMES)
+    _estimate(axes, method, max_steps, yes)
     t0 = time.perf_counter()
     return stability_map(model, axes, method=method, speed=speed, apex_height=apex_height,
                          max_steps=max_steps, client=client), t0
+
+
+#: a map of more points than this says how large it is before it starts
+ESTIMATE_POINTS = 1_000_000
+#: a map whose results would take more than this many bytes runs only with --yes
+CONFIRM_BYTES = 2**30
+#: a planning figure for the time bound: a step in a batch costs about this (s) on the
+#: two-core development machine (docs/performance.md has the measured range)
+STEP_SECONDS = 1e-6
+
+
+def _estimate(axes, method, max_steps, yes):
+    """Before a large map builds anything: its size, the memory its results take and a bound
+    on its time (every start running max_steps steps); over CONFIRM_BYTES, it needs --yes."""
+    import numpy as np
+
+    from .sweep import METHODS
+
+    if method not in METHODS:
+        return  # (stability_map names the valid methods)
+    points = int(np.prod([np.size(v) for v in axes.values()]))
+    if points <= ESTIMATE_POINTS:
+        return
+    size = points * METHODS[method].bytes_per_point({"max_steps": int(max_steps)})
+    bound = points * int(max_steps) * STEP_SECONDS
+    text = (f"this map holds {points:,} points: {size / 2**20:,.0f} MiB of results, and at most about "
+            f"{bound / 60:,.1f} min of work if every start runs {max_steps} steps")
+    if size > CONFIRM_BYTES and not yes:
+        raise ValueError(text + "; add --yes to run it (or use fewer points)")
+    typer.echo(text, err=True)
 
 
 def _runner(leg, rest_length, stiffness, k10, spring_stiffness, nu2, d14, preload, mass, alpha_deg,
