@@ -14,6 +14,7 @@ nav:
   - Validation: validation.md
   - Performance: performance.md
   - Developing: developing.md
+  - Engine internals: internals.md
   - API reference: api.md
 plugins:
   - search
