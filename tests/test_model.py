@@ -238,3 +238,21 @@ def test_a_map_of_any_model_refuses_bad_input_before_any_work(kwargs, match):
         leglab.stability_map(LinearMap(), **kwargs)
     with pytest.raises(ValueError, match="start= applies to a model whose section has more"):
         leglab.stability_map(CHEETAH, {"k10": [400.0, 500.0]}, speed=1.5, start={"pitch": 0.0})
+
+
+def test_steps_to_fall_of_any_model_counts_its_section_maps_steps():
+    model = LinearMap()
+    one = leglab.steps_to_fall(model, 2.0, 3.5, max_steps=30, pitch=0.2)
+    assert one.steps == 30 and one.status == leglab.StepStatus.OK
+    np.testing.assert_allclose(one.state, model.section_map(np.array([[2.0, 3.5, 0.2]]), steps=30).states[0])
+    batch = leglab.steps_to_fall(model.replace(gain=1.9), 2.0, 3.5, max_steps=30, pitch=np.array([-0.5, 0.0, 0.5]))
+    ds = leglab.stability_map(model, {"gain": [1.9], "pitch": [-0.5, 0.0, 0.5]}, apex_height=2.0, speed=3.5,
+                              max_steps=30)
+    np.testing.assert_array_equal(batch.steps, ds["steps"].values[0])
+    with pytest.raises(ValueError, match="missing: pitch"):
+        leglab.steps_to_fall(model, 2.0, 3.5)
+    with pytest.raises(ValueError, match="pitch is not a coordinate of a runner's section"):
+        leglab.steps_to_fall(CHEETAH, 0.16, 1.5, pitch=0.0)
+    # the runner through the interface alone: the runner's own counts
+    y = np.linspace(0.15, 0.2, 7)
+    assert (leglab.steps_to_fall(Proxy(CHEETAH), y, 1.5).steps == leglab.steps_to_fall(CHEETAH, y, 1.5).steps).all()

@@ -65,6 +65,9 @@ class FallResult:
     status: StepStatus | np.ndarray
     apex_height: float | np.ndarray
     speed: float | np.ndarray
+    #: a model's whole section state after the steps (along ``model.section``; NaN where it
+    #: fell), for a model other than the runner; None for the runner
+    state: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def __repr__(self):
         return _batch_repr(self, ("steps", ""), ("apex_height", "m"), ("speed", "m/s"))
@@ -232,11 +235,16 @@ def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> 
 
 
 def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,
-                  atol=DEFAULT_ATOL) -> FallResult:
+                  atol=DEFAULT_ATOL, **coordinates) -> FallResult:
     """Count successful steps from a start apex, up to ``max_steps``.
 
     Reaching the cap means "potentially stable" only (seed §2.3.1): the
     apex return map (:func:`leglab.fixed_points`) decides stability.
+
+    ``model`` may be any :class:`leglab.Model`: its start's other section coordinates come
+    by name (``pitch=0.0``), each broadcast with the others, and its steps are its
+    ``section_map``'s (the result's ``state`` holds the whole section state after them; NaN,
+    and no last apex, where it fell).
 
     Examples
     --------
@@ -248,6 +256,11 @@ def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,
     _check_tolerances(rtol, atol)
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise ValueError(f"max_steps must be an integer >= 1; got {max_steps!r}")
+    if not isinstance(model, (SpringMass, Sequence)) and hasattr(model, "section_map"):
+        return _model_steps_to_fall(model, apex_height, speed, int(max_steps), coordinates)
+    if coordinates:
+        raise ValueError(f"{sorted(coordinates)[0]} is not a coordinate of a runner's section "
+                         "(apex_height, speed)")
     rows, aux, y, v, shape, scalar = _prepare(model, apex_height, speed)
     out = np.empty((y.size, OUT_WIDTH))
     count = np.empty(y.size, dtype=np.int32)
@@ -257,3 +270,35 @@ def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,
     if scalar:
         return FallResult(int(count[0]), StepStatus(int(status[0])), float(ya), float(va))
     return FallResult(count.reshape(shape), status.reshape(shape), ya, va)
+
+
+def _model_steps_to_fall(model, apex_height, speed, max_steps, coordinates):
+    """:func:`steps_to_fall` of any model, through its section map: the start's coordinates
+    by name, checked against their ranges and broadcast, one batch."""
+    from .model import check_model
+
+    check_model(model)
+    given = dict(coordinates, apex_height=apex_height, speed=speed)
+    names = [q.name for q in model.section]
+    for name in given:
+        if name not in names:
+            raise ValueError(f"{name} is not a coordinate of this model's section ({', '.join(names)})")
+    missing = [n for n in names if given.get(n) is None]
+    if missing:
+        raise ValueError(f"the start needs every coordinate of the section; missing: {', '.join(missing)}")
+    try:
+        columns = np.broadcast_arrays(*(np.asarray(q.check(given[q.name]), float) for q in model.section))
+    except ValueError as err:
+        if "must be" in str(err):
+            raise
+        raise ValueError(f"the start's coordinates do not broadcast together ({err})") from None
+    shape = columns[0].shape
+    states = np.stack([c.ravel() for c in columns], axis=1)
+    result = model.section_map(states, steps=max_steps)
+    by = {n: result.states[:, j].reshape(shape) for j, n in enumerate(names)}
+    nan = np.full(shape, np.nan)
+    if shape == ():
+        return FallResult(int(result.steps[0]), StepStatus(int(result.status[0])),
+                          float(by.get("apex_height", nan)), float(by.get("speed", nan)), result.states[0])
+    return FallResult(result.steps.reshape(shape), result.status.reshape(shape), by.get("apex_height", nan),
+                      by.get("speed", nan), result.states.reshape(shape + (len(names),)))
