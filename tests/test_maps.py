@@ -103,19 +103,25 @@ def test_netcdf_round_trip_is_identical(tmp_path_factory, alphas, speed, method)
         assert back[name].dtype == ds[name].dtype
 
 
-def test_interrupted_sweep_returns_partial_map_and_resumes(tmp_path, monkeypatch):
-    sweep = {"angle_of_attack": np.radians(np.linspace(60, 72, 12)), "stiffness": np.linspace(1e4, 3e4, 5)}
-    full = leglab.stability_map(SLIP, sweep, speed=5.0, block_size=10)
-    real = maps_module._run_block
-    calls = {"n": 0}
+def _stop_after_blocks(monkeypatch, blocks):
+    """A Ctrl-C once a sweep has computed ``blocks`` blocks (the block function patched);
+    returns the real block function, to put back."""
+    real, calls = maps_module._run_block, {"n": 0}
 
-    def stop_after_two(*args):
+    def stop(*args):
         calls["n"] += 1
-        if calls["n"] == 3:
+        if calls["n"] == blocks + 1:
             raise KeyboardInterrupt
         return real(*args)
 
-    monkeypatch.setattr(maps_module, "_run_block", stop_after_two)
+    monkeypatch.setattr(maps_module, "_run_block", stop)
+    return real
+
+
+def test_interrupted_sweep_returns_partial_map_and_resumes(tmp_path, monkeypatch):
+    sweep = {"angle_of_attack": np.radians(np.linspace(60, 72, 12)), "stiffness": np.linspace(1e4, 3e4, 5)}
+    full = leglab.stability_map(SLIP, sweep, speed=5.0, block_size=10)
+    real = _stop_after_blocks(monkeypatch, 2)
     ckpt = tmp_path / "ckpt.nc"
     with pytest.warns(leglab.InterruptedSweepWarning, match=r"after 20 of 60 points"):
         partial = leglab.stability_map(SLIP, sweep, speed=5.0, block_size=10, checkpoint=ckpt)
@@ -251,15 +257,7 @@ def test_bad_block_sizes_are_refused_before_any_work(size):
 def _partial_checkpoint(tmp_path, monkeypatch):
     """A checkpoint of a sweep stopped after 20 of its 60 points."""
     sweep = {"angle_of_attack": np.radians(np.linspace(60, 72, 12)), "stiffness": np.linspace(1e4, 3e4, 5)}
-    real, calls = maps_module._run_block, {"n": 0}
-
-    def stop_after_two(*args):
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise KeyboardInterrupt
-        return real(*args)
-
-    monkeypatch.setattr(maps_module, "_run_block", stop_after_two)
+    real = _stop_after_blocks(monkeypatch, 2)
     ckpt = tmp_path / "ckpt.nc"
     with pytest.warns(leglab.InterruptedSweepWarning):
         leglab.stability_map(SLIP, sweep, speed=5.0, block_size=10, checkpoint=ckpt)
