@@ -10,7 +10,8 @@ import math
 
 import numpy as np
 
-__all__ = ["check_finite", "check_positive", "check_interval", "check_angle", "check_tolerances"]
+__all__ = ["check_finite", "check_positive", "check_interval", "check_angle", "check_tolerances",
+           "check_integer"]
 
 
 def _fmt(value) -> str:
@@ -124,3 +125,13 @@ def check_tolerances(rtol, atol) -> tuple[float, float]:
     integrator without a working step-size control."""
     return (float(check_interval("rtol", rtol, 1e-14, 1e-3, closed="both", scalar=True)),
             float(check_interval("atol", atol, 1e-16, 1e-3, closed="both", scalar=True)))
+
+
+def check_integer(name: str, value, low: int, high: int | None = None) -> int:
+    """``value`` as an int if it is an integer (not a bool) in ``[low, high]`` (no upper end
+    for ``high`` None), else a ValueError naming it, the range and the value."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low or \
+            (high is not None and value > high):
+        bound = f"in [{low}, {high}]" if high is not None else f">= {low}"
+        raise ValueError(f"{name} must be an integer {bound}; got {value!r}")
+    return int(value)

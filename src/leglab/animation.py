@@ -112,12 +112,11 @@ def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
     path = Path(path)
     if path.suffix.lower() not in (".gif", ".mp4"):
         raise ValueError(f"path must end in .gif or .mp4; got {str(path)!r}")
-    from ._validate import check_positive
+    from ._validate import check_integer, check_positive
 
     check_positive("fps", fps, "frames/s", scalar=True)
     check_positive("speed", speed, "", scalar=True)
-    if isinstance(dpi, bool) or not isinstance(dpi, (int, np.integer)) or dpi < 1:
-        raise ValueError(f"dpi must be an integer >= 1; got {dpi!r}")
+    check_integer("dpi", dpi, 1)
     frames = frames_of(source, fps=fps, speed=speed)
     runner = model if model is not None else source._animation_runner()
     leg = runner.leg if runner is not None else None

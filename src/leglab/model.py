@@ -22,8 +22,10 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Model", "Quantity", "SectionMap", "check_model", "implementation", "register",
-           "section_states"]
+from ._validate import check_integer
+
+__all__ = ["Model", "Quantity", "SectionMap", "check_model", "check_section_map", "implementation",
+           "register", "section_states"]
 
 
 @dataclass(frozen=True)
@@ -143,10 +145,22 @@ def check_model(model, what: str = "model") -> Model:
     return model
 
 
+def check_section_map(model, states, steps) -> tuple[np.ndarray, int]:
+    """A section map's arguments, checked: ``states`` as a float array of rows along
+    ``model.section``, ``steps`` an integer >= 1 (for implementations of ``section_map``)."""
+    states = np.asarray(states, dtype=float)
+    width = len(model.section)
+    if states.ndim != 2 or states.shape[1] != width:
+        names = ", ".join(q.name for q in model.section)
+        raise ValueError(f"states must be rows of ({names}); got shape {states.shape}")
+    return states, check_integer("steps", steps, 1)
+
+
 def section_states(model, apex_height=None, speed=None, coordinates=None, *, what="guess"):
-    """A section state from its coordinates by name (``apex_height`` and ``speed`` first, the
-    others in ``coordinates``), as a float vector along ``model.section``; each coordinate is
-    checked against its range, and a missing or unknown one is named."""
+    """Section states from their coordinates by name (``apex_height`` and ``speed`` first, the
+    others in ``coordinates``): each coordinate checked against its range, a missing or
+    unknown one named, and all broadcast together.  Returns an array of shape
+    ``broadcast shape + (len(model.section),)``: one state (a vector) for scalar coordinates."""
     given = dict(coordinates or {})
     for name, value in (("apex_height", apex_height), ("speed", speed)):
         if value is not None:
@@ -160,7 +174,13 @@ def section_states(model, apex_height=None, speed=None, coordinates=None, *, wha
     if missing:
         raise ValueError(f"the {what} needs every coordinate of the section ({', '.join(names)}); "
                          f"missing: {', '.join(missing)}")
-    return np.array([q.check(given[q.name]) for q in model.section], dtype=float)
+    columns = [np.asarray(q.check(given[q.name]), dtype=float) for q in model.section]
+    try:
+        columns = np.broadcast_arrays(*columns)
+    except ValueError:
+        shapes = ", ".join(f"{n} {np.shape(given[n])}" for n in names)
+        raise ValueError(f"the {what}'s coordinates do not broadcast together ({shapes})") from None
+    return np.stack(columns, axis=-1)
 
 
 _REGISTERED: dict[str, list[tuple[type, Callable]]] = {}

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from ._validate import check_finite, check_interval, check_positive
-from .model import implementation
+from ._validate import check_finite, check_integer, check_interval, check_positive
+from .model import implementation, register
 from .runner import SpringMass, pack_models
 from .stability.gaits import Gait, find_gait
 from .sweep import robust_blocks as _rb
@@ -282,8 +282,8 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
     >>> 2 < runs.attrs["mfpt"] < 50
     True
     """
-    runs_of = implementation("rough_ground", model)  # (a controlled hopper's runs, say)
-    if runs_of is None and not isinstance(model, SpringMass):
+    runs_of = implementation("rough_ground", model)  # (the runner's, the controlled hopper's)
+    if runs_of is None:
         raise ValueError(f"model must be a leglab.SpringMass, or a model that registers its runs "
                          f"on rough ground (a leglab.ControlledHopper); got {model!r}")
     if isinstance(start, Gait):
@@ -313,20 +313,8 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
         raise ValueError(f"trials × max_steps = {trials:,} × {max_steps:,} would need "
                          f"{needed / 2**30:.1f} GiB, over half the memory "
                          f"({_memory_budget() / 2**30:.1f} GiB); use fewer runs or steps")
-    interrupted = False
-    cap = int(max_steps)
-    if runs_of is not None:
-        steps, status, interrupted = runs_of(model, y0, v0, float(sigma), int(trials),
-                                             int(max_steps), int(seed), patch)
-    else:
-        rows, aux = pack_models([model])
-        try:
-            steps, status = _rb.rough_runs(rows, aux, np.array([y0]), np.array([v0]), float(sigma),
-                                           int(trials), int(max_steps), int(seed), _OPTIONS,
-                                           interruptible=True)
-        except _rb.RunsInterrupted as stop:  # Ctrl-C: every run censored where it got to
-            steps, status, cap, interrupted = stop.steps, stop.status, stop.reached, True
-        steps, status = steps[0], status[0]
+    steps, status, interrupted, cap = runs_of(model, y0, v0, float(sigma), int(trials),
+                                              int(max_steps), int(seed), patch)
     trials = len(steps)
     if interrupted:
         import warnings
@@ -347,6 +335,20 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
                "seed": seed, "start_apex_height": y0, "start_speed": v0, "model": repr(model)})
 
 
+@register("rough_ground", SpringMass)
+def _runner_rough_runs(model, y0, v0, sigma, trials, max_steps, seed, patch):
+    """:func:`rough_ground`'s runs of a passive runner: one compiled batch, a new ground height
+    under each touchdown (``patch`` is the hopper's; a runner has none).  Returns the steps,
+    the statuses of the falls, whether Ctrl-C stopped them, and the cap they ran to."""
+    rows, aux = pack_models([model])
+    try:
+        steps, status = _rb.rough_runs(rows, aux, np.array([y0]), np.array([v0]), sigma, trials,
+                                       max_steps, seed, _OPTIONS, interruptible=True)
+    except _rb.RunsInterrupted as stop:  # Ctrl-C: every run censored where it got to
+        return stop.steps[0], stop.status[0], True, stop.reached
+    return steps[0], status[0], False, max_steps
+
+
 def gait_sensitivity(gait: Gait, *, steps: int = 200) -> dict:
     """The gait sensitivity norm (Hobbelen & Wisse 2007) for a ground-height step and a
     horizontal push, from the gait's linearised apex map.
@@ -364,8 +366,7 @@ def gait_sensitivity(gait: Gait, *, steps: int = 200) -> dict:
     dict
         ``{"ground_height": norm, "push": norm}``.
     """
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
+    check_integer("steps", steps, 1)
     from .stability.gaits import jacobian
 
     if not isinstance(gait, Gait) or not gait.converged:
@@ -410,7 +411,7 @@ def recovery_steps(gait: Gait, *, push: float = 0.0, ground: float = 0.0, tol: f
     if not isinstance(gait, Gait) or not gait.converged:
         raise ValueError(f"gait must be a converged leglab.Gait; got {gait!r}")
     check_interval("tol", tol, 0.0, 0.1, closed="right")
-    for name, value, unit in (("push", push, "m/s"), ("ground", ground, "m")):
+    for name, value in (("push", push), ("ground", ground)):
         check_finite(name, value, scalar=True)
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 4:
         raise ValueError(f"max_steps must be an integer >= 4; got {max_steps!r}")

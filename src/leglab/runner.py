@@ -14,7 +14,7 @@ from .engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, 
                              OUT_APEX, OUT_SPEED, OUT_WIDTH, RETRACTION_SPEED)
 from .legs import AbstractLeg
 from .legs._laws import DAMPING
-from .model import Quantity, SectionMap
+from .model import Quantity, SectionMap, check_section_map
 from .parameters import PARAMETERS, build_leg, valid_names
 
 __all__ = ["SpringMass", "STANDARD_GRAVITY", "pack_models"]
@@ -167,11 +167,7 @@ class SpringMass:
         """The apex states ``steps`` steps on from many apex states at once (rows of
         (apex height, speed); NaN where the runner fell, with the status that ended it
         and the steps it took).  One compiled batch (:func:`leglab.steps_to_fall`'s)."""
-        states = np.asarray(states, dtype=float)
-        if states.ndim != 2 or states.shape[1] != 2:
-            raise ValueError(f"states must be rows of (apex_height, speed); got shape {states.shape}")
-        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-            raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
+        states, steps = check_section_map(self, states, steps)
         rtol, atol = check_tolerances(rtol, atol)
         n = states.shape[0]
         y, v = np.ascontiguousarray(states[:, 0]), np.ascontiguousarray(states[:, 1])

@@ -274,27 +274,13 @@ def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,
 
 def _model_steps_to_fall(model, apex_height, speed, max_steps, coordinates):
     """:func:`steps_to_fall` of any model, through its section map: the start's coordinates
-    by name, checked against their ranges and broadcast, one batch."""
-    from .model import check_model
+    by name (:func:`leglab.model.section_states`), one batch."""
+    from .model import check_model, section_states
 
     check_model(model)
-    given = dict(coordinates, apex_height=apex_height, speed=speed)
-    names = [q.name for q in model.section]
-    for name in given:
-        if name not in names:
-            raise ValueError(f"{name} is not a coordinate of this model's section ({', '.join(names)})")
-    missing = [n for n in names if given.get(n) is None]
-    if missing:
-        raise ValueError(f"the start needs every coordinate of the section; missing: {', '.join(missing)}")
-    try:
-        columns = np.broadcast_arrays(*(np.asarray(q.check(given[q.name]), float) for q in model.section))
-    except ValueError as err:
-        if "must be" in str(err):
-            raise
-        raise ValueError(f"the start's coordinates do not broadcast together ({err})") from None
-    shape = columns[0].shape
-    states = np.stack([c.ravel() for c in columns], axis=1)
-    result = model.section_map(states, steps=max_steps)
+    start = section_states(model, apex_height, speed, coordinates, what="start")
+    shape, names = start.shape[:-1], [q.name for q in model.section]
+    result = model.section_map(start.reshape(-1, len(names)), steps=max_steps)
     by = {n: result.states[:, j].reshape(shape) for j, n in enumerate(names)}
     nan = np.full(shape, np.nan)
     if shape == ():

@@ -15,7 +15,7 @@ from .._validate import check_angle, check_finite, check_interval, check_positiv
 from ..engine.status import StepStatus
 from ..legs import AbstractLeg
 from ..legs._laws import LEG_WIDTH, TAB_AUX_START, axial_force
-from ..model import Quantity, SectionMap, register
+from ..model import Quantity, SectionMap, check_section_map, register
 from ..runner import SpringMass
 from ..stepping import step as passive_step
 from ..engine._layout import OUT_WIDTH
@@ -185,11 +185,7 @@ class ControlledHopper:
         """The apexes ``steps`` steps on from many start apexes at once (rows of (apex height,
         speed)), each a run of :func:`run_batch` (the controller started anew at each start);
         NaN where the hopper fell, with the status that ended its run and the steps taken."""
-        states = np.asarray(states, dtype=float)
-        if states.ndim != 2 or states.shape[1] != 2:
-            raise ValueError(f"states must be rows of (apex_height, speed); got shape {states.shape}")
-        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-            raise ValueError(f"steps must be an integer >= 1; got {steps!r}")
+        states, steps = check_section_map(self, states, steps)
         if states.shape[0] == 0:
             return SectionMap(np.empty((0, 2)), np.empty(0, np.int8), np.empty(0, np.int64))
         ds = run_batch(self, states[:, 0], states[:, 1], steps=int(steps) + 1, rtol=rtol, atol=atol)
@@ -934,7 +930,8 @@ def _row(index, apex_x, apex_y, vx, energy, l_lo, t_st, t_fl, work, status):
 @register("rough_ground", ControlledHopper)
 def _rough_ground_runs(hopper, y0, v0, sigma, trials, max_steps, seed, patch):
     """:func:`leglab.rough_ground`'s runs of a controlled hopper: one :func:`run` per trial over
-    random patch terrain (steps, the statuses of the falls, and whether Ctrl-C stopped them)."""
+    random patch terrain (steps, the statuses of the falls, whether Ctrl-C stopped them, and the
+    cap they ran to)."""
 
     L0 = hopper.leg.rest_length
     patch = L0 if patch is None else float(check_positive("patch", patch, "m"))
@@ -954,5 +951,5 @@ def _rough_ground_runs(hopper, y0, v0, sigma, trials, max_steps, seed, patch):
             steps[t] = max_steps if result.survived and done >= max_steps else min(done, max_steps - 1)
             status[t] = 0 if result.survived else result.status.value
     except KeyboardInterrupt:  # Ctrl-C: the runs finished so far
-        return steps[:t], status[:t], True
-    return steps, status, False
+        return steps[:t], status[:t], True, max_steps
+    return steps, status, False, max_steps

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import compile_notice
-from .._validate import check_positive
+from .._validate import check_integer, check_positive
 from ..engine._layout import ANGLE, L_TD, OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import LANE_LAW_TYPES, lane_law, run_batch
 from ..engine.status import StepStatus
@@ -303,14 +303,16 @@ def find_gait(model, apex_height: float | None = None, speed: float | None = Non
         raise ValueError(f"jacobian={jacobian!r} applies to a SpringMass; another model's gait takes "
                          "its Jacobian from differences of its section map")
     guess = section_states(model, apex_height, speed, coordinates)
+    if guess.ndim != 1:
+        raise ValueError(f"the guess must be one state, a number per coordinate; got coordinates of "
+                         f"shape {guess.shape[:-1]}")
     _check_counts(period=period, max_iterations=max_iterations)
     return section_gait(model, guess, period=period, max_iterations=max_iterations)
 
 
 def _check_counts(**counts):
     for name, value in counts.items():
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1; got {value!r}")
+        check_integer(name, value, 1)
 
 
 @register("find_gait", SpringMass)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .._validate import check_interval
 from ..engine.status import StepStatus
-from ..control.hopper import ControlledHopper, value_of, with_values
+from ..control.hopper import HOPPER_QUANTITIES, ControlledHopper, value_of, with_values
 from ..model import register
 from ..parameters import ensure_array
 from .robust_blocks import steps_dtype
@@ -26,10 +26,10 @@ HOPPER_METHODS = ("steps_to_fall", "energy_drift", "step_study", "largest_step",
 #: the start apex of every method but minimal_speed where not swept: the seed's (Table 3.3)
 START = (0.155, 1.0)
 #: sweepable names: the hopper's fields, the PID's, and the start apex; their units
-UNITS = {"angle_of_attack": "rad", "rotational_stiffness": "N·m/rad", "rotational_damping": "N·m·s/rad",
-         "swing_fraction": "1", "touchdown_length": "m", "retraction": "m", "leg_mass": "kg",
-         "mass": "kg", "kp": "m/J", "ki": "m/J", "kd": "m/J", "setpoint": "J", "apex_height": "m",
-         "speed": "m/s"}
+UNITS = {name: {q.name: q.unit for q in HOPPER_QUANTITIES}[name] for name in (
+    "angle_of_attack", "rotational_stiffness", "rotational_damping", "swing_fraction",
+    "touchdown_length", "retraction", "leg_mass", "mass", "kp", "ki", "kd", "setpoint")} | {
+    q.name: q.unit for q in ControlledHopper.section}
 #: each method's options and their defaults (``study=`` of stability_map overrides them)
 STUDY_DEFAULTS = {
     "steps_to_fall": {},
@@ -148,11 +148,11 @@ def options(method, max_steps, study, rtol, atol):
     return out
 
 
-def empty_result(grid):
+def empty_result(grid, o):
     shape, method = grid.shape, grid.method
     result = {"status": np.full(shape, StepStatus.NOT_RUN, np.int8)}
     if method in ("steps_to_fall", "energy_drift"):
-        result |= {"steps": np.full(shape, -1, steps_dtype(grid.max_steps)), "final_apex_height": np.full(shape, np.nan),
+        result |= {"steps": np.full(shape, -1, steps_dtype(o["max_steps"])), "final_apex_height": np.full(shape, np.nan),
                    "final_speed": np.full(shape, np.nan)}
         if method == "energy_drift":
             result["energy_drift"] = np.full(shape, np.nan)
@@ -297,8 +297,7 @@ def _hopper_map(model, sweep, *, method, apex_height, speed, energy, max_steps, 
                            tolerances=tolerances)
     grid = HopperGrid(model, sweep, method, apex_height, speed)
     o = options(method, max_steps, study, rtol, atol)
-    grid.max_steps = o["max_steps"]
     check_memory(grid, memory_limit)
     s = spec(grid, o)
-    return (grid, o, s, attrs(grid, o) | {"spec": s}, empty_result(grid), run_block, "status",
+    return (grid, o, s, attrs(grid, o) | {"spec": s}, empty_result(grid, o), run_block, "status",
             _VAR_ATTRS)

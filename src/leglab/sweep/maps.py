@@ -43,13 +43,12 @@ def _memory_budget():
 class _Grid:
     """The validated sweep: axes, fixed start values, per-leg packed rows."""
 
-    def __init__(self, model, sweep, method, apex_height, speed, energy, *, bytes_per_point,
+    def __init__(self, model, sweep, method_object, apex_height, speed, energy, *, bytes_per_point,
                  memory_limit=None):
         if not isinstance(model, SpringMass):
             raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
-        if method not in METHODS:
-            raise ValueError(f"method must be one of {tuple(METHODS)}; got {method!r}")
-        self.method_object = METHODS[method]
+        self.method_object = method_object
+        method = method_object.name
         self.first_block = self.method_object.first_block
         self.max_block = self.method_object.max_block
         if not isinstance(sweep, dict) or not 1 <= len(sweep) <= 3:
@@ -379,7 +378,7 @@ def _runner_map(model, sweep, *, method, apex_height, speed, energy, max_steps, 
     options |= chosen.options(max_steps=options["max_steps"], settle_tol=settle_tol, sigma=sigma,
                               trials=trials, seed=seed, tolerances=tolerances)
     # (the grid checks its memory as soon as it knows its size, before it builds a runner)
-    grid = _Grid(model, sweep, method, apex_height, speed, energy,
+    grid = _Grid(model, sweep, chosen, apex_height, speed, energy,
                  bytes_per_point=chosen.bytes_per_point(options), memory_limit=memory_limit)
     spec = _spec(grid, options)
     attrs = _attrs(grid, options, spec)

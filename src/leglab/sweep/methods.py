@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from .._validate import check_interval
+from .._validate import check_integer, check_interval
 from ..engine._layout import OUT_APEX, OUT_SPEED, OUT_WIDTH
 from ..engine.batch import run_batch
 from ..engine.status import StepStatus
@@ -30,14 +30,6 @@ __all__ = ["MapMethod", "METHODS", "register_method", "steps_dtype"]
 
 _STATUS_FLAGS = {"flag_values": [s.value for s in StepStatus],
                  "flag_meanings": " ".join(s.name.lower() for s in StepStatus)}
-
-
-def _integer(name, value, low, high=None):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low or \
-            (high is not None and value > high):
-        bound = f"in [{low}, {high}]" if high is not None else f">= {low}"
-        raise ValueError(f"{name} must be an integer {bound}; got {value!r}")
-    return int(value)
 
 
 class MapMethod:
@@ -222,8 +214,8 @@ class RoughGround(MapMethod):
             raise ValueError("method='rough_ground' needs sigma, the ground heights' standard "
                              "deviation (m)")
         check_interval("sigma", sigma, 0.0, 1.0, closed="right", unit="m")
-        return {"sigma": float(sigma), "trials": _integer("trials", trials, 1, 1_000_000),
-                "seed": _integer("seed", seed, 0)}
+        return {"sigma": float(sigma), "trials": check_integer("trials", trials, 1, 1_000_000),
+                "seed": check_integer("seed", seed, 0)}
 
     def run_block(self, rows, y0, v0, energy, aux, options):
         return _rb.rough_block(rows, aux, y0, v0, options)
@@ -255,8 +247,8 @@ class Tolerance(MapMethod):
             high = 0.9 if _rb.TOLERANCES[name] == "relative" else math.inf
             checked[name] = float(check_interval(f"tolerances[{name!r}]", width, 0.0, high,
                                                  closed="left"))
-        return {"tolerances": checked, "trials": _integer("trials", trials, 1, 100_000),
-                "seed": _integer("seed", seed, 0)}
+        return {"tolerances": checked, "trials": check_integer("trials", trials, 1, 100_000),
+                "seed": check_integer("seed", seed, 0)}
 
     def run_block(self, rows, y0, v0, energy, aux, options):
         return _rb.tolerance_block(rows, aux, y0, v0, options)

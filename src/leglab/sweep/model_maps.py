@@ -14,6 +14,7 @@ import json
 
 import numpy as np
 
+from .._validate import check_integer
 from ..engine.status import StepStatus
 from ..model import check_model
 from ..parameters import ensure_array
@@ -95,9 +96,7 @@ class ModelGrid:
 
 
 def options(method, max_steps):
-    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-        raise ValueError(f"max_steps must be an integer >= 1; got {max_steps!r}")
-    return {"max_steps": int(max_steps)}
+    return {"max_steps": check_integer("max_steps", max_steps, 1)}
 
 
 def empty_result(grid):
