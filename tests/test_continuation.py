@@ -151,7 +151,7 @@ def test_ctrl_c_returns_the_branch_so_far(slip_gait, monkeypatch):
     (dict(parameter="damping", stop=10.0), "damping"),
     (dict(parameter="stiffness", stop=1e4, max_points=1), "max_points must be an integer >= 2"),
     (dict(parameter="stiffness", stop=1e4, step=0.9), r"step must be in \(0, 0.5\]"),
-    (dict(parameter="stiffness", stop=1e4, turn_folds=False), "always turns its folds"),
+    (dict(parameter="stiffness", stop=1e4, turn_folds="yes"), "turn_folds must be True, False or None"),
 ])
 def test_bad_input_is_refused_before_any_work(slip_gait, kwargs, match):
     with pytest.raises(ValueError, match=match):

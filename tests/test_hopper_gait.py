@@ -101,19 +101,27 @@ def test_passive_hopper_has_the_passive_runners_gait_and_multiplier():
 
 
 def test_continuation_follows_the_gait_and_each_point_is_a_gait(closest_gait):
-    """Down in d_rot the gait loses its stability (|λ|max through 1); the crossing lies
-    between the two points around it, and the last point is the hopper's gait there."""
+    """Down in d_rot the gait loses its stability where a complex pair leaves the unit circle
+    (a Neimark-Sacker point, located on the closed loop's whole state); the gait there is the
+    hopper's, with that pair on the circle, and the last point is the hopper's gait at 0.008."""
     branch = leglab.continue_gait(closest_gait, closest_gait.hopper, "rotational_damping", 0.008,
                                   step=0.25)
-    assert branch.attrs["end"] == "reached"
+    assert branch.attrs["end"] == "interval_end"
     d = branch.rotational_damping.values
     assert d[-1] == pytest.approx(0.008)
     assert np.all(branch.residual.values < 1e-9)
     rho = branch.spectral_radius.values
-    (crossing,) = branch.attrs["crossings"]
-    k = int(np.flatnonzero(rho >= 1)[0])
-    assert rho[k - 1] < 1 <= rho[k] and d[k] < crossing < d[k - 1]
+    (ns,) = branch.bifurcations
+    assert ns.kind == "neimark_sacker" and branch.attrs["crossings"] == [ns.value]
     assert branch.stable.values.tolist() == (rho < 1).tolist()
+    plain = branch.label.values != "neimark_sacker"  # (the located point is a point too)
+    d, rho = d[plain], rho[plain]
+    k = int(np.flatnonzero(rho >= 1)[0])
+    assert rho[k - 1] < 1 <= rho[k] and d[k] < ns.value < d[k - 1]
+    at = ns.gait  # the hopper's own gait there, from Newton on its step map
+    assert isinstance(at, HopperGait) and at.converged
+    lead = at.multipliers[0]
+    assert abs(abs(lead) - 1.0) < 1e-3 and abs(lead.imag) > 0.1
     hopper = closest_gait.hopper.replace(rotational_damping=0.008)
     last = leglab.find_gait(hopper, float(branch.apex_height[-1]), float(branch.speed[-1]))
     assert last.converged and not last.stable
@@ -121,27 +129,26 @@ def test_continuation_follows_the_gait_and_each_point_is_a_gait(closest_gait):
 
 
 @pytest.mark.slow
-def test_continuation_stays_on_its_branch_up_to_the_fold(closest_gait):
+def test_continuation_ends_at_the_fold_when_told_not_to_turn(closest_gait):
     """Up in d_rot the stable gait meets an unstable one at a fold near 0.01244 N·m·s/rad
-    (|λ|max → 1 there); a step that lands Newton on the other gait is refused, so the branch
-    stays stable and smooth until it ends at the fold."""
+    (a multiplier through +1 where d_rot turns); without turning, the branch ends there."""
     branch = leglab.continue_gait(closest_gait, closest_gait.hopper, "rotational_damping", 0.014,
-                                  step=0.25)
-    assert branch.attrs["end"] == "ended"
+                                  step=0.25, turn_folds=False)
+    assert branch.attrs["end"] == "fold"
     d, y = branch.rotational_damping.values, branch.apex_height.values
-    assert 0.0124 < d[-1] < 0.01245
-    assert branch.stable.values.all() and branch.spectral_radius.values[-1] > 0.98
+    (fold,) = branch.bifurcations
+    assert fold.kind == "fold" and 0.0124 < fold.value < 0.01245 and d[-1] == fold.value
+    assert branch.stable.values[:-1].all() and abs(branch.spectral_radius.values[-1] - 1) < 1e-3
     assert np.all(np.diff(y) > 0)  # (the other gait lies 3 mm higher at d_rot 0.012)
 
 
 def test_continuation_turns_the_fold_onto_the_unstable_gait(closest_gait):
-    """With turn_folds the branch goes on through the fold near 0.01244 (where the natural
-    continuation above ends): d_rot turns there, a multiplier passes through +1 at the turn,
-    and the branch comes back down in d_rot on the unstable gait, higher in apex, which is a
-    gait of the hopper there apart from the stable one."""
+    """The branch goes on through the fold near 0.01244: d_rot turns there, a multiplier
+    passes through +1 at the turn, and the branch comes back down in d_rot on the unstable
+    gait, higher in apex, which is a gait of the hopper there apart from the stable one."""
     branch = leglab.continue_gait(closest_gait, closest_gait.hopper, "rotational_damping", 0.014,
-                                  step=0.25, turn_folds=True, max_points=8)
-    assert branch.attrs["end"] in ("returned", "max_points")
+                                  step=0.25, max_points=8)
+    assert branch.attrs["end"] in ("interval_end", "max_points")
     d, y = branch.rotational_damping.values, branch.apex_height.values
     rho, v = branch.spectral_radius.values, branch.speed.values
     (fold,) = branch.attrs["folds"]
@@ -150,8 +157,7 @@ def test_continuation_turns_the_fold_onto_the_unstable_gait(closest_gait):
     assert 0 < k < len(d) - 2 and d[k] <= fold + 1e-7
     assert np.all(np.diff(d[:k + 1]) > 0) and np.all(np.diff(d[k:]) < 0)
     assert np.all(np.diff(y) > 0)  # up in apex all along: around the fold, not back down
-    assert np.all(rho[:k] < 1) and np.all(rho[k + 1:] > 1)
-    assert any(abs(c - fold) < 1e-4 for c in branch.attrs["crossings"])  # (λ through +1)
+    assert np.all(rho[:k - 1] < 1) and np.all(rho[k + 1:] > 1)
     assert np.all(branch.residual.values < 1e-9)
     hopper = closest_gait.hopper.replace(rotational_damping=float(d[-1]))
     unstable = leglab.find_gait(hopper, float(y[-1]), float(v[-1]))
@@ -199,9 +205,9 @@ def test_continuation_bad_input(closest_gait):
         continue_hopper_gait(closest_gait, "mass", 1.0)
     with pytest.raises(ValueError, match=r"swing_fraction must be in \(0, 1\]"):
         continue_hopper_gait(closest_gait, "swing_fraction", 1.5)
-    with pytest.raises(ValueError, match=r"step must be in \(0, 1\]"):
+    with pytest.raises(ValueError, match=r"step must be in \(0, 0.5\]"):
         continue_hopper_gait(closest_gait, "swing_fraction", 0.7, step=2.0)
-    with pytest.raises(ValueError, match="turn_folds must be True or False; got 'yes'"):
+    with pytest.raises(ValueError, match="turn_folds must be True, False or None; got .yes."):
         continue_hopper_gait(closest_gait, "swing_fraction", 0.7, turn_folds="yes")
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from ._validate import check_integer
 
 __all__ = ["Model", "Quantity", "SectionMap", "check_model", "check_section_map", "implementation",
-           "register", "section_states"]
+           "parameter_value", "register", "section_states"]
 
 
 @dataclass(frozen=True)
@@ -128,9 +128,12 @@ class Model(Protocol):
 
 
 #: what an analysis needs of every model.  Optional members: ``energy(*coordinates)`` (a
-#: conservative model's energy, which its gaits keep), and ``simulate(state, *, steps)``, one
-#: trajectory, whose result gives :func:`leglab.animate` its samples and its runner
-#: (``_animation_samples()``, ``_animation_runner()``); a runner's is :func:`leglab.simulate`.
+#: conservative model's energy, which its gaits keep); ``value(name)``, a parameter's current
+#: value (else the attribute of that name: see :func:`parameter_value`); ``observables(state)``
+#: (a dict of name to (value, attrs) that a branch reports instead of the coordinates); and
+#: ``simulate(state, *, steps)``, one trajectory, whose result gives :func:`leglab.animate` its
+#: samples and its runner (``_animation_samples()``, ``_animation_runner()``); a runner's is
+#: :func:`leglab.simulate`.
 _MEMBERS = ("section", "parameters", "conservative", "section_is_state", "replace", "section_map")
 
 
@@ -143,6 +146,17 @@ def check_model(model, what: str = "model") -> Model:
                         f"object with {', '.join(_MEMBERS)}); got {model!r}, which has no "
                         f"{', '.join(missing)}")
     return model
+
+
+def parameter_value(model, name: str) -> float:
+    """A model's current value of its parameter ``name``: ``model.value(name)`` where the model
+    has that method, else its attribute of that name."""
+    if hasattr(model, "value"):
+        return float(model.value(name))
+    if not hasattr(model, name):
+        raise ValueError(f"the model has neither value() nor an attribute {name!r}: give it a "
+                         "value(name) method returning each parameter's current value")
+    return float(getattr(model, name))
 
 
 def check_section_map(model, states, steps) -> tuple[np.ndarray, int]:

@@ -15,7 +15,7 @@ from .engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, 
 from .legs import AbstractLeg
 from .legs._laws import DAMPING
 from .model import Quantity, SectionMap, check_section_map
-from .parameters import PARAMETERS, build_leg, valid_names
+from .parameters import PARAMETERS, build_leg, current_value, valid_names
 
 __all__ = ["SpringMass", "STANDARD_GRAVITY", "pack_models"]
 
@@ -182,6 +182,13 @@ class SpringMass:
         arrived = count == steps
         nxt = np.where(arrived[:, None], out[:, [OUT_APEX, OUT_SPEED]], np.nan)
         return SectionMap(nxt, status, count.astype(np.int64))
+
+    def value(self, name: str) -> float:
+        """The current value of one of :attr:`parameters` (a leg's ``k10`` converted)."""
+        if name not in self.parameters:
+            raise ValueError(f"{name!r} is not a parameter of this runner; its parameters: "
+                             f"{', '.join(self.parameters)}")
+        return float(current_value(self, name))
 
     def replace(self, **changes) -> SpringMass:
         """A copy with some fields, or some of its leg's parameters, changed (validated

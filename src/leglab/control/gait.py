@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import check_finite, check_interval, check_positive
-from ..model import register
+from ..model import Quantity, SectionMap, register
 from ..engine.status import StepStatus
 from ..engine.step import OK
 from . import _layout as H
@@ -485,17 +485,6 @@ def find_hopper_gait(hopper: ControlledHopper, apex_height: float | None = None,
     return _gait(hopper, step_map, u, residual, iterations, status, multipliers, rtol, atol)
 
 
-@register("continue_gait", HopperGait)
-def _continue_hopper(gait, model, parameter, stop, *, step=0.05, max_points=200, turn_folds=None):
-    """:func:`leglab.continue_gait` of a controlled hopper's gait: :func:`continue_hopper_gait`
-    (``model`` is the gait's own hopper; another one is refused)."""
-    if model is not None and model is not gait.hopper and model != gait.hopper:
-        raise ValueError("model must be the gait's own hopper (gait.hopper) or None; got another "
-                         f"model: {model!r}")
-    return continue_hopper_gait(gait, parameter, stop, step=step, max_points=max_points,
-                                turn_folds=bool(turn_folds))
-
-
 @register("find_gait", ControlledHopper)
 def _hopper_gait(hopper, apex_height, speed, *, period=1, max_iterations=30, jacobian="variational",
                  **coordinates):
@@ -554,275 +543,130 @@ def _gait(hopper, step_map, u, residual, iterations, status, k, rtol, atol):
                       step_map.names, error, float(residual), int(iterations), status, rtol, atol)
 
 
-class _ArcMap:
-    """The pseudo-arclength corrector's equations on ``w = (u, μ~)``: the step map's
-    ``P(u; μ) - u`` at ``μ = origin + scale · μ~`` and ``t · (w - predicted) = 0`` (``t`` the
-    branch's unit secant), so that Newton's method follows the branch through a fold, where
-    ``μ`` alone cannot parametrise it."""
+class _LoopModel:
+    """The hopper's closed loop as a :class:`leglab.Model` whose section is its whole state:
+    the step map's scaled vector (the COM and leg at lift-off, the phase durations, the PID's
+    memory, the replayed stance's table on one fixed grid).  Its gaits are the hopper's; the
+    generic continuation (:func:`leglab.continue_gait`) follows them through it, with the
+    Jacobian applied along each direction (the vector has hundreds of coordinates)."""
 
-    def __init__(self, gait, parameter, origin, scale):
-        self.hopper, self.parameter, self.origin, self.scale = gait.hopper, parameter, origin, scale
-        self.state, self.period, self.rtol, self.atol = gait.state, gait.period, gait.rtol, gait.atol
-        _, step_map, _, _ = _map_for(gait.hopper, None, None, gait.state, gait.rtol, gait.atol,
-                                     None, gait.period)
-        self.grid = step_map.grid  # one table grid for every μ: the states are comparable
-        self.tangent = self.predicted = None
-        self._maps = {}
+    section_is_state = True
+    conservative = False
 
-    def value(self, m):
-        return self.origin + self.scale * float(m)
+    def __init__(self, hopper, state, grid, rtol, atol):
+        _, self.map, _, _ = _map_for(hopper, None, None, state, rtol, atol, grid, 1)
+        self.hopper, self.state, self.grid, self.rtol, self.atol = hopper, state, self.map.grid, rtol, atol
+        self.section = tuple(Quantity(n, "1", f"{n} (scaled)") for n in self.map.names)
+        self.parameters = {name: q for name, q in hopper.parameters.items() if name in HOPPER_PARAMETERS}
 
-    def step_map(self, m):
-        """The step map at ``μ~ = m`` (None where the hopper is not valid there)."""
-        if m not in self._maps:
-            if len(self._maps) > 8:
-                self._maps.clear()
-            try:
-                hopper = with_values(self.hopper, {self.parameter: self.value(m)})
-                _, sm, _, _ = _map_for(hopper, None, None, self.state, self.rtol, self.atol,
-                                       self.grid, self.period)
-            except ValueError:
-                sm = None
-            self._maps[m] = sm
-        return self._maps[m]
+    def __eq__(self, other):
+        return isinstance(other, _LoopModel) and self.hopper == other.hopper and self.grid == other.grid
 
-    def point(self, gait):
-        """A gait's ``w`` (its state on this map's grid)."""
-        _, _, u, _ = _map_for(gait.hopper, None, None, gait.state, self.rtol, self.atol, self.grid,
-                              self.period)
-        return np.append(u, (float(value_of(gait.hopper, self.parameter)) - self.origin) / self.scale)
+    def __hash__(self):
+        return hash(self.grid)
 
-    def gait(self, w, multipliers):
-        """The gait at a converged ``w``, with its multipliers (None where Newton on the
-        plain step map at that ``μ`` does not confirm it)."""
-        sm = self.step_map(float(w[-1]))
-        try:
-            g = find_hopper_gait(sm.hopper, start=sm.state(w[:-1]), period=self.period,
-                                 max_iterations=3, multipliers=multipliers, rtol=self.rtol,
-                                 atol=self.atol, _grid=self.grid)
-        except ValueError:
-            return None
-        return g if g.converged else None
+    def __repr__(self):
+        return f"closed loop of {self.hopper!r}"
 
-    def residual(self, w):
-        sm = self.step_map(float(w[-1]))
-        r = None if sm is None else sm.residual(w[:-1])
-        return None if r is None else np.append(r, self.tangent @ (w - self.predicted))
+    def replace(self, **changes):
+        return _LoopModel(with_values(self.hopper, changes), self.state, self.grid, self.rtol, self.atol)
 
+    def value(self, name):
+        return float(value_of(self.hopper, name))
 
-def _fold_at(values, arc):
-    """Where the parameter turns between points (a fold): the vertex of the parabola through
-    the three points around each turn, in arclength."""
-    folds = []
-    for i in range(1, len(values) - 1):
-        d0, d1 = values[i] - values[i - 1], values[i + 1] - values[i]
-        if d0 * d1 < 0:
-            s, v = arc[i - 1:i + 2], values[i - 1:i + 2]
-            a, b, c = np.polyfit(s, v, 2)
-            folds.append(float(c - b * b / (4 * a)) if a != 0 else float(v[1]))
-    return folds
+    def vector(self, state):
+        """A lift-off's state vector on this grid."""
+        _, _, u, _ = _map_for(self.hopper, None, None, state, self.rtol, self.atol, self.grid, 1)
+        return u
+
+    def section_map(self, states, *, steps=1):
+        states = np.atleast_2d(np.asarray(states, float))
+        out = np.full(states.shape, np.nan)
+        status = np.full(states.shape[0], OK, np.int8)
+        for i, u in enumerate(states):
+            nxt = _stepped(self.map, u, int(steps))
+            if nxt is None:
+                status[i] = StepStatus.NOT_RUN
+            else:
+                out[i] = nxt
+        return SectionMap(out, status, np.where(status == OK, steps, 0))
+
+    def observables(self, u):
+        x, y, v = self.map.state(u).apex(self.hopper.gravity)
+        return {"apex_height": (float(y), {"units": "m", "long_name": "apex height after the lift-off"}),
+                "speed": (float(v), {"units": "m/s", "long_name": "apex speed"}),
+                "energy": (float(self.hopper.energy(y, v)), {"units": "J", "long_name": "apex energy"})}
 
 
-#: a continued point may lie off the line through the last two by at most this fraction of
-#: the distance it moved (plus BRANCH_SLACK in scaled units): farther, it is another gait
-BRANCH_TOLERANCE = 0.5
-BRANCH_SLACK = 1e-6
+@register("continue_gait", HopperGait)
+def _continue_hopper(gait, model, parameter, stop, *, step=0.05, max_points=200,
+                     switch_period_doubling=True, turn_folds=None, multipliers=None):
+    """:func:`leglab.continue_gait` of a controlled hopper's gait: the generic continuation on
+    the closed loop's whole state (:class:`_LoopModel`); ``model`` is the gait's own hopper
+    (or None)."""
+    from ..stability.continuation import Bifurcation, _section_family, follow_family
+    from ..stability.gaits import Gait
 
-
-def _on_branch(found, value, gait):
-    """Whether ``gait`` at ``value`` continues the branch ``found`` (secant check on the apex
-    in units of L0 and sqrt(g L0)): Newton from the last gait may land on a neighbouring one,
-    near a fold above all, and the step is then halved instead."""
-    if len(found) < 2:
-        return True
-    (v0, g0), (v1, g1) = found[-2], found[-1]
-    h = gait.hopper
-    scale = np.array([h.leg.rest_length, math.sqrt(h.gravity * h.leg.rest_length)])
-    a0 = np.array([g0.apex_height, g0.speed]) / scale
-    a1 = np.array([g1.apex_height, g1.speed]) / scale
-    a = np.array([gait.apex_height, gait.speed]) / scale
-    predicted = a1 + (a1 - a0) * (value - v1) / (v1 - v0)
-    moved = np.linalg.norm(a1 - a0) * abs((value - v1) / (v1 - v0))
-    return bool(np.linalg.norm(a - predicted) <= BRANCH_TOLERANCE * moved + BRANCH_SLACK)
-
-
-#: the arclength corrector's point must lie within about 25° of the secant's direction from
-#: the last point: a larger turn (around a fold in one step, or onto another branch) halves
-#: the step instead
-ARC_COSINE = 0.9
-
-
-def _along_arc(found, parameter, start, stop, first, max_points, min_step, max_iterations, ws):
-    """Pseudo-arclength continuation from the last two points of ``found`` (appended to it):
-    a secant predictor and Newton-Krylov on :class:`_ArcMap`'s equations, the arclength
-    halved after a failure or a turn from the secant of more than ``ARC_COSINE``, and grown
-    by 1.5 after a success (up to 4 times the first).
-    Returns how the branch ends: ``"reached"`` (the gait at ``stop`` itself), ``"returned"``
-    (back past the start value, after a fold), ``"ended"`` (the arclength fell below
-    ``min_step`` of the first) or ``"max_points"``.  Each point's ``w`` is appended to
-    ``ws`` (for the folds' arclength)."""
-    arc = _ArcMap(found[-1][1], parameter, start, abs(stop - start))
-    w0, w1 = arc.point(found[-2][1]), arc.point(found[-1][1])
-    ws += [w0, w1]
-    ds = float(np.linalg.norm(w1 - w0))
-    ds_first = ds
-    k = max(len(found[-1][1].multipliers), 1)
-    while len(found) < max_points:
-        t = (w1 - w0) / np.linalg.norm(w1 - w0)
-        arc.tangent, arc.predicted = t, w1 + ds * t
-        w, _, _, status = _newton(arc, arc.predicted.copy(), max_iterations, arc.rtol)
-        g = None
-        if status == "converged" and (w - w1) @ t >= ARC_COSINE * np.linalg.norm(w - w1):
-            g = arc.gait(w, k)  # (a point that turns off the secant by more is refused)
-        value = arc.value(w[-1]) if g is not None else math.nan
-        if g is not None and (value - stop) * first >= 0:  # past the stop: the gait there
-            last = found[-1][1]
-            try:
-                g = find_hopper_gait(with_values(last.hopper, {parameter: stop}), start=last.state,
-                                     period=last.period, max_iterations=max_iterations,
-                                     multipliers=k, rtol=last.rtol, atol=last.atol)
-            except ValueError:
-                g = None
-            if g is not None and g.converged:
-                found.append((stop, g))
-                ws.append(arc.point(g))
-                return "reached"
-            g = None
-        if g is None:
-            ds /= 2
-            if ds < min_step * ds_first:
-                return "ended"
-            continue
-        if (value - start) * first < 0:
-            return "returned"
-        found.append((value, g))
-        ws.append(w)
-        w0, w1 = w1, w
-        ds = min(ds * 1.5, 4 * ds_first)
-    return "max_points"
-
-
-def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step: float = 0.05,
-                         max_points: int = 200, min_step: float = 1e-3, max_iterations: int = 15,
-                         turn_folds: bool = False):
-    """Follow a hopper gait along one parameter, from the gait's value to ``stop``.
-
-    Natural-parameter continuation: each point's Newton starts from the last gait's state;
-    where it fails, or lands off the branch (farther from the secant through the last two
-    points than half the distance moved: another gait), the step is halved, and the branch
-    ends where the step falls below ``min_step`` of the first (the gait ceases to exist,
-    folds back or the hopper falls).
-    Where the largest multiplier crosses the unit circle the crossing is located by linear
-    interpolation of ``|λ|max - 1`` between the two points around it.
-
-    Parameters
-    ----------
-    gait : HopperGait
-        A converged gait (:func:`leglab.find_gait` of a ``ControlledHopper``).
-    parameter : str
-        One of ``HOPPER_PARAMETERS``: the hopper's ``angle_of_attack`` (rad),
-        ``rotational_stiffness``, ``rotational_damping``, ``swing_fraction``,
-        ``touchdown_length``, ``retraction``, ``leg_mass``, or the PID's ``kp``, ``ki``, ``kd``
-        and ``setpoint`` (J: the gait's energy, where ``ki`` is not 0).
-    stop : float
-        The value to continue to (SI units, radians).
-    step : float
-        First step, as a fraction of ``|stop - start|`` (grown by 1.5 after each success, up
-        to that, and halved after each failure).
-    max_points : int
-        Points on the branch at most.
-    min_step : float
-        The branch ends where the step falls below this fraction of the first.
-    turn_folds : bool
-        Follow the branch through folds: after its first two points, pseudo-arclength
-        continuation (a secant predictor in the state and the parameter, Newton-Krylov on
-        the step map with the arclength condition), so that the branch turns where the
-        parameter reaches an extreme and goes on, on the other gait (Keller's method; e.g.
-        Kuznetsov, *Elements of Applied Bifurcation Theory*, §10.2).  The branch then also
-        ends where it comes back past its start value (``end="returned"``).
-
-    Returns
-    -------
-    xarray.Dataset
-        Along ``point``: the parameter, ``apex_height``, ``speed``, ``energy``,
-        ``spectral_radius``, ``stable``, ``residual``; attributes ``parameter``, ``end``
-        (``"reached"``, ``"ended"``, ``"max_points"``, ``"returned"`` or ``"interrupted"``),
-        ``crossings`` (parameter values where the spectral radius crosses 1) and ``folds``
-        (where the parameter turns, with ``turn_folds``: the vertex of the parabola through
-        the three points around the turn).  Stopped with Ctrl-C, it returns what it has.
-    """
-    import xarray as xr
-
-    if not isinstance(gait, HopperGait) or not gait.converged:
+    if model is not None and model is not gait.hopper and model != gait.hopper:
+        raise ValueError("model must be the gait's own hopper (gait.hopper) or None; got another "
+                         f"model: {model!r}")
+    if not gait.converged:
         raise ValueError(f"gait must be a converged HopperGait; got {gait!r}")
     if parameter not in HOPPER_PARAMETERS:
         raise ValueError(f"parameter must be one of {', '.join(map(repr, HOPPER_PARAMETERS))}; "
                          f"got {parameter!r}")
-    stop = float(check_finite("stop", stop))
-    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 2:
-        raise ValueError(f"max_points must be an integer >= 2; got {max_points!r}")
-    if not isinstance(turn_folds, (bool, np.bool_)):
-        raise ValueError(f"turn_folds must be True or False; got {turn_folds!r}")
-    step = float(check_finite("step", step))
-    if not 0 < step <= 1:
-        raise ValueError(f"step must be in (0, 1] (a fraction of |stop - start|); got {step:.6g}")
-    start = float(value_of(gait.hopper, parameter))
-    with_values(gait.hopper, {parameter: stop})  # (a stop outside the valid range is refused now)
-    first = step * (stop - start)
-    if first == 0.0:
-        raise ValueError(f"stop equals the gait's {parameter} ({start:g})")
-    found = [(start, gait)]
-    value, step, end = start, first, "reached"
-    ws = []  # with turn_folds: each point's (state, parameter), for the folds' arclength
-    try:
-        while (stop - value) * first > 1e-12 * abs(first) and len(found) < max_points:
-            if turn_folds and len(found) >= 2:
-                end = _along_arc(found, parameter, start, stop, first, max_points, min_step,
-                                 max_iterations, ws)
-                value = found[-1][0]
-                break
-            trial = value + step if (stop - value - step) * first > 0 else stop
-            try:
-                hopper = with_values(found[-1][1].hopper, {parameter: trial})
-                last = found[-1][1]
-                g = find_hopper_gait(hopper, start=last.state, period=last.period,
-                                     max_iterations=max_iterations,
-                                     multipliers=max(len(last.multipliers), 1), rtol=last.rtol,
-                                     atol=last.atol)
-            except ValueError:
-                g = None
-            if g is not None and g.converged and _on_branch(found, trial, g):
-                found.append((trial, g))
-                value = trial
-                step = min(abs(step) * 1.5, abs(first)) * np.sign(first)
-            else:
-                step /= 2
-                if abs(step) < min_step * abs(first):
-                    end = "ended"
-                    break
-        if end == "reached" and (stop - value) * first > 1e-12 * abs(first):
-            end = "max_points"
-    except KeyboardInterrupt:
-        from .._warnings import InterruptedSweepWarning
+    if turn_folds is not None and not isinstance(turn_folds, (bool, np.bool_)):
+        raise ValueError(f"turn_folds must be True, False or None; got {turn_folds!r}")
+    count = max(len(gait.multipliers), 1) if multipliers is None else multipliers
+    loop = _LoopModel(gait.hopper, gait.state, None, gait.rtol, gait.atol)
+    x = loop.vector(gait.state)
+    start_gait = Gait(loop, gait.apex_height, gait.speed, gait.period, gait.multipliers,
+                      np.zeros(gait.multipliers.size, bool), gait.multiplier_error, gait.residual, 0,
+                      "converged", coordinates=x)
+    fam, start, stop, held, attrs = _section_family(start_gait, loop, parameter, stop, count)
+    q = gait.hopper.parameters[parameter]
+    attrs = {"units": q.unit, "long_name": q.description}
+    branch = follow_family(fam, start_gait, start, stop, held, attrs, step=step,
+                           max_points=max_points, switch_period_doubling=switch_period_doubling,
+                           turn_folds=turn_folds is None or bool(turn_folds))
+    bifurcations = tuple(Bifurcation(b.kind, b.parameter, b.value, _hopper_gait_at(b.gait, count) or b.gait)
+                         for b in branch.bifurcations)
+    points = branch.points
+    points.attrs["folds"] = [b.value for b in bifurcations if b.kind == "fold"]
+    points.attrs["crossings"] = [b.value for b in bifurcations]
+    points.attrs["model"] = repr(gait.hopper)
+    return type(branch)(points, bifurcations)
 
-        end = "interrupted"
-        warnings.warn(f"continuation interrupted after {len(found)} points: returning the branch so far",
-                      InterruptedSweepWarning, stacklevel=2)
-    values = np.array([v for v, _ in found])
-    rho = np.array([g.spectral_radius for _, g in found])
-    folds = []
-    if len(ws) == len(found) >= 3:
-        length = np.r_[0.0, np.cumsum([np.linalg.norm(b - a) for a, b in zip(ws, ws[1:])])]
-        folds = _fold_at(values, length)
-    crossings = [float(values[i] + (values[i + 1] - values[i]) * (1 - rho[i]) / (rho[i + 1] - rho[i]))
-                 for i in range(len(found) - 1) if (rho[i] - 1) * (rho[i + 1] - 1) < 0]
-    data = {"apex_height": ("point", [g.apex_height for _, g in found], {"units": "m"}),
-            "speed": ("point", [g.speed for _, g in found], {"units": "m/s"}),
-            "energy": ("point", [g.energy for _, g in found], {"units": "J"}),
-            "spectral_radius": ("point", rho),
-            "stable": ("point", [g.stable for _, g in found]),
-            "residual": ("point", [g.residual for _, g in found])}
-    return xr.Dataset(data, coords={"point": np.arange(len(found)), parameter: ("point", values)},
-                      attrs={"parameter": parameter, "end": end, "crossings": crossings,
-                             "folds": folds,
-                             "model": repr(gait.hopper)})
+
+def _hopper_gait_at(gait, multipliers):
+    """A bifurcation's gait of the loop model as the hopper's :class:`HopperGait` (Newton on the
+    plain step map from its state confirms it); None where it does not converge."""
+    loop = gait.model
+    try:
+        g = find_hopper_gait(loop.hopper, start=loop.map.state(gait.coordinates), period=gait.period,
+                             max_iterations=3, multipliers=multipliers, rtol=loop.rtol, atol=loop.atol,
+                             _grid=loop.grid)
+    except ValueError:
+        return None
+    return g if g.converged else None
+
+
+def continue_hopper_gait(gait: HopperGait, parameter: str, stop: float, *, step: float = 0.05,
+                         max_points: int = 200, turn_folds: bool = True, **options):
+    """Follow a hopper gait along one parameter: :func:`leglab.continue_gait` of the gait
+    (pseudo-arclength on the closed loop's whole state, through folds unless ``turn_folds``
+    is False; folds, period doublings and Neimark-Sacker points located; the period-2 branch
+    at a period doubling).
+
+    ``parameter`` is one of ``HOPPER_PARAMETERS``: the hopper's ``angle_of_attack`` (rad),
+    ``rotational_stiffness``, ``rotational_damping``, ``swing_fraction``,
+    ``touchdown_length``, ``retraction``, ``leg_mass``, or the PID's ``kp``, ``ki``, ``kd``
+    and ``setpoint`` (J: the gait's energy, where ``ki`` is not 0).  Returns the
+    :class:`leglab.Branch`; its points also carry the attributes ``folds`` and
+    ``crossings`` (the parameter values of the folds, and of every located bifurcation: where
+    a multiplier crosses the unit circle).
+    """
+    from ..stability.continuation import continue_gait
+
+    return continue_gait(gait, gait.hopper, parameter, stop, step=step, max_points=max_points,
+                         turn_folds=turn_folds, **options)

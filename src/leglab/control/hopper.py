@@ -180,6 +180,13 @@ class ControlledHopper:
         names = HOPPER_QUANTITIES if isinstance(self.controller, PID) else HOPPER_QUANTITIES[:-len(PID_FIELDS)]
         return {q.name: q for q in names}
 
+    def value(self, name: str) -> float:
+        """The current value of one of :attr:`parameters` (a PID gain from the controller)."""
+        if name not in self.parameters:
+            raise ValueError(f"{name!r} is not a parameter of this hopper; its parameters: "
+                             f"{', '.join(self.parameters)}")
+        return float(value_of(self, name))
+
     def section_map(self, states, *, steps: int = 1, rtol: float = 1e-10,
                     atol: float = 1e-12) -> SectionMap:
         """The apexes ``steps`` steps on from many start apexes at once (rows of (apex height,

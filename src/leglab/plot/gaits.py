@@ -32,7 +32,12 @@ def bifurcation_diagram(branch, ax=None, title=None):
     name = ds.attrs["parameter"]
     xlabel, scale = _display(name)
     x = ds[name].values * scale
-    heights = ds["orbit_apex_height"].values
+    orbit = next((v for v in ds.data_vars if str(v).startswith("orbit_")), None)
+    shown = orbit[len("orbit_"):] if orbit else "apex_height" if "apex_height" in ds else None
+    if shown is None:
+        raise ValueError("the branch has no apex height or orbit to draw (a model whose section "
+                         "has more coordinates reports them in its 'state' variable)")
+    heights = ds[orbit].values if orbit else ds[shown].values[:, None]
     stable = ds["stable"].values == 1
     segment = ds["segment"].values
     for seg in np.unique(segment):
@@ -57,13 +62,15 @@ def bifurcation_diagram(branch, ax=None, title=None):
     for kind, (marker, text) in _MARKERS.items():
         at = labels == kind
         if at.any():
-            ax.plot(x[at], ds["apex_height"].values[at], marker, color=_COLOURS[kind], ms=7,
+            ax.plot(x[at], ds[shown].values[at], marker, color=_COLOURS[kind], ms=7,
                     mfc="white", mew=1.5, label=text, zorder=5)
-            for xi, yi in zip(x[at], ds["apex_height"].values[at]):
+            for xi, yi in zip(x[at], ds[shown].values[at]):
                 ax.annotate(f"{xi:.3f}", (xi, yi), textcoords="offset points", xytext=(6, 6),
                             fontsize="x-small", color=_COLOURS[kind])
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("apex height y* [m]")
+    unit = ds[shown].attrs.get("units", "")
+    ax.set_ylabel("apex height y* [m]" if shown == "apex_height" else
+                  f"{ds[shown].attrs.get('long_name', shown)}{f' [{unit}]' if unit else ''}")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="x-small", loc="best")
     if title:

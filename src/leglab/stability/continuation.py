@@ -30,14 +30,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from .._validate import check_finite, check_positive
+from .._validate import check_finite, check_integer, check_positive
 from ..runner import SpringMass, pack_models
 from .._warnings import InterruptedSweepWarning
-from ..model import implementation
+from ..model import check_model, implementation, parameter_value, register
 from ..parameters import PARAMETERS, build_leg, check_names, current_value
 from ._gait_kernel import LOOSER
 from .fixed_points import FIXED_POINT_RTOL
-from .gaits import RESIDUAL_TOL, Gait, find_gait, period_map_jacobians, period_map_rows
+from .gaits import (GENERIC_RESIDUAL_TOL, RESIDUAL_TOL, SECTION_DIFFERENCE_STEP, Gait, find_gait,
+                    period_map_jacobians, period_map_rows)
 
 __all__ = ["Bifurcation", "Branch", "continue_gait", "stability_boundary", "with_parameter"]
 
@@ -119,6 +120,20 @@ class Branch:
     def __len__(self) -> int:
         return self.points.sizes["point"]
 
+    def __getattr__(self, name):
+        # the Dataset's variables and attributes read through (``branch.speed``,
+        # ``branch.attrs["end"]``), as before branches were objects
+        if name.startswith("_") or name in ("points", "bifurcations"):
+            raise AttributeError(name)
+        try:
+            return getattr(self.points, name)
+        except AttributeError:
+            raise AttributeError(f"'Branch' object has no attribute {name!r} (nor has its "
+                                 "points Dataset)") from None
+
+    def __getitem__(self, name):
+        return self.points[name]
+
     def __repr__(self):
         from .. import _repr as R
 
@@ -140,8 +155,31 @@ class Branch:
         return bifurcation_diagram(self, ax=ax, **kwargs)
 
 
+@dataclass(eq=False)
+class _Eval:
+    """A family's equations at one point u: the residual ``H``, its Jacobian in u (``DH``,
+    dense; None where the family gives only its products, ``apply(z) = DH @ z``), the period
+    map's Jacobian in the state (``J``; or its products ``jx``), ``J``'s estimated error, and
+    the full section state there."""
+
+    H: np.ndarray
+    DH: np.ndarray | None
+    J: np.ndarray | None
+    err: float
+    state: np.ndarray
+    apply: object = None
+    jx: object = None
+    spectrum: tuple | None = None
+    context: tuple | None = None  # (the model there, x): for the error estimate
+
+
+class _Undefined(Exception):
+    """The section map is not defined at a point a product of the Jacobian needed."""
+
+
 class _Family:
-    """G(x, p) = 0 for one runner family, in unscaled variables u = (x..., p)."""
+    """G(x, p) = 0 for one passive runner's family, in unscaled variables u = (x..., p),
+    with the apex map's exact Jacobian (variational equations)."""
 
     def __init__(self, model, parameter, period, energy, scale_p, speed_scale):
         self.base, self.parameter, self.period = model, parameter, period
@@ -153,6 +191,16 @@ class _Family:
         self.n = 1 if self.conservative else 2
         _, self.aux = pack_models([model])
         self._models = {}
+        L0 = model.leg.rest_length
+        if self.conservative:
+            self.u_scale, self.h_scale = [L0, scale_p], [L0]
+        else:
+            self.u_scale, self.h_scale = [L0, speed_scale, scale_p], [L0, speed_scale]
+        self.tol, self.residual_units = RESIDUAL_TOL, "m"
+
+    def doubled(self):
+        return _Family(self.base, self.parameter, 2 * self.period, self.energy, self.scale_p,
+                       self.speed_scale)
 
     def model_at(self, p):
         """The runner at parameter value p; None where that value is not valid."""
@@ -174,8 +222,11 @@ class _Family:
     def u_of(self, y, v, p):
         return np.array([y, p] if self.conservative else [y, v, p], dtype=float)
 
+    def start(self, gait, p):
+        return self.u_of(gait.apex_height, gait.speed, p)
+
     def evaluate(self, u):
-        """(G, DG, J, J error, y, v) at u, or None where the map is not defined there.
+        """The equations at u, or None where the map is not defined there.
 
         DG's state columns come from the apex map's Jacobian J (the variational equations,
         with J's error estimate from a 100× looser tolerance), its parameter column from
@@ -232,22 +283,350 @@ class _Family:
             G = np.array([py[0] - y, pv[0] - v])
             DG[:, :2] = J - np.eye(2)
             DG[:, 2] = [(py[2] - py[3]) / hp, (pv[2] - pv[3]) / hp]
-        return G, DG, J, err, y, v
+        return _Eval(G, DG, J, err, np.array([y, v]))
+
+    def multipliers(self, ev):
+        return _dense_spectrum(ev, self.conservative)
+
+    def error(self, ev):
+        return ev.err
+
+    def gait(self, u, ev):
+        mu, trivial = self.multipliers(ev)
+        y, v = ev.state
+        return Gait(self.model_at(float(u[-1])), float(y), float(v), self.period, mu, trivial,
+                    ev.err, float(np.max(np.abs(ev.H))), 0, "converged")
+
+    def ends(self, point):
+        """Why a branch ends at this point: an apex of its orbit within ``GRAZE`` of the
+        touchdown height (its flight vanishes there, and the map stops being smooth)."""
+        model = self.model_at(point["p"])
+        y, v = point["state"]
+        heights = [y] if self.period == 1 else orbit(model, y, v, self.period)[0]
+        if np.nanmin(heights) - model.touchdown_height < GRAZE * model.leg.rest_length:
+            return "touchdown_height"
+        return None
+
+    def flip(self, point):
+        """The direction in u (the parameter held) along which a period-2 branch leaves a
+        period doubling: the -1 eigenvector."""
+        if self.conservative:  # one unknown: the apex height along the energy level
+            return np.array([1.0, 0.0])
+        w, vecs = np.linalg.eig(point["ev"].J)
+        return np.append(np.real(vecs[:, int(np.argmin(np.abs(w + 1.0)))]), 0.0)
+
+    def observables(self, point):
+        model = self.model_at(point["p"])
+        y, v = point["state"]
+        energy = model.energy(y, v) if model is not None else np.nan
+        return {"apex_height": (y, {"units": "m", "long_name": "apex height y*"}),
+                "speed": (v, {"units": "m/s", "long_name": "apex speed vx*"}),
+                "energy": (float(energy), {"units": "J", "long_name": "system energy E"})}
+
+    def orbit(self, point):
+        y, v = point["state"]
+        heights = [y] if self.period == 1 else orbit(self.model_at(point["p"]), y, v, self.period)[0]
+        return "orbit_apex_height", np.asarray(heights), \
+            {"units": "m", "long_name": "apex heights of the period's steps"}
+
+
+#: a model with more section coordinates than this has its Jacobian applied (central
+#: differences along each direction: Newton-Krylov, ARPACK) rather than formed
+DENSE_LIMIT = 32
+#: GMRES's relative residual for the applied Jacobian's systems: near the differences' own
+#: noise (about 1e-6 of a product, at a map noise of 1e-12 and a step of 1e-6), below which
+#: it would only iterate on noise; Newton's outer iterations converge with it (inexact Newton)
+GMRES_RTOL = 1e-7
+#: a section with up to this many coordinates has a variable for each in a branch (more:
+#: one ``state`` variable along ``coordinate``)
+NAMED_COORDINATES = 8
+
+
+class _SectionFamily:
+    """G = 0 for any :class:`leglab.Model` whose section is its state, through its section map
+    alone.
+
+    Unknowns u = (x, p) with x the section state; G = P^k(x) - x.  A conservative model's
+    gaits lie on an energy level, which makes the system singular (P - I has the energy's
+    left null vector ∇E); it is unfolded (Muñoz-Almaraz et al. 2003): u = (x, β, p) and
+    G = (P^k(x) - x + β ∇E(x), E(x) - E₀), square and regular, with β = 0 on the gaits.  The
+    state columns of DG are central differences of the section map (formed for up to
+    ``DENSE_LIMIT`` coordinates, applied along each direction above that), the parameter
+    column central differences in the parameter (``model.replace``).
+    """
+
+    def __init__(self, model, parameter, period, level, scale_p, x_scale, count=12):
+        self.base, self.parameter, self.period = model, parameter, period
+        self.level, self.scale_p, self.count = level, scale_p, count
+        self.x_scale = np.asarray(x_scale, float)
+        self.conservative = bool(model.conservative)
+        self.mode = "energy" if parameter == "energy" else "model"
+        self.d = len(model.section)
+        self.n = self.d + (1 if self.conservative else 0)
+        self.dense = self.d <= DENSE_LIMIT
+        #: a located bifurcation's multiplier lies this close to its target: ARPACK's and the
+        #: applied differences' noise is larger than a formed Jacobian's
+        self.located_tol = 1e-4 if self.dense else 1e-3
+        self.h = SECTION_DIFFERENCE_STEP * self.x_scale
+        self.u_scale = list(self.x_scale) + ([1.0] if self.conservative else []) + [scale_p]
+        self.h_scale = list(self.x_scale) + ([abs(level) or 1.0] if self.conservative else [])
+        self.tol = GENERIC_RESIDUAL_TOL
+        units = {q.unit for q in model.section}
+        self.residual_units = units.pop() if len(units) == 1 else ""
+        self._models = {}
+
+    def doubled(self):
+        return _SectionFamily(self.base, self.parameter, 2 * self.period, self.level,
+                              self.scale_p, self.x_scale, self.count)
+
+    def model_at(self, p):
+        if self.mode != "model":
+            return self.base
+        key = float(p)
+        return _cached(self._models, key, lambda: self.base.replace(**{self.parameter: key}))
+
+    def start(self, gait, p):
+        x = gait.coordinates if gait.coordinates is not None else [gait.apex_height, gait.speed]
+        return np.concatenate([x, [0.0] if self.conservative else [], [p]]).astype(float)
+
+    def _map(self, model, points):
+        """P^k of the rows of ``points``; None where any of them falls."""
+        P = model.section_map(np.atleast_2d(points), steps=self.period).states
+        return P if np.all(np.isfinite(P)) else None
+
+    def _energy(self, model, x):
+        return float(model.energy(*x))
+
+    def _gradient(self, model, x):
+        grad = np.empty(self.d)
+        for i in range(self.d):
+            up, down = x.copy(), x.copy()
+            up[i] += self.h[i]
+            down[i] -= self.h[i]
+            grad[i] = (self._energy(model, up) - self._energy(model, down)) / (2.0 * self.h[i])
+        return grad
+
+    def evaluate(self, u):
+        d = self.d
+        x, p = np.array(u[:d], float), float(u[-1])
+        beta = float(u[d]) if self.conservative else 0.0
+        model = self.model_at(p)
+        if model is None or not np.all(np.isfinite(x)):
+            return None
+        points = [x]
+        if self.dense:
+            eye = np.diag(self.h)
+            points = np.vstack([x, x + eye, x - eye])
+        P = self._map(model, points)
+        if P is None:
+            return None
+        Px = P[0]
+        if self.mode == "model":  # central differences, one-sided at a range's end
+            hp = PARAMETER_STEP * max(abs(p), self.scale_p)
+            sides = [(p + hp, self.model_at(p + hp)), (p - hp, self.model_at(p - hp))]
+            if sides[0][1] is None and sides[1][1] is None:
+                return None
+            sides = [s if s[1] is not None else (p, model) for s in sides]
+            maps = [self._map(m, x) for _, m in sides]
+            if maps[0] is None or maps[1] is None:
+                return None
+            hp = sides[0][0] - sides[1][0]
+            Pp = (maps[0][0] - maps[1][0]) / hp
+            Ep = ((self._energy(sides[0][1], x) - self._energy(sides[1][1], x)) / hp
+                  if self.conservative else 0.0)
+        else:
+            Pp, Ep = np.zeros(d), -1.0
+        H = Px - x
+        g = None
+        if self.conservative:
+            g = self._gradient(model, x)
+            level = p if self.mode == "energy" else self.level
+            H = np.append(H + beta * g, self._energy(model, x) - level)
+        if self.dense:
+            J = ((P[1:d + 1] - P[d + 1:]) / (2.0 * self.h[:, None])).T
+            DH = np.zeros((self.n, self.n + 1))
+            DH[:d, :d] = J - np.eye(d)
+            DH[:d, -1] = Pp
+            if self.conservative:
+                DH[:d, d], DH[d, :d], DH[d, -1] = g, g, Ep
+            return _Eval(H, DH, J, math.nan, x, context=(model, x))
+
+        def jx(z):
+            z = np.ravel(z)
+            size = float(np.linalg.norm(z / self.x_scale))
+            if size == 0.0:
+                return np.zeros(d)
+            h = SECTION_DIFFERENCE_STEP / size
+            both = model.section_map(np.vstack([x + h * z, x - h * z]), steps=self.period).states
+            plus, minus = (row if np.all(np.isfinite(row)) else None for row in both)
+            if plus is None and minus is None:
+                raise _Undefined
+            if plus is None or minus is None:  # (one-sided next to a fall)
+                return (plus - Px) / h if minus is None else (Px - minus) / h
+            return (plus - minus) / (2.0 * h)
+
+        def apply(z):
+            z = np.ravel(z)
+            out = jx(z[:d]) - z[:d] + Pp * z[-1]
+            if not self.conservative:
+                return out
+            return np.append(out + g * z[d], g @ z[:d] + Ep * z[-1])
+
+        return _Eval(H, None, None, math.nan, x, apply=apply, jx=jx)
+
+    def multipliers(self, ev):
+        if self.dense:
+            return _dense_spectrum(ev, self.conservative)
+        if ev.spectrum is None:
+            ev.spectrum = _leading(ev.jx, self.d, self.count, self.conservative)
+        return ev.spectrum
+
+    def error(self, ev):
+        """The multipliers' change at twice the difference step (dense families; NaN for
+        applied ones, whose ARPACK tolerance is 1e-8)."""
+        if not self.dense or ev.context is None:
+            return math.nan
+        if math.isnan(ev.err):
+            model, x = ev.context
+            d = self.d
+            eye = np.diag(2.0 * self.h)
+            P = self._map(model, np.vstack([x + eye, x - eye]))
+            if P is None:
+                ev.err = math.inf
+            else:
+                other = np.linalg.eigvals(((P[:d] - P[d:]) / (4.0 * self.h[:, None])).T)
+                ev.err = float(max(np.min(np.abs(other - m)) for m in self.multipliers(ev)[0]))
+        return ev.err
+
+    def gait(self, u, ev):
+        mu, trivial = self.multipliers(ev)
+        model = self.model_at(float(u[-1]))
+        seen = _observed(model, ev.state)
+        return Gait(model, seen.get("apex_height", math.nan), seen.get("speed", math.nan),
+                    self.period, mu, trivial, self.error(ev), float(np.max(np.abs(ev.H))), 0,
+                    "converged", coordinates=ev.state.copy())
+
+    def ends(self, point):
+        return None
+
+    def flip(self, point):
+        ev = point["ev"]
+        if self.dense:
+            w, vecs = np.linalg.eig(ev.J)
+            e = np.real(vecs[:, int(np.argmin(np.abs(w + 1.0)))])
+        else:
+            e = _leading(ev.jx, self.d, self.count, False, vectors=True)
+        return np.concatenate([e, [0.0] if self.conservative else [], [0.0]])
+
+    def observables(self, point):
+        model = self.model_at(point["p"])
+        x = point["state"]
+        if hasattr(model, "observables"):
+            return {name: (value, attrs) for name, (value, attrs) in model.observables(x).items()}
+        out = {}
+        if self.d <= NAMED_COORDINATES:
+            out = {q.name: (float(v), {"units": q.unit, "long_name": q.description})
+                   for q, v in zip(model.section, x)}
+        if self.conservative:
+            out["energy"] = (self._energy(model, x), {"units": "J", "long_name": "energy"})
+        return out
+
+    def orbit(self, point):
+        if self.d > NAMED_COORDINATES:
+            return None
+        model = self.model_at(point["p"])
+        q = model.section[0]
+        states = [np.asarray(point["state"], float)]
+        for _ in range(self.period - 1):
+            states.append(model.section_map(states[-1][None], steps=1).states[0])
+        return f"orbit_{q.name}", np.array([s[0] for s in states]), \
+            {"units": q.unit, "long_name": f"{q.description} at each section of the period"}
+
+
+def _observed(model, x):
+    """A section state's observables by name (the model's ``observables``, else its
+    coordinates)."""
+    if hasattr(model, "observables"):
+        return {name: float(value) for name, (value, _) in model.observables(x).items()}
+    return {q.name: float(v) for q, v in zip(model.section, x)}
+
+
+def _dense_spectrum(ev, conservative):
+    if ev.spectrum is None:
+        mu = np.linalg.eigvals(ev.J).astype(complex)
+        trivial = np.zeros(mu.size, bool)
+        if conservative:
+            trivial[np.argmin(np.abs(mu - 1.0))] = True
+        ev.spectrum = (mu, trivial)
+    return ev.spectrum
+
+
+def _leading(jx, d, count, conservative, vectors=False):
+    """The ``count`` largest multipliers (ARPACK on the applied Jacobian), largest first, and
+    which is trivial; with ``vectors``, the real eigenvector of the one nearest -1."""
+    from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
+
+    k = max(1, min(count, d - 2))
+    op = LinearOperator((d, d), matvec=jx, dtype=float)
+    try:
+        out = eigs(op, k=k, which="LM", tol=1e-8, maxiter=50 * d, v0=np.ones(d),
+                   return_eigenvectors=vectors)
+    except ArpackNoConvergence as e:
+        out = (e.eigenvalues, e.eigenvectors) if vectors else e.eigenvalues
+    except _Undefined:
+        raise
+    if vectors:
+        w, vecs = out
+        return np.real(vecs[:, int(np.argmin(np.abs(np.asarray(w) + 1.0)))])
+    mu = np.asarray(out, complex)
+    mu = mu[np.lexsort((-mu.imag, -np.abs(mu)))]
+    trivial = np.zeros(mu.size, bool)
+    if conservative and mu.size:
+        trivial[np.argmin(np.abs(mu - 1.0))] = True
+    return mu, trivial
 
 
 class _Arc:
-    """Pseudo-arclength continuation of H(u) = 0 for a :class:`_Family`-like problem
-    with ``evaluate(u) -> (H, DH, ...)`` and scales for u and H."""
+    """Pseudo-arclength continuation of H(u) = 0 for a family with ``evaluate(u) -> _Eval``
+    and scales for u and H.  Linear algebra dense where the family forms DH, else by GMRES
+    on its products."""
 
     def __init__(self, problem, u_scale, h_scale, tol):
         self.problem, self.s, self.hs, self.tol = problem, np.asarray(u_scale, float), \
             np.asarray(h_scale, float), tol
 
-    def tangent(self, DH, previous=None):
+    def _bordered(self, ev, row):
+        """The scaled bordered matrix [DH·S / h; row] (dense) or its operator."""
+        if ev.DH is not None:
+            return np.vstack([ev.DH * self.s / self.hs[:, None], row])
+        from scipy.sparse.linalg import LinearOperator
+
+        m = self.s.size
+        return LinearOperator((m, m), dtype=float,
+                              matvec=lambda z: np.append(ev.apply(np.ravel(z) * self.s) / self.hs,
+                                                         row @ np.ravel(z)))
+
+    def _solve(self, A, rhs):
+        if isinstance(A, np.ndarray):
+            return np.linalg.solve(A, rhs)
+        from scipy.sparse.linalg import gmres
+
+        x, info = gmres(A, rhs, rtol=GMRES_RTOL, atol=0.0, restart=60, maxiter=2)
+        if info < 0:
+            raise np.linalg.LinAlgError("gmres failed")
+        return x
+
+    def tangent(self, u, ev, previous=None):
         """Unit tangent (scaled) from the null space of DH, oriented along ``previous``."""
-        A = DH * self.s / self.hs[:, None]
-        _, _, vt = np.linalg.svd(A)
-        t = vt[-1]
+        if ev.DH is not None:
+            A = ev.DH * self.s / self.hs[:, None]
+            _, _, vt = np.linalg.svd(A)
+            t = vt[-1]
+        else:
+            row = previous if previous is not None else np.eye(self.s.size)[-1]
+            rhs = np.zeros(self.s.size)
+            rhs[-1] = 1.0
+            t = self._solve(self._bordered(ev, row), rhs)
         if previous is not None and t @ previous < 0:
             t = -t
         return t / np.linalg.norm(t)
@@ -260,16 +639,15 @@ class _Arc:
             ev = self.problem.evaluate(u)
             if ev is None:
                 return None
-            H, DH = ev[0], ev[1]
+            H = ev.H
             c = t @ ((u - u_pred) / self.s)
             if it > 1 and abs(c) <= 1e-12 and (np.all(np.abs(H) <= self.tol) or (
                     last <= 1e-11 and np.all(np.abs(H) <= 100 * self.tol))):  # noise floor
                 return u, ev, it
-            A = np.vstack([DH * self.s / self.hs[:, None], t])
             rhs = -np.concatenate([H / self.hs, [c]])
             try:
-                du = np.linalg.solve(A, rhs)
-            except np.linalg.LinAlgError:
+                du = self._solve(self._bordered(ev, t), rhs)
+            except (np.linalg.LinAlgError, _Undefined):
                 return None
             if not np.all(np.isfinite(du)) or np.max(np.abs(du)) > 0.5:
                 return None
@@ -281,55 +659,53 @@ class _Arc:
         return None
 
 
-def _tests(J, trivial, tangent_p):
-    """The bifurcation test functions at a point: (fold, period doubling, Neimark-Sacker,
-    complex pair)."""
-    mu = np.linalg.eigvals(J).astype(complex)
-    mu = mu[~trivial] if trivial.any() else mu
-    pd = float(np.prod(1.0 + mu).real)
-    complex_pair = mu.size == 2 and abs(mu[0].imag) > 1e-12
-    ns = float(np.prod(np.abs(mu)) - 1.0) if mu.size == 2 else 1.0
+def _tests(mu, trivial, tangent_p):
+    """The bifurcation test functions at a point: (fold, period doubling, Neimark-Sacker),
+    and whether a non-trivial multiplier is complex.  The Neimark-Sacker function is
+    Π_{i<j} (1 - μ_i μ_j) (the bialternate product's det(I - J⊙J)), |μ|² - 1 for a pair: its
+    factors for small multipliers are near 1, so that a leading set that gains or loses one
+    keeps its sign."""
+    m = mu[~trivial] if trivial.any() else mu
+    pd = float(np.prod(1.0 + m).real)
+    # (a leading set cut off inside a conjugate pair leaves one of it alone: dropped, so that
+    # the products below are real)
+    alone = np.array([abs(z.imag) > 1e-12 and np.min(np.abs(m - z.conjugate())) > 1e-8 * max(1.0, abs(z))
+                      for z in m], bool)
+    m = m[~alone]
+    complex_pair = bool(np.any(np.abs(m.imag) > 1e-12))
+    if m.size == 2:
+        ns = float(np.prod(np.abs(m)) - 1.0)
+    elif m.size > 2:
+        i, j = np.triu_indices(m.size, 1)
+        ns = float(np.prod(1.0 - m[i] * m[j]).real)  # (≈ 1 for the small ones)
+    else:
+        ns = 1.0
     return np.array([tangent_p, pd, ns]), complex_pair
 
 
-def _is_bifurcation(kind, J, trivial):
-    """Whether the located point has the multiplier its kind needs (to 1e-4)."""
-    mu = np.linalg.eigvals(J).astype(complex)[~trivial]
+def _is_bifurcation(kind, mu, trivial, tol=1e-4):
+    """Whether the located point has the multiplier its kind needs (to ``tol``)."""
+    mu = mu[~trivial]
     target = {"fold": np.abs(mu - 1.0), "period_doubling": np.abs(mu + 1.0),
               "neimark_sacker": np.abs(np.abs(mu) - 1.0) + (np.abs(mu.imag) < 1e-12)}[kind]
-    return bool(np.min(target) < 1e-4 * max(1.0, float(np.max(np.abs(mu)))))
-
-
-def _multipliers(J, conservative):
-    mu = np.linalg.eigvals(J).astype(complex)
-    trivial = np.zeros(2, bool)
-    if conservative:
-        trivial[np.argmin(np.abs(mu - 1.0))] = True
-    return mu, trivial
+    return bool(np.min(target) < tol * max(1.0, float(np.max(np.abs(mu)))))
 
 
 class _Tracer:
     """Follows one branch inside the parameter interval [lo, hi] and records its points."""
 
-    def __init__(self, family, arc, bounds, max_points, step):
+    def __init__(self, family, arc, bounds, max_points, step, turn_folds=True):
         self.family, self.arc, self.bounds = family, arc, bounds
-        self.max_points, self.step = max_points, step
+        self.max_points, self.step, self.turn_folds = max_points, step, turn_folds
         self.points, self.bifurcations = [], []
         self.end = "max_points"
 
     def record(self, u, ev, t, label=""):
-        J, err, y, v = ev[2], ev[3], ev[4], ev[5]
-        mu, trivial = _multipliers(J, self.family.conservative)
-        self.points.append(dict(p=float(u[-1]), y=y, v=v, mu=mu, trivial=trivial, err=err,
-                                label=label, residual=float(np.max(np.abs(ev[0]))),
-                                tangent=t.copy(), u=u.copy(), J=J))
-
-    def gait_at(self, u, ev):
-        J, err, y, v = ev[2], ev[3], ev[4], ev[5]
-        model = self.family.model_at(float(u[-1]))
-        mu, trivial = _multipliers(J, self.family.conservative)
-        return Gait(model, y, v, self.family.period, mu, trivial, err,
-                    float(np.max(np.abs(ev[0]))), 0, "converged")
+        mu, trivial = self.family.multipliers(ev)
+        self.points.append(dict(p=float(u[-1]), state=np.array(ev.state, float), mu=mu,
+                                trivial=trivial, err=self.family.error(ev), label=label,
+                                residual=float(np.max(np.abs(ev.H))), tangent=t.copy(),
+                                u=u.copy(), ev=ev))
 
     def locate(self, ua, ta, s_hi, which, fa, fb):
         """Illinois iteration on the arclength s in (0, s_hi] from ua along ta for the sign
@@ -342,12 +718,18 @@ class _Tracer:
             if not lo < s < hi:
                 s = 0.5 * (lo + hi)
             res = arc.correct(ua + s * ta * arc.s, ta)
+            if res is None and s != 0.5 * (lo + hi):  # (an Illinois point the corrector
+                s = 0.5 * (lo + hi)                    # misses: bisect instead)
+                res = arc.correct(ua + s * ta * arc.s, ta)
             if res is None:
                 return best
             u, ev, _ = res
-            t = arc.tangent(ev[1], ta)
-            trivial = _multipliers(ev[2], self.family.conservative)[1]
-            f = _tests(ev[2], trivial, t[-1])[0][which]
+            try:
+                t = arc.tangent(u, ev, ta)
+                mu, trivial = self.family.multipliers(ev)
+            except (np.linalg.LinAlgError, _Undefined):
+                return best
+            f = _tests(mu, trivial, t[-1])[0][which]
             best = (u, ev, t)
             if f == 0.0:
                 return best
@@ -370,35 +752,44 @@ class _Tracer:
         reaches ``max_points`` or the corrector fails."""
         arc = self.arc
         ds, ds_min, ds_max = self.step, self.step * 1e-4, self.step * 4
-        self.record(u, ev, t, "start")
-        tests, cpair = _tests(ev[2], self.points[-1]["trivial"], t[-1])
         lo, hi = self.bounds
         try:
+            self.record(u, ev, t, "start")
+            tests, cpair = _tests(*self.family.multipliers(ev), t[-1])
             while len(self.points) < self.max_points:
                 res = arc.correct(u + ds * t * arc.s, t)
+                t_new = None
+                if res is not None:
+                    try:
+                        t_new = arc.tangent(res[0], res[1], t)
+                    except (np.linalg.LinAlgError, _Undefined):
+                        res = None
                 if res is None:
                     ds *= 0.5
                     if ds < ds_min:
-                        self.end = self._why_ended()
+                        self.end = self.family.ends(self.points[-1]) or "no_gait_beyond"
                         break
                     continue
                 u_new, ev_new, its = res
-                t_new = arc.tangent(ev_new[1], t)
                 bound = lo if u_new[-1] < lo else hi if u_new[-1] > hi else None
                 if bound is not None:  # left the interval: land on its end and stop there
                     last = self._land(u, t, bound)
                     if last is not None:
                         u_new, ev_new, t_new = last
                         self._check(u, t, tests, cpair, u_new, ev_new, t_new)
-                        self.record(u_new, ev_new, t_new, "end")
-                        self.end = "interval_end"
+                        if self.end != "fold":
+                            self.record(u_new, ev_new, t_new, "end")
+                            self.end = "interval_end"
                     else:
-                        self.end = self._why_ended()
+                        self.end = self.family.ends(self.points[-1]) or "no_gait_beyond"
                     break
                 tests, cpair = self._check(u, t, tests, cpair, u_new, ev_new, t_new)
+                if self.end == "fold":
+                    break
                 self.record(u_new, ev_new, t_new)
-                if self._grazes():
-                    self.end = "touchdown_height"
+                reason = self.family.ends(self.points[-1])
+                if reason is not None:
+                    self.end = reason
                     break
                 u, ev, t = u_new, ev_new, t_new
                 if its <= 3:
@@ -408,22 +799,6 @@ class _Tracer:
         except KeyboardInterrupt:
             self.end = "interrupted"
         return self
-
-    def _grazes(self):
-        """Whether an apex of the last point's orbit lies within ``GRAZE`` of the touchdown
-        height: its flight vanishes there, and the map stops being smooth."""
-        last = self.points[-1]
-        model = self.family.model_at(last["p"])
-        if not isinstance(model, SpringMass):  # (a map of the tests, not a runner)
-            return False
-        heights = [last["y"]] if self.family.period == 1 else \
-            orbit(model, last["y"], last["v"], self.family.period)[0]
-        return np.nanmin(heights) - model.touchdown_height < GRAZE * model.leg.rest_length
-
-    def _why_ended(self):
-        """Why the corrector found no gait beyond the last point: an apex of the orbit at
-        the touchdown height (its flight vanishes) or no gait (it falls, or turns away)."""
-        return "touchdown_height" if self._grazes() else "no_gait_beyond"
 
     def _land(self, u, t, bound):
         """The branch's point at p = bound, from u (Newton at fixed parameter)."""
@@ -435,26 +810,34 @@ class _Tracer:
         if res is None:
             return None
         u_new, ev_new, _ = res
-        return u_new, ev_new, self.arc.tangent(ev_new[1], t)
+        try:
+            return u_new, ev_new, self.arc.tangent(u_new, ev_new, t)
+        except (np.linalg.LinAlgError, _Undefined):
+            return None
 
     def _check(self, u, t, tests, cpair, u_new, ev_new, t_new):
-        """Test functions at the new point; locate and record every sign change."""
-        trivial = _multipliers(ev_new[2], self.family.conservative)[1]
-        new_tests, new_cpair = _tests(ev_new[2], trivial, t_new[-1])
+        """Test functions at the new point; locate and record every sign change (a fold
+        ends the branch there unless it turns folds)."""
+        mu, trivial = self.family.multipliers(ev_new)
+        new_tests, new_cpair = _tests(mu, trivial, t_new[-1])
         s_hi = float(t @ ((u_new - u) / self.arc.s))
         for which, kind in enumerate(KINDS):
             if which == 2 and not (cpair and new_cpair):
-                continue  # |μ1 μ2| through 1 with real multipliers is no bifurcation
+                continue  # a pair's product through 1 with real multipliers is no bifurcation
             if (tests[which] > 0) != (new_tests[which] > 0) and s_hi > 0:
                 found = self.locate(u, t, s_hi, which, tests[which], new_tests[which])
                 if found is None:
                     continue
                 ub, evb, tb = found
-                if not _is_bifurcation(kind, evb[2], trivial):
+                mub, trivb = self.family.multipliers(evb)
+                if not _is_bifurcation(kind, mub, trivb, getattr(self.family, "located_tol", 1e-4)):
                     continue  # e.g. a multiplier through infinity near a grazing gait
                 self.record(ub, evb, tb, kind)
                 self.bifurcations.append(Bifurcation(kind, self.family.parameter,
-                                                     float(ub[-1]), self.gait_at(ub, evb)))
+                                                     float(ub[-1]), self.family.gait(ub, evb)))
+                if kind == "fold" and not self.turn_folds:
+                    self.end = "fold"
+                    break
         return new_tests, new_cpair
 
 
@@ -474,8 +857,6 @@ def _check_start(gait, model, parameter, stop):
         raise ValueError(f"gait must be a leglab.Gait (from find_gait); got {gait!r}")
     if not gait.converged:
         raise ValueError(f"gait must be converged to continue it; its status is {gait.status!r}")
-    if not isinstance(model, SpringMass):
-        raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
     if gait.model != model:
         raise ValueError("gait belongs to another model: find it with find_gait(model, ...) for this "
                          f"runner, or continue it on its own (gait.model = {gait.model!r})")
@@ -510,29 +891,93 @@ def _check_start(gait, model, parameter, stop):
     return start, stop
 
 
-def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
+@register("gait_family", SpringMass)
+def _runner_family(gait, model, parameter, stop, multipliers):
+    """A passive runner's family, with the apex map's exact Jacobian: (family, start, stop,
+    the energy held, the parameter's attributes)."""
+    start, stop = _check_start(gait, model, parameter, stop)
+    energy = float(model.energy(gait.apex_height, gait.speed))
+    fam = _Family(model, parameter, gait.period, energy, abs(stop - start), gait.speed)
+    held = energy if model.conservative and parameter not in ("energy", "speed") else np.nan
+    p = PARAMETERS[parameter]
+    return fam, start, stop, held, {"units": p.units, "long_name": p.long_name}
+
+
+def _section_family(gait, model, parameter, stop, multipliers):
+    """The family of any model whose section is its state (:class:`_SectionFamily`), its
+    arguments checked: (family, start, stop, the energy held, the parameter's attributes)."""
+    check_model(model)
+    if not model.section_is_state:
+        raise ValueError(f"a {type(model).__name__}'s section is not its whole state "
+                         "(section_is_state is False): its gaits are continued by the implementation "
+                         "its package registers for continue_gait, and it registers none")
+    if not isinstance(gait, Gait):
+        raise ValueError(f"gait must be a leglab.Gait (from find_gait); got {gait!r}")
+    if not gait.converged:
+        raise ValueError(f"gait must be converged to continue it; its status is {gait.status!r}")
+    if gait.model is not model and gait.model != model:
+        raise ValueError("gait belongs to another model: find it with find_gait(model, ...) for this "
+                         f"model (gait.model = {gait.model!r})")
+    quantities = dict(model.parameters)
+    energy_ok = bool(model.conservative) and hasattr(model, "energy")
+    if not isinstance(parameter, str) or parameter not in quantities and not (
+            parameter == "energy" and energy_ok):
+        valid = list(quantities) + (["energy"] if energy_ok else [])
+        raise ValueError(f"parameter must be one of {', '.join(valid)} for a {type(model).__name__}; "
+                         f"got {parameter!r}")
+    check_integer("multipliers", multipliers, 1)
+    stop = float(check_finite("stop", stop, scalar=True))
+    x = np.asarray(gait.coordinates if gait.coordinates is not None
+                   else [gait.apex_height, gait.speed], float)
+    level = float(model.energy(*x)) if model.conservative else np.nan
+    if parameter == "energy":
+        start, attrs = level, {"units": "J", "long_name": "energy"}
+        if not stop > 0:
+            raise ValueError(f"stop must be > 0 for energy; got {stop:.6g}")
+    else:
+        q = quantities[parameter]
+        start, attrs = float(parameter_value(model, parameter)), {"units": q.unit,
+                                                                   "long_name": q.description}
+        try:
+            q.check(stop)
+        except ValueError as err:
+            raise ValueError(f"stop = {stop:.6g} is outside the valid range of {parameter}: "
+                             f"{err}") from None
+    if stop == start:
+        raise ValueError(f"stop must differ from the gait's {parameter} = {start:.6g}")
+    fam = _SectionFamily(model, parameter, gait.period, level, abs(stop - start),
+                         np.maximum(np.abs(x), 1.0), int(multipliers))
+    held = level if model.conservative and parameter != "energy" else np.nan
+    return fam, start, stop, held, attrs
+
+
+def continue_gait(gait: Gait, model, parameter: str, stop: float, *,
                   step: float = 0.02, max_points: int = 200,
-                  switch_period_doubling: bool = True, turn_folds: bool | None = None) -> Branch:
-    """Follow a gait along one model parameter by pseudo-arclength continuation.
+                  switch_period_doubling: bool = True, turn_folds: bool | None = None,
+                  multipliers: int = 12) -> Branch:
+    """Follow a gait along one model parameter by pseudo-arclength continuation, locating its
+    folds, period doublings and Neimark-Sacker points, for any :class:`leglab.Model`.
 
     Parameters
     ----------
     gait : Gait
         A converged gait of ``model`` (from :func:`leglab.find_gait`).  A controlled
-        hopper's gait (:class:`~leglab.control.HopperGait`) is followed by
-        :func:`leglab.control.gait.continue_hopper_gait`, which this calls, and ``model``
-        is not used (the gait holds its hopper).
-    model : SpringMass
-        The runner the gait belongs to.
+        hopper's gait (:class:`~leglab.control.HopperGait`) holds its hopper: ``model`` is
+        that hopper, or None.
+    model : leglab.Model
+        The model the gait belongs to: a :class:`~leglab.SpringMass` (its apex map's exact
+        Jacobian), a :class:`~leglab.control.ControlledHopper` (its closed loop's whole
+        state) or any model whose section is its state (central differences of its section
+        map).
     parameter : str
-        Any model parameter (``angle_of_attack``, ``k10``, ``stiffness``,
-        ``spring_stiffness``, ``preload``, ``nu2``, ``d14``, ``damping``,
-        ``touchdown_length``, ``liftoff_length``, ``retraction_speed``, ``mass``, ...), or
-        for a conservative runner ``energy`` or ``speed``.  A conservative runner's gaits
-        keep the start gait's energy while another parameter moves.
+        Any of the model's parameters (``model.parameters``; a runner's ``angle_of_attack``,
+        ``k10``, ``stiffness``, ``preload``, ``nu2``, ``damping``, ``liftoff_length``, ``mass``,
+        ...; a hopper's ``rotational_damping``, ``kp``, ...), or for a conservative model
+        ``energy`` (and a runner's ``speed``).  A conservative model's gaits keep the start
+        gait's energy while another parameter moves.
     stop : float
         The parameter value to continue to (SI units, radians).  The branch ends there,
-        after ``max_points`` points, or where the gait ceases to exist (the runner falls,
+        after ``max_points`` points, or where the gait ceases to exist (the model falls,
         or the parameter leaves its valid range); through a fold it turns back.
     step : float
         First arclength step, as a fraction of |stop - start| (adapted as it goes).
@@ -541,18 +986,22 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
     switch_period_doubling : bool
         At the first period doubling, also follow the period-2 branch born there.
     turn_folds : bool, optional
-        For a controlled hopper's gait: follow its branch through folds (pseudo-arclength;
-        by default a fold ends a hopper's branch).  A runner's branch always turns its
-        folds (``turn_folds=False`` is refused for it).
+        Follow the branch through folds (the default); False ends it at the first fold.
+    multipliers : int
+        For a model with more than ``DENSE_LIMIT`` section coordinates (the hopper's closed
+        loop): how many of the largest multipliers each point computes (ARPACK); the
+        bifurcation tests use these.
 
     Returns
     -------
     Branch
-        ``branch.points``: a Dataset along ``point`` with the parameter, ``apex_height``,
-        ``speed``, ``energy``, ``period``, ``segment``, multipliers, ``stable`` and
+        ``branch.points``: a Dataset along ``point`` with the parameter, the section's
+        coordinates (or the model's observables: a hopper's ``apex_height``, ``speed``,
+        ``energy``), ``period``, ``segment``, multipliers, ``spectral_radius``, ``stable`` and
         ``label``; ``branch.bifurcations``: the located folds, period doublings and
-        Neimark-Sacker points.  Stopped with Ctrl-C, it returns what it has (with an
-        :class:`~leglab.InterruptedSweepWarning`).
+        Neimark-Sacker points.  Its variables and attributes read as the Dataset's
+        (``branch.speed``, ``branch.attrs["end"]``).  Stopped with Ctrl-C, it returns what it
+        has (with an :class:`~leglab.InterruptedSweepWarning`).
 
     Examples
     --------
@@ -568,35 +1017,43 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
     follow = implementation("continue_gait", gait)  # (a controlled hopper's gait, say)
     if follow is not None:
         return follow(gait, model, parameter, stop, step=step, max_points=max_points,
-                      turn_folds=turn_folds)
-    if turn_folds is not None and not turn_folds:
-        raise ValueError("turn_folds=False applies to a controlled hopper's gait; a runner's "
-                         "branch is followed by pseudo-arclength and always turns its folds")
-    start, stop = _check_start(gait, model, parameter, stop)
+                      switch_period_doubling=switch_period_doubling, turn_folds=turn_folds,
+                      multipliers=multipliers)
+    if turn_folds is not None and not isinstance(turn_folds, (bool, np.bool_)):
+        raise ValueError(f"turn_folds must be True, False or None; got {turn_folds!r}")
+    build = implementation("gait_family", model) or _section_family
+    fam, start, stop, held, attrs = build(gait, model, parameter, stop, multipliers)
+    return follow_family(fam, gait, start, stop, held, attrs, step=step, max_points=max_points,
+                         switch_period_doubling=switch_period_doubling,
+                         turn_folds=turn_folds is None or bool(turn_folds))
+
+
+def follow_family(fam, gait, start, stop, held, attrs, *, step, max_points,
+                  switch_period_doubling, turn_folds):
+    """:func:`continue_gait` on a built family (``fam.start(gait, start)`` its first point),
+    for models that build their own (the controlled hopper's closed loop)."""
     for name, value, low in (("max_points", max_points, 2),):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
     step = float(check_positive("step", step, scalar=True))
     if not 0 < step <= 0.5:
         raise ValueError(f"step must be in (0, 0.5] (a fraction of |stop - start|); got {step:.6g}")
-    energy = float(model.energy(gait.apex_height, gait.speed))
     bounds = (min(start, stop), max(start, stop))
-    fam = _Family(model, parameter, gait.period, energy, abs(stop - start), gait.speed)
-    u0 = fam.u_of(gait.apex_height, gait.speed, start)
+    u0 = fam.start(gait, start)
     ev0 = fam.evaluate(u0)
     if ev0 is None:
-        raise ValueError(f"the gait's period map at {parameter} = {start:.6g} is not defined "
+        raise ValueError(f"the gait's period map at {fam.parameter} = {start:.6g} is not defined "
                          "at its differences (too close to the touchdown height or a fall)")
-    arc = _arc(fam)
-    t0 = arc.tangent(ev0[1])
+    arc = _Arc(fam, fam.u_scale, fam.h_scale, fam.tol)
+    t0 = arc.tangent(u0, ev0)
     if t0[-1] * (stop - start) < 0:
         t0 = -t0
-    tracers = [_Tracer(fam, arc, bounds, max_points, step).run(u0, ev0, t0)]
+    tracers = [_Tracer(fam, arc, bounds, max_points, step, turn_folds).run(u0, ev0, t0)]
     interrupted = tracers[0].end == "interrupted"
     pd = next((b for b in tracers[0].bifurcations if b.kind == "period_doubling"), None)
     if switch_period_doubling and pd is not None and not interrupted:
         try:
-            second = _switch(tracers[0], pd, bounds, step, max_points)
+            second = _switch(tracers[0], bounds, step, max_points, turn_folds)
         except KeyboardInterrupt:
             second, interrupted = None, True
         if second is not None:
@@ -605,34 +1062,22 @@ def continue_gait(gait: Gait, model: SpringMass, parameter: str, stop: float, *,
     if interrupted:
         warnings.warn(f"continuation interrupted after {sum(len(t.points) for t in tracers)} "
                       "points: returning the branch so far", InterruptedSweepWarning, stacklevel=2)
-    return _branch(model, parameter, energy, tracers)
+    return _branch(fam.base, fam.parameter, held, attrs, tracers)
 
 
-def _arc(fam):
-    """The arclength's scales: lengths by the rest length, speeds by the start speed, the
-    parameter by the continuation's span."""
-    L0 = fam.base.leg.rest_length
-    if fam.conservative:
-        return _Arc(fam, [L0, fam.scale_p], [L0], RESIDUAL_TOL)
-    return _Arc(fam, [L0, fam.speed_scale, fam.scale_p], [L0, fam.speed_scale], RESIDUAL_TOL)
-
-
-def _switch(parent, pd, bounds, step, max_points):
+def _switch(parent, bounds, step, max_points, turn_folds):
     """The period-2 branch born at a period doubling: from the doubling point, a corrector
     across the period-1 branch along the -1 eigenvector (the parameter held), then followed
     away from the doubling point."""
     fam1 = parent.family
     point = next(p for p in parent.points if p["label"] == "period_doubling")
     u_pd = point["u"]
-    fam = _Family(fam1.base, fam1.parameter, 2 * fam1.period, fam1.energy, fam1.scale_p,
-                  fam1.speed_scale)
-    arc = _arc(fam)
-    if fam.conservative:  # one unknown: the apex height along the energy level
-        e = np.array([1.0, 0.0])
-    else:
-        w, vecs = np.linalg.eig(point["J"])
-        e = np.append(np.real(vecs[:, int(np.argmin(np.abs(w + 1.0)))]), 0.0)
-    e = e / arc.s
+    fam = fam1.doubled()
+    arc = _Arc(fam, fam.u_scale, fam.h_scale, fam.tol)
+    try:
+        e = fam1.flip(point) / arc.s
+    except _Undefined:
+        return None
     e /= np.linalg.norm(e)
     for eps in (1e-3, 3e-3, 1e-2, 3e-2):
         res = arc.correct(u_pd + eps * e * arc.s, e)
@@ -640,71 +1085,76 @@ def _switch(parent, pd, bounds, step, max_points):
             continue
         u, ev, _ = res
         one = fam1.evaluate(u)
-        if one is not None and np.max(np.abs(one[0])) < 1e-8:
+        if one is not None and np.max(np.abs(one.H)) < 1e-8:
             continue  # fell back onto the period-1 branch
-        t = arc.tangent(ev[1])
+        try:
+            t = arc.tangent(u, ev)
+        except (np.linalg.LinAlgError, _Undefined):
+            continue
         if t @ ((u - u_pd) / arc.s) < 0:
             t = -t
-        return _Tracer(fam, arc, bounds, max_points, step).run(u, ev, t)
+        return _Tracer(fam, arc, bounds, max_points, step, turn_folds).run(u, ev, t)
     return None
 
 
-def _branch(model, parameter, energy, tracers) -> Branch:
-    rows = []
-    for seg, tr in enumerate(tracers):
-        order = sorted(range(len(tr.points)), key=lambda i: i)  # in arclength order
-        for i in order:
-            rows.append((seg, tr.family.period, tr.points[i], tr.end))
+def _branch(model, parameter, held, parameter_attrs, tracers) -> Branch:
+    rows = [(seg, tr.family, point) for seg, tr in enumerate(tracers) for point in tr.points]
     n = len(rows)
-    mu = np.array([r[2]["mu"] for r in rows]).reshape(n, 2)
-    triv = np.array([r[2]["trivial"] for r in rows]).reshape(n, 2)
-    nontriv = np.where(triv, 0.0, np.abs(mu))
-    p = PARAMETERS[parameter]
-    width = max(tr.family.period for tr in tracers)
-    orbits = np.full((n, width), np.nan)
-    for i, (seg, period, point, _) in enumerate(rows):
-        if period == 1:
-            orbits[i, 0] = point["y"]
-        else:
-            orbits[i, :period] = orbit(tracers[seg].family.model_at(point["p"]), point["y"],
-                                       point["v"], period)[0]
+    width = max([len(r[2]["mu"]) for r in rows] + [1])
+    mu = np.full((n, width), complex(np.nan, np.nan))
+    triv = np.zeros((n, width), bool)
+    for i, (_, _, point) in enumerate(rows):
+        k = len(point["mu"])
+        mu[i, :k], triv[i, :k] = point["mu"], point["trivial"]
+    nontriv = np.where(triv | np.isnan(mu.real), 0.0, np.abs(mu))
+    data = {parameter: ("point", [r[2]["p"] for r in rows], dict(parameter_attrs))}
+    seen = [fam.observables(point) for _, fam, point in rows]
+    for name in (seen[0] if seen else {}):
+        data[name] = ("point", [s[name][0] for s in seen], seen[0][name][1])
+    data["period"] = ("point", np.array([fam.period for _, fam, _ in rows], np.int16),
+                      {"long_name": "steps per period"})
+    data["segment"] = ("point", np.array([r[0] for r in rows], np.int16),
+                       {"long_name": "branch segment (0: the start gait's; 1: the period-2 branch)"})
+    orbits = [fam.orbit(point) for _, fam, point in rows]
+    if orbits and all(o is not None for o in orbits):
+        period_width = max(tr.family.period for tr in tracers)
+        values = np.full((n, period_width), np.nan)
+        for i, (_, heights, _) in enumerate(orbits):
+            values[i, :heights.size] = heights
+        data[orbits[0][0]] = (("point", "step"), values, orbits[0][2])
+    names = [q.name for q in model.section]
+    if len(names) > NAMED_COORDINATES:
+        data["state"] = (("point", "coordinate"), np.array([r[2]["state"] for r in rows]),
+                         {"long_name": "section state (the model's coordinates)"})
+    data |= {
+        "multiplier_real": (("point", "multiplier"), mu.real,
+                            {"units": "1", "long_name": "Floquet multiplier, real part"}),
+        "multiplier_imag": (("point", "multiplier"), mu.imag,
+                            {"units": "1", "long_name": "Floquet multiplier, imaginary part"}),
+        "trivial": (("point", "multiplier"), triv.astype(np.int8),
+                    {"long_name": "1 where the multiplier is the energy direction's trivial 1"}),
+        "multiplier_error": ("point", [r[2]["err"] for r in rows],
+                             {"units": "1", "long_name": "estimated error of the multipliers"}),
+        "residual": ("point", [r[2]["residual"] for r in rows], {"units": rows[0][1].residual_units}
+                     if rows else {}),
+        "spectral_radius": ("point", nontriv.max(axis=1),
+                            {"units": "1", "long_name": "largest non-trivial multiplier modulus"}),
+        "stable": ("point", np.all(nontriv < 1.0, axis=1).astype(np.int8),
+                   {"long_name": "1: all non-trivial multipliers inside the unit circle"}),
+        "label": ("point", np.array([r[2]["label"] for r in rows], dtype=str))}
+    coords = {"point": np.arange(n)}
+    if "state" in data:
+        coords["coordinate"] = np.array(names, dtype=str)
     ds = xr.Dataset(
-        {parameter: ("point", [r[2]["p"] for r in rows], {"units": p.units, "long_name": p.long_name}),
-         "apex_height": ("point", [r[2]["y"] for r in rows], {"units": "m", "long_name": "apex height y*"}),
-         "speed": ("point", [r[2]["v"] for r in rows], {"units": "m/s", "long_name": "apex speed vx*"}),
-         "energy": ("point", [float(_energy(tracers[r[0]].family, r[2])) for r in rows],
-                    {"units": "J", "long_name": "system energy E"}),
-         "period": ("point", np.array([r[1] for r in rows], np.int16), {"long_name": "steps per period"}),
-         "segment": ("point", np.array([r[0] for r in rows], np.int16),
-                     {"long_name": "branch segment (0: the start gait's; 1: the period-2 branch)"}),
-         "orbit_apex_height": (("point", "step"), orbits,
-                               {"units": "m", "long_name": "apex heights of the period's steps"}),
-         "multiplier_real": (("point", "multiplier"), mu.real,
-                             {"units": "1", "long_name": "Floquet multiplier, real part"}),
-         "multiplier_imag": (("point", "multiplier"), mu.imag,
-                             {"units": "1", "long_name": "Floquet multiplier, imaginary part"}),
-         "trivial": (("point", "multiplier"), triv.astype(np.int8),
-                     {"long_name": "1 where the multiplier is the energy direction's trivial 1"}),
-         "multiplier_error": ("point", [r[2]["err"] for r in rows],
-                              {"units": "1", "long_name": "estimated error of the multipliers"}),
-         "residual": ("point", [r[2]["residual"] for r in rows], {"units": "m"}),
-         "stable": ("point", np.all(nontriv < 1.0, axis=1).astype(np.int8),
-                    {"long_name": "1: all non-trivial multipliers inside the unit circle"}),
-         "label": ("point", np.array([r[2]["label"] for r in rows], dtype=str))},
-        coords={"point": np.arange(n)},
-        attrs={"parameter": parameter, "parameter_units": p.units, "kind": "gait branch",
-               "conservative": int(model.conservative),
-               "held_energy": energy if model.conservative and parameter not in ("energy", "speed")
-               else np.nan,
+        data, coords=coords,
+        attrs={"parameter": parameter, "parameter_units": parameter_attrs.get("units", ""),
+               "kind": "gait branch", "conservative": int(model.conservative),
+               "held_energy": held,
+               "end": tracers[0].end,
                "ends": ", ".join(f"segment {i}: {tr.end}" for i, tr in enumerate(tracers)),
                "model": repr(model)})
     bifs = tuple(b for tr in tracers for b in tr.bifurcations)
     return Branch(ds, bifs)
-
-
-def _energy(fam, point):
-    m = fam.model_at(point["p"])
-    return m.energy(point["y"], point["v"]) if m is not None else np.nan
 
 
 # --- two-parameter continuation: stability boundaries ----------------------------------
@@ -783,7 +1233,7 @@ class _Codim1:
         for i, h in enumerate(steps):
             DH[:n, i] = (G[1 + 2 * i] - G[2 + 2 * i]) / (2 * h)
             DH[n, i] = (phi[1 + 2 * i] - phi[2 + 2 * i]) / (2 * h)
-        return np.append(G[0], phi[0]), DH, J0, err0, y0, v0
+        return _Eval(np.append(G[0], phi[0]), DH, J0, err0, np.array([y0, v0]))
 
 
 def _trace_curve(problem, u0, bounds, step, max_points):
@@ -797,7 +1247,7 @@ def _trace_curve(problem, u0, bounds, step, max_points):
     if res is None:
         return None
     u0, ev0, _ = res
-    t0 = arc.tangent(ev0[1])
+    t0 = arc.tangent(u0, ev0)
     halves = []
     for sign in (1.0, -1.0):
         u, t, ds = u0, sign * t0, step
@@ -820,7 +1270,7 @@ def _trace_curve(problem, u0, bounds, step, max_points):
                             f = (edge - u[n + j]) / d
                 pts.append((u + f * (u_new - u), ev_new))
                 break
-            t = arc.tangent(ev_new[1], t)
+            t = arc.tangent(u_new, ev_new, t)
             pts.append((u_new, ev_new))
             u = u_new
             ds = min(ds * 1.5, 4 * step) if its <= 3 else ds * 0.5 if its >= 6 else ds
@@ -948,7 +1398,7 @@ def stability_boundary(model: SpringMass, sweep: dict, *, apex_height: float | N
         pts = _trace_curve(problem, u0, bounds, step, max_points)
         if pts:
             curves.append((bif.kind, np.array([p[0] for p in pts]),
-                           np.array([[p[1][4], p[1][5]] for p in pts])))
+                           np.array([p[1].state for p in pts])))
     width = max((len(c[1]) for c in curves), default=0)
     n = 1 if model.conservative else 2
     data = {name: np.full((len(curves), width), np.nan) for name in names}
