@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import leglab
-from leglab.model import Quantity, SectionMap
+from toy_models import MapModel
 from leglab.stability import continuation as c
 
 
@@ -100,40 +100,6 @@ def test_neimark_sacker_where_the_complex_pair_leaves_the_unit_circle():
 
 
 # --- the same bifurcations through leglab.continue_gait, on models --------------------------
-
-class MapModel:
-    """A :class:`leglab.Model` whose section map is a closed-form map ``f(z, p)`` (a model a
-    user might write: no engine, no registered implementation)."""
-
-    section_is_state = True
-
-    def __init__(self, f, d, p=0.0, energy=None):
-        self.f, self.d, self.p, self._energy = f, d, float(p), energy
-        self.conservative = energy is not None
-        self.section = tuple(Quantity(f"z{i}", "1", f"coordinate {i}") for i in range(d))
-        self.parameters = {"p": Quantity("p", "1", "the map's parameter", -5.0, 5.0)}
-
-    def replace(self, **changes):
-        return MapModel(self.f, self.d, changes.get("p", self.p), self._energy)
-
-    def value(self, name):
-        return self.p
-
-    def energy(self, *z):
-        return self._energy(np.array(z))
-
-    def section_map(self, states, *, steps=1):
-        s = np.array(states, float)
-        for _ in range(steps):
-            s = np.array([self.f(z, self.p) for z in s])
-        return SectionMap(s, np.zeros(len(s), np.int8), np.full(len(s), steps))
-
-    def __eq__(self, other):
-        return isinstance(other, MapModel) and (self.f, self.d, self.p) == (other.f, other.d, other.p)
-
-    def __hash__(self):
-        return hash((self.d, self.p))
-
 
 def _pd_map(z, p):
     """x' = (-1/2 - p) x + x³ in z0 (a multiplier -1/2 - p: through -1 at p = 1/2, where the

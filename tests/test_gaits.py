@@ -116,7 +116,7 @@ def test_gaits_in_a_region_are_found_once_each():
 
 
 @pytest.mark.parametrize("call, match", [
-    (lambda: leglab.gaits(SLIP, (0.95, 1.05), (4.0, 6.0)), r"gaits needs a runner that does not "
+    (lambda: leglab.gaits(SLIP, (0.95, 1.05), (4.0, 6.0)), r"gaits needs a model that does not "
                                                             r"conserve energy"),
     (lambda: leglab.gaits(DAMPED, (1.0, 0.95), (4.0, 6.0)), r"apex_height must be a range \(low, "
                                                              r"high\) with low < high"),

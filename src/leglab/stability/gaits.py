@@ -559,22 +559,25 @@ def section_gait(model, guess, *, period: int = 1, max_iterations: int = 20) -> 
                 coordinates=u.copy())
 
 
-def gaits(model: SpringMass, apex_height, speed, *, period: int = 1, points: int = 5,
-          max_iterations: int = 20) -> tuple[Gait, ...]:
-    """All periodic gaits that Newton reaches from a grid of guesses over a region of apex
-    states, each once (sorted by apex height).
+def gaits(model, apex_height=None, speed=None, *, period: int = 1, points: int = 5,
+          max_iterations: int = 20, **ranges) -> tuple[Gait, ...]:
+    """All periodic gaits that Newton reaches from a grid of guesses over a region of section
+    states, each once (sorted by apex height, or by the first coordinate), for any
+    :class:`leglab.Model` that does not conserve energy.
 
-    For runners that do not conserve energy, where no energy level slices the map; a
-    conservative runner has a gait at each energy (use :func:`leglab.fixed_points` at an
+    A conservative model has a gait at each energy (use :func:`leglab.fixed_points` at an
     energy, or :func:`find_gait`).
 
     Parameters
     ----------
     apex_height, speed : (float, float)
         The region's ranges (m, m/s).
+    **ranges
+        The ranges of the section's other coordinates, by name (a single number holds one
+        fixed); every coordinate needs one.
     points : int
-        Guesses per axis (``points × points`` in all); guesses whose first step falls are
-        skipped.
+        Guesses per axis (``points`` to the power of the ranges in all); guesses whose first
+        period falls are skipped.
 
     Examples
     --------
@@ -585,27 +588,60 @@ def gaits(model: SpringMass, apex_height, speed, *, period: int = 1, points: int
     >>> [round(g.apex_height, 4) for g in leglab.gaits(damped, (0.93, 1.0), (4.5, 5.5))]
     [0.9565]
     """
-    if not isinstance(model, SpringMass):
-        raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
+    check_model(model)
     if model.conservative:
-        raise ValueError("gaits needs a runner that does not conserve energy: a conservative one "
+        raise ValueError("gaits needs a model that does not conserve energy: a conservative one "
                          "has a gait at every energy; use leglab.fixed_points at an energy, or "
                          "leglab.find_gait from a guess")
-    ranges = {}
-    for name, value, unit in (("apex_height", apex_height, "m"), ("speed", speed, "m/s")):
-        lo, hi = (float(x) for x in check_positive(name, np.asarray(value, dtype=float), unit))
-        if not lo < hi:
-            raise ValueError(f"{name} must be a range (low, high) with low < high; got {value!r}")
-        ranges[name] = (lo, hi)
-    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 1:
-        raise ValueError(f"points must be an integer >= 1; got {points!r}")
+    given = dict(ranges)
+    for name, value in (("apex_height", apex_height), ("speed", speed)):
+        if value is not None:
+            given[name] = value
+    names = [q.name for q in model.section]
+    unknown = sorted(set(given) - set(names))
+    if unknown:
+        raise ValueError(f"{unknown[0]} is not a coordinate of this model's section ({', '.join(names)})")
+    missing = [n for n in names if n not in given]
+    if missing:
+        raise ValueError(f"gaits needs a range of every coordinate of the section; missing: "
+                         f"{', '.join(missing)}")
+    axes = []
+    for q in model.section:
+        value = np.asarray(given[q.name], dtype=float)
+        if value.ndim == 0:
+            axes.append(np.array([float(q.check(value))]))
+            continue
+        if value.shape != (2,) or not np.all(np.isfinite(value)) or not value[0] < value[1]:
+            raise ValueError(f"{q.name} must be a range (low, high) with low < high; got {given[q.name]!r}")
+        q.check(value)
+        axes.append(value)
+    _check_counts(points=points, period=period, max_iterations=max_iterations)
+    grids = [np.linspace(a[0], a[1], points) if a.size == 2 else a for a in axes]
+    guesses = np.stack([g.ravel() for g in np.meshgrid(*grids, indexing="ij")], axis=1)
+    first = model.section_map(guesses, steps=period).states
     found: list[Gait] = []
-    for y in np.linspace(*ranges["apex_height"], points):
-        for v in np.linspace(*ranges["speed"], points):
-            if y < model.touchdown_height or steps_to_fall(model, y, v, max_steps=1).steps < 1:
-                continue
-            gait = find_gait(model, float(y), float(v), period=period, max_iterations=max_iterations)
-            if gait.converged and not any(abs(g.apex_height - gait.apex_height) < 1e-7
-                                          and abs(g.speed - gait.speed) < 1e-7 for g in found):
-                found.append(gait)
-    return tuple(sorted(found, key=lambda g: g.apex_height))
+    for guess in guesses[np.all(np.isfinite(first), axis=1)]:
+        gait = find_gait(model, period=period, max_iterations=max_iterations,
+                         **dict(zip(names, map(float, guess))))
+        if gait.converged and not any(_same_gait(g, gait) for g in found):
+            found.append(gait)
+    return tuple(sorted(found, key=lambda g: _coordinates(g)[0]))
+
+
+def _coordinates(gait) -> np.ndarray:
+    """A gait's section state (apex height and speed for a runner's)."""
+    return np.asarray(gait.coordinates if gait.coordinates is not None
+                      else [gait.apex_height, gait.speed], float)
+
+
+def _same_gait(a, b, tol=1e-7) -> bool:
+    """Whether two gaits are one (of the same period; their states within ``tol``, relative to
+    max(|x|, 1), of each other, or of a state of the other's orbit where the period is longer)."""
+    if a.period != b.period:
+        return False
+    x, y = _coordinates(a), _coordinates(b)
+    states = [y]
+    for _ in range(b.period - 1):
+        states.append(b.model.section_map(states[-1][None], steps=1).states[0])
+    scale = np.maximum(np.abs(x), 1.0)
+    return any(np.all(np.abs(s - x) <= tol * scale) for s in states)

@@ -1,0 +1,83 @@
+"""The robustness analyses and the gait search through the model interface alone, on models
+whose answers are closed forms (tests/toy_models.py): a user's model gets them without a line
+of its own."""
+
+import math
+
+import numpy as np
+import pytest
+
+import leglab
+from toy_models import MapModel
+
+STAR = np.array([1.0, 2.0])  # the gait: apex height 1, speed 2
+
+
+def _contracting(a_height, a_speed):
+    """x' = x* + diag(a) (x - x*) + |δ|² δ in the apex height: a gait at x* with multipliers
+    a, whose basin in the apex height alone is |δ| < sqrt(1 - a_height) (the cubic's other
+    fixed points, unstable)."""
+    def f(x, p):
+        d = x - STAR
+        return STAR + np.array([a_height * d[0] + d[0] ** 3, a_speed * d[1]])
+    return MapModel(f, 2, names=("apex_height", "speed"))
+
+
+def test_gait_sensitivity_is_the_geometric_series_of_the_multipliers():
+    a, b = 0.5, 0.3
+    model = _contracting(a, b)
+    gait = leglab.find_gait(model, 1.01, 2.01)
+    assert gait.converged and gait.stable
+    norms = leglab.gait_sensitivity(gait)
+    # sqrt(Σ_{k≥1} a^{2k}) = a / sqrt(1 - a²), and likewise in the speed
+    assert norms["ground_height"] == pytest.approx(a / math.sqrt(1 - a * a), rel=1e-6)
+    assert norms["push"] == pytest.approx(b / math.sqrt(1 - b * b), rel=1e-6)
+
+
+def test_recovery_steps_count_to_the_tolerance():
+    """A push of 0.1 m/s decays as 0.5^k; within 1e-3 × max(|v|, 1) = 2e-3 from k = 6 on."""
+    model = _contracting(0.5, 0.5)
+    gait = leglab.find_gait(model, 1.0, 2.0)
+    assert leglab.recovery_steps(gait, push=0.1, max_steps=60) == 6
+    assert leglab.recovery_steps(gait, ground=-0.8, max_steps=60) == -1  # (beyond the basin: falls)
+
+
+def test_basin_extent_is_the_cubics_unstable_fixed_point():
+    model = _contracting(0.5, 0.5)
+    gait = leglab.find_gait(model, 1.0, 2.0)
+    extent = leglab.basin_extent(model, gait, max_steps=200, resolution=1e-5)
+    edge = math.sqrt(0.5)
+    assert extent.up == pytest.approx(edge, abs=2e-5) and extent.down == pytest.approx(edge, abs=2e-5)
+
+
+def test_basin_of_a_model_reaches_its_period_2_orbit():
+    """x' = (-1/2 - p) x + x³ at p = 0.8: the origin is unstable (multiplier -1.3) and the
+    period-2 orbit ±sqrt(0.3) attracts the starts near it."""
+    def f(z, p):
+        return np.array([(-0.5 - p) * z[0] + z[0] ** 3, 0.3 * z[1]])
+
+    model = MapModel(f, 2, p=0.8)
+    ds = leglab.basin(model, axes={"z0": np.linspace(0.3, 0.8, 6), "z1": [0.0, 0.05]}, max_steps=200)
+    assert (ds.outcome.values == 2).all()
+    (index,) = np.unique(ds.gait_index.values)
+    assert abs(abs(float(ds.gait_z0.values[index])) - math.sqrt(0.3)) < 1e-9
+    assert ds.gait_stable.values[index] == 1
+
+
+def test_gaits_finds_each_gait_of_a_model_once():
+    """x' = x + p - x² (p = 1/4): gaits at x = ±1/2; the unstable one too (Newton finds it)."""
+    def f(z, p):
+        return np.array([z[0] + 0.25 - z[0] ** 2, 0.5 * z[1]])
+
+    found = leglab.gaits(MapModel(f, 2), z0=(-0.8, 0.8), z1=0.0, points=9)
+    assert [round(float(g.coordinates[0]), 9) for g in found] == [-0.5, 0.5]
+    assert [g.stable for g in found] == [False, True]
+
+
+def test_a_model_whose_section_is_not_its_state_is_refused_by_name():
+    class Memory(MapModel):
+        section_is_state = False
+
+    model = Memory(lambda z, p: 0.5 * z, 2)
+    with pytest.raises(ValueError, match="needs the implementation its package registers"):
+        leglab.basin(model, axes={"z0": [0.1], "z1": [0.1]})
