@@ -109,7 +109,7 @@ def test_terrain_of_the_base_hopper_is_kept_for_steps_to_fall():
 
 
 def test_design_search_measures_each_design_as_the_studies_do():
-    from leglab.control.studies import DESIGN_CLAIMS, design_search
+    from leglab.design import DESIGN_CLAIMS, design_search
 
     ds = design_search(designs=4, rounds=1, seed=3)
     assert ds.sizes["design"] == 4 and set(f"meets_{c}" for c, _ in DESIGN_CLAIMS) <= set(ds.data_vars)
@@ -136,7 +136,7 @@ def test_design_search_measures_each_design_as_the_studies_do():
 
 
 def test_pareto_front_is_the_undominated_set():
-    from leglab.control.studies import _pareto
+    from leglab.design import _pareto
 
     step = np.array([1.0, 2.0, 2.0, 3.0, np.nan, 0.5])
     speed = np.array([0.8, 0.9, 1.0, 1.2, 0.5, 0.7])
@@ -150,7 +150,7 @@ def test_pareto_front_is_the_undominated_set():
     (dict(designs=1), "designs must be an integer >= 2"),
 ])
 def test_design_search_bad_input(kwargs, match):
-    from leglab.control.studies import design_search
+    from leglab.design import design_search
 
     with pytest.raises(ValueError, match=match):
         design_search(**kwargs)

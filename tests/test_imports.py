@@ -12,10 +12,9 @@ import leglab
 
 PACKAGE = Path(leglab.__file__).resolve().parent
 
-#: the one cycle left, control <-> sweep: the hopper's design search (control.studies) runs its
-#: rounds through sweep.hopper_maps, whose maps run hoppers.  One design-search module above
-#: both (leglab.design) removes it; until then these edges, and no other, may close a cycle.
-KNOWN = {("sweep", "control"), ("control", "sweep")}
+#: no cycle is left: the hopper's design search, which ran its rounds through sweep.hopper_maps
+#: from control.studies, lives in leglab.design, above both
+KNOWN = set()
 
 
 def _part(module: str) -> str:
@@ -78,7 +77,7 @@ def test_animations_and_warnings_need_no_model_class():
     edges = import_edges()
     assert not {b for (a, b) in edges if a == "animation"} & {"control", "trajectory", "runner"}
     assert ("stability", "sweep") not in edges, edges.get(("stability", "sweep"))
-    assert edges.get(("control", "sweep")) == {"leglab.control.studies"}  # (the design search)
+    assert ("control", "sweep") not in edges, edges.get(("control", "sweep"))
 
 
 def test_the_check_sees_a_cycle():
@@ -88,3 +87,26 @@ def test_the_check_sees_a_cycle():
     assert ("engine", "sweep") not in cycle_edges(edges)
     made = cycle_edges(set(edges) | {("engine", "sweep")})  # (the engine importing a sweep)
     assert ("engine", "sweep") in made and ("sweep", "engine") in made and not made <= KNOWN
+
+
+#: the model classes, each with the folder or module that is its own
+MODEL_HOMES = {"SpringMass": ("runner.py",), "ControlledHopper": ("control/",), "HopperGait": ("control/",)}
+
+
+def test_no_analysis_asks_for_a_model_class():
+    """An analysis dispatches through the model interface and the registry
+    (``leglab.model.implementation``), never on a model's class: ``isinstance`` with a model
+    class appears only in that model's own module."""
+    found = []
+    for path in PACKAGE.rglob("*.py"):
+        rel = path.relative_to(PACKAGE).as_posix()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (isinstance(node, ast.Call) and getattr(node.func, "id", None) == "isinstance"
+                    and len(node.args) == 2):
+                continue
+            kinds = node.args[1].elts if isinstance(node.args[1], ast.Tuple) else [node.args[1]]
+            for kind in kinds:
+                name = getattr(kind, "id", None) or getattr(kind, "attr", None)
+                if name in MODEL_HOMES and not rel.startswith(MODEL_HOMES[name]):
+                    found.append(f"{rel}:{node.lineno} isinstance(..., {name})")
+    assert not found, found

@@ -1183,12 +1183,12 @@ def hopper_design_search(
 
     import matplotlib
 
-    from .control import studies
+    from . import design
     from .io import save_result
 
     t0 = time.perf_counter()
     try:
-        ds = studies.design_search(ctx.obj, designs=designs, rounds=rounds, seed=seed)
+        ds = design.design_search(ctx.obj, designs=designs, rounds=rounds, seed=seed)
     except ValueError as err:
         _fail(err)
     out.mkdir(parents=True, exist_ok=True)
@@ -1200,10 +1200,10 @@ def hopper_design_search(
     ax.figure.tight_layout()
     ax.figure.savefig(out / "hopper_design_search.png", dpi=110)
     b = ds.isel(design=ds.attrs["best"])
-    met = [name for name, _ in studies.DESIGN_CLAIMS if int(b[f"meets_{name}"])]
-    missed = [name for name, _ in studies.DESIGN_CLAIMS if not int(b[f"meets_{name}"])]
+    met = [name for name, _ in design.DESIGN_CLAIMS if int(b[f"meets_{name}"])]
+    missed = [name for name, _ in design.DESIGN_CLAIMS if not int(b[f"meets_{name}"])]
     typer.echo(f"{ds.sizes['design']} designs in {time.perf_counter() - t0:.1f} s; best meets "
-               f"{int(b.claims_met)} of {len(studies.DESIGN_CLAIMS)} claims"
+               f"{int(b.claims_met)} of {len(design.DESIGN_CLAIMS)} claims"
                + (f" (misses {', '.join(missed)})" if missed else "") + ":")
     typer.echo(f"  α0 {math.degrees(float(b.angle_of_attack)):.2f}°, L_td {float(b.touchdown_length):.4f} m, "
                f"k_rot {float(b.rotational_stiffness):.3f} N·m/rad, d_rot {float(b.rotational_damping):.4f} N·m·s/rad, "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -250,6 +251,23 @@ class SpringMass:
         """The leg's table for the engine (empty for closed-form legs)."""
         table = self.leg.table()
         return np.zeros(1) if table is None else table
+
+
+def is_runner(obj) -> bool:
+    """Whether ``obj`` is a passive runner (for the runner's own batch functions, which take a
+    runner or a sequence of them; an analysis of any model asks the model interface instead)."""
+    return isinstance(obj, SpringMass)
+
+
+def runners_of(model) -> list | None:
+    """The runners of ``model`` (one runner, or a sequence of them), or None where it is
+    neither."""
+    if isinstance(model, SpringMass):
+        return [model]
+    if isinstance(model, Sequence) and not isinstance(model, str) and len(model) and all(
+            isinstance(m, SpringMass) for m in model):
+        return list(model)
+    return None
 
 
 def require_conservative(model: SpringMass, what: str) -> None:

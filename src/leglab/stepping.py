@@ -18,7 +18,7 @@ from .engine._layout import (OUT_APEX, OUT_FLIGHT_TIME, OUT_LIFTOFF, OUT_SPEED, 
                              OUT_STEP_LENGTH, OUT_WIDTH)
 from .engine.stance import workspace
 from .engine.status import LiftoffReason, StepStatus
-from .runner import SpringMass, check_retraction, pack_models
+from .runner import SpringMass, check_retraction, is_runner, pack_models, runners_of
 
 __all__ = ["StepResult", "FallResult", "step", "steps_to_fall", "DEFAULT_RTOL", "DEFAULT_ATOL"]
 
@@ -112,8 +112,8 @@ def _check_tolerances(rtol, atol):
 
 def _prepare(model, apex_height, speed):
     """Validate and broadcast; returns (rows, aux, y0, v0, shape, scalar)."""
-    models = [model] if isinstance(model, SpringMass) else list(model) if isinstance(model, Sequence) else None
-    if not models or not all(isinstance(m, SpringMass) for m in models):
+    models = runners_of(model)
+    if not models:
         raise ValueError(f"model must be a leglab.SpringMass or a sequence of them; got {model!r}")
     y = np.asarray(check_positive("apex_height", apex_height, "m"), dtype=float)
     v = np.asarray(check_positive("speed", speed, "m/s"), dtype=float)
@@ -135,7 +135,7 @@ def _prepare(model, apex_height, speed):
         )
     packed, aux = pack_models(models)
     rows = np.ascontiguousarray(packed[m_index.ravel()])
-    scalar = y.ndim == 0 and isinstance(model, SpringMass)
+    scalar = y.ndim == 0 and is_runner(model)
     for k in np.unique(m_index):  # a retracting leg must touch down before passing the vertical
         check_retraction(models[k], y.ravel()[m_index.ravel() == k])
     return rows, aux, np.ascontiguousarray(y.ravel()), np.ascontiguousarray(v.ravel()), y.shape, scalar
@@ -143,7 +143,7 @@ def _prepare(model, apex_height, speed):
 
 def _scalar_start(model, apex_height, speed):
     """Fast validation for one model and a scalar start; None if not that case."""
-    if not (isinstance(model, SpringMass) and isinstance(apex_height, (float, int))
+    if not (is_runner(model) and isinstance(apex_height, (float, int))
             and isinstance(speed, (float, int)) and not isinstance(apex_height, bool)
             and not isinstance(speed, bool)):
         return None
@@ -256,7 +256,7 @@ def steps_to_fall(model, apex_height, speed, max_steps=25, *, rtol=DEFAULT_RTOL,
     _check_tolerances(rtol, atol)
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise ValueError(f"max_steps must be an integer >= 1; got {max_steps!r}")
-    if not isinstance(model, (SpringMass, Sequence)) and hasattr(model, "section_map"):
+    if runners_of(model) is None and hasattr(model, "section_map"):
         return _model_steps_to_fall(model, apex_height, speed, int(max_steps), coordinates)
     if coordinates:
         raise ValueError(f"{sorted(coordinates)[0]} is not a coordinate of a runner's section "

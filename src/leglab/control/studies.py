@@ -286,129 +286,18 @@ def seed_gaits(hopper=None, *, guesses: int = 10, heights=(0.1475, 0.19), stance
                       attrs={"energy": energy, "model": repr(hopper)})
 
 
-#: the parameters :func:`design_search` varies by default and their ranges (SI units, radians)
-DESIGN_BOUNDS = {"angle_of_attack": (math.radians(72.0), math.radians(76.0)),
-                 "touchdown_length": (0.92 * 0.16, 0.99 * 0.16),
-                 "rotational_stiffness": (0.5, 2.0), "rotational_damping": (0.005, 0.02),
-                 "swing_fraction": (0.4, 0.8), "kp": (0.01, 0.1), "ki": (0.0, 0.03), "kd": (0.0, 0.1)}
-#: the seed's claims as :func:`design_search` judges them: name, measured quantity, test
-DESIGN_CLAIMS = (("energy_held", "energy_spread ≤ 5 mJ over the last 50 of 200 steps"),
-                 ("step_sequence", "passes −1.5 cm at 5 m and +1.5 cm at 10 m"),
-                 ("step_down", "survives a 3 cm step down"),
-                 ("step_up", "survives a 1.5 cm step up"),
-                 ("minimal_speed", "runs 40 steps from 0.7 m/s"),
-                 ("sensing_error", "runs 60 steps with a ±1 % apex-speed error"))
+# The hopper's design search moved to leglab.design (one module searches legs and hoppers,
+# above both the hoppers and the maps it runs); these names still resolve here, with a
+# DeprecationWarning.
+_MOVED = ("DESIGN_BOUNDS", "DESIGN_CLAIMS", "design_search", "_pareto", "_meets")
 
 
-def _pareto(step, speed):
-    """Designs no other design beats in both the largest step down (larger) and the slowest
-    start speed (lower), among those with both measured."""
-    ok = np.isfinite(step) & np.isfinite(speed)
-    front = np.zeros(step.size, bool)
-    for i in np.flatnonzero(ok):
-        better = ok & (step >= step[i]) & (speed <= speed[i]) & ((step > step[i]) | (speed < speed[i]))
-        front[i] = not better.any()
-    return front
+def __getattr__(name):
+    if name in _MOVED:
+        import importlib
+        import warnings
 
-
-def design_search(hopper=None, *, designs: int = 64, rounds: int = 2, bounds: dict | None = None,
-                  seed: int = 0, start=START):
-    """Search the hopper's parameters for configurations that meet the seed's chapter-3 claims
-    together (:data:`DESIGN_CLAIMS`: energy held to 5 mJ, the ±1.5 cm step study, a 3 cm step
-    down, a 1.5 cm step up, running from 0.7 m/s, a 1 % sensing error; every fall, the leg's
-    compression limit included, fails a claim).
-
-    Each round draws ``designs`` points (a scrambled Sobol sequence, ``scipy.stats.qmc``) in
-    ``bounds`` (default :data:`DESIGN_BOUNDS`, around ``hopper``, default
-    :func:`closest_seed_hopper`); each next round draws in a box half as wide around the best
-    so far.  Every design runs all of its studies on the compiled closed loop, each study for
-    the whole round in one batch (``leglab.sweep.hopper_maps``).
-
-    Returns
-    -------
-    xarray.Dataset
-        Along ``design``: the parameters, the measured ``energy_spread`` (J), ``steps``
-        (of 200), ``step_sequence``, ``step_down``, ``step_up`` (m), ``minimal_speed`` (m/s),
-        ``sensing_error`` (1: ran with 1 %), one ``meets_<claim>`` per claim, ``claims_met``,
-        ``pareto`` (the trade-off front of the largest step down against the slowest start)
-        and ``round``; ``attrs["best"]`` is the index of the best design (most claims met,
-        then the largest step down, then the slowest start).
-    """
-    import json
-
-    import xarray as xr
-    from scipy.stats import qmc
-
-    from ..sweep import hopper_maps as hm
-    from .hopper import run_batch, with_values
-
-    hopper = closest_seed_hopper() if hopper is None else hopper
-    bounds = dict(DESIGN_BOUNDS if bounds is None else bounds)
-    for name, (lo, hi) in bounds.items():
-        if name not in hm.UNITS or name in ("apex_height", "speed"):
-            raise ValueError(f"bounds: {name!r} is not a hopper design parameter; valid names: "
-                             f"{', '.join(n for n in hm.UNITS if n not in ('apex_height', 'speed'))}")
-        if not lo < hi:
-            raise ValueError(f"bounds[{name!r}] must be (low, high) with low < high; got ({lo!r}, {hi!r})")
-    for name, value, low in (("designs", designs, 2), ("rounds", rounds, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
-    names = list(bounds)
-    lows = np.array([bounds[n][0] for n in names], float)
-    highs = np.array([bounds[n][1] for n in names], float)
-    with_values(hopper, dict(zip(names, lows)))  # (both corners validated before any run)
-    with_values(hopper, dict(zip(names, highs)))
-    o = {m: hm.options(m, 1, None, None, None) for m in ("step_study", "largest_step", "minimal_speed")}
-    sampler = qmc.Sobol(len(names), scramble=True, seed=seed)
-    rows, measured, best = [], [], None
-    for r in range(rounds):
-        if best is None:
-            lo, hi = lows, highs
-        else:
-            half = (highs - lows) / 2 ** (r + 1)
-            lo, hi = np.maximum(lows, best - half), np.minimum(highs, best + half)
-        points = qmc.scale(sampler.random(designs), lo, hi)
-        hoppers = [with_values(hopper, dict(zip(names, map(float, p)))) for p in points]
-        n = len(hoppers)
-        y0, v0 = np.full(n, float(start[0])), np.full(n, float(start[1]))
-        steady = run_batch(hoppers, y0, v0, steps=200)
-        ran = steady.steps.values == 200
-        spread = np.where(ran, np.ptp(steady.energy.values[:, -50:], axis=1), np.nan)
-        study = hm.run_block("step_study", hoppers, y0, v0, None, None, o["step_study"])
-        largest = hm.run_block("largest_step", hoppers, y0, v0, None, None, o["largest_step"])
-        slowest = hm.run_block("minimal_speed", hoppers, y0, v0, None, None, o["minimal_speed"])
-        sensing = run_batch(hoppers, y0, v0, steps=60, sensing_error=0.01, seed=seed).steps.values == 60
-        m = {"steps": steady.steps.values, "energy_spread": spread, "step_sequence": study["passed"],
-             "step_down": largest["step_down"], "step_up": largest["step_up"],
-             "minimal_speed": slowest["minimal_speed"], "sensing_error": sensing.astype(np.int8),
-             "round": np.full(n, r)}
-        rows.append(points)
-        measured.append(m)
-        all_points = np.concatenate(rows)
-        got = {k: np.concatenate([mm[k] for mm in measured]) for k in m}
-        meets = _meets(got)
-        score = np.stack(list(meets.values())).sum(axis=0)
-        order = np.lexsort((np.nan_to_num(got["minimal_speed"], nan=np.inf),
-                            np.nan_to_num(got["step_down"], nan=np.inf), -score))
-        best = all_points[order[0]]
-    units = {"energy_spread": "J", "step_down": "m", "step_up": "m", "minimal_speed": "m/s"}
-    data = {n: ("design", all_points[:, i], {"units": hm.UNITS[n]}) for i, n in enumerate(names)}
-    data |= {k: ("design", v, {"units": units.get(k, "")}) for k, v in got.items()}
-    data |= {f"meets_{k}": ("design", v.astype(np.int8)) for k, v in meets.items()}
-    data["claims_met"] = ("design", score.astype(np.int8))
-    data["pareto"] = ("design", _pareto(-got["step_down"], got["minimal_speed"]).astype(np.int8))
-    return xr.Dataset(data, coords={"design": np.arange(all_points.shape[0])},
-                      attrs={"best": int(order[0]), "model": repr(hopper), "seed": seed,
-                             "bounds": json.dumps({k: list(map(float, v)) for k, v in bounds.items()}),
-                             "claims": json.dumps(dict(DESIGN_CLAIMS))})
-
-
-def _meets(got):
-    """Which of the seed's claims (:data:`DESIGN_CLAIMS`) each design meets."""
-    with np.errstate(invalid="ignore"):
-        return {"energy_held": (got["steps"] == 200) & (got["energy_spread"] <= SEED_CLAIMS["energy_spread"]),
-                "step_sequence": got["step_sequence"] == 1,
-                "step_down": got["step_down"] <= SEED_CLAIMS["step_down"],
-                "step_up": got["step_up"] >= SEED_CLAIMS["step_up"],
-                "minimal_speed": got["minimal_speed"] <= SEED_CLAIMS["minimal_speed"] + 1e-9,
-                "sensing_error": got["sensing_error"] == 1}
+        warnings.warn(f"leglab.control.studies.{name} moved to leglab.design.{name}",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module("leglab.design"), name)
+    raise AttributeError(f"module 'leglab.control.studies' has no attribute {name!r}")

@@ -65,7 +65,7 @@ def hopper_stance_forces(result, step=1, ax=None):
 
 
 def design_front(ds, ax=None, title=None):
-    """:func:`leglab.control.studies.design_search`'s designs: the largest step down against
+    """:func:`leglab.design.design_search`'s designs: the largest step down against
     the slowest start speed, coloured by the seed's claims met, the trade-off front joined,
     the best design ringed and the seed's claim (3 cm, 0.7 m/s) starred.  Returns the axes."""
     if ax is None:

@@ -1324,8 +1324,9 @@ def stability_boundary(model: SpringMass, sweep: dict, *, apex_height: float | N
     from .fixed_points import fixed_points
 
     t_start = time.perf_counter()
-    if not isinstance(model, SpringMass):
-        raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
+    if implementation("gait_family", model) is None:  # (its test functions' exact Jacobians)
+        raise ValueError(f"model must be a leglab.SpringMass (stability_boundary follows the bifurcation "
+                         f"curves with the apex map's exact Jacobian); got {model!r}")
     if not isinstance(sweep, dict) or len(sweep) != 2:
         raise ValueError(f"sweep must be a dict of two parameter ranges; got {sweep!r}")
     names = list(sweep)

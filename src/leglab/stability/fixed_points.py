@@ -9,7 +9,7 @@ import numpy as np
 from .._jit import compile_notice
 from .._validate import check_interval, check_positive, check_tolerances
 from ..engine.stance import workspace
-from ..runner import SpringMass, require_conservative
+from ..runner import SpringMass, is_runner, require_conservative
 from . import _kernels as k
 
 __all__ = ["ApexMap", "FixedPoint", "FixedPoints", "apex_map", "fixed_points",
@@ -100,7 +100,7 @@ class FixedPoints:
 
 
 def _check(model, energy, what):
-    if not isinstance(model, SpringMass):
+    if not is_runner(model):  # (the apex return map of a conservative runner)
         raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
     require_conservative(model, what)
     energy = check_positive("energy", energy, "J", scalar=True)

@@ -17,7 +17,7 @@ from .._version import __version__
 from .._validate import check_interval
 from ..engine._layout import (ANGLE, GRAVITY, L_LO, L_TD, LEG, MASS, MIN_LENGTH, MODEL_WIDTH,
                               RETRACTION_SPEED)
-from ..runner import SpringMass, require_conservative
+from ..runner import SpringMass, is_runner, require_conservative
 from .backends import backend_for, first_block
 from .methods import METHODS, default_tolerances
 from .storage import Checkpoint
@@ -45,7 +45,7 @@ class _Grid:
 
     def __init__(self, model, sweep, method_object, apex_height, speed, energy, *, bytes_per_point,
                  memory_limit=None):
-        if not isinstance(model, SpringMass):
+        if not is_runner(model):  # (the runner's packed rows)
             raise ValueError(f"model must be a leglab.SpringMass; got {model!r}")
         self.method_object = method_object
         method = method_object.name
