@@ -4,21 +4,20 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Sequence
 import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from ._jit import compile_notice
-from ._validate import check_interval, check_positive, check_tolerances
+from ._validate import check_positive, check_tolerances
 from .engine import step as _k
 from .engine.batch import run_batch
 from .engine._layout import (OUT_APEX, OUT_FLIGHT_TIME, OUT_LIFTOFF, OUT_SPEED, OUT_STANCE_TIME,
                              OUT_STEP_LENGTH, OUT_WIDTH)
 from .engine.stance import workspace
 from .engine.status import LiftoffReason, StepStatus
-from .runner import SpringMass, check_retraction, is_runner, pack_models, runners_of
+from .runner import check_retraction, is_runner, pack_models, runners_of
 
 __all__ = ["StepResult", "FallResult", "step", "steps_to_fall", "DEFAULT_RTOL", "DEFAULT_ATOL"]
 

@@ -11,7 +11,7 @@ from ..legs import Pantograph
 from .hopper import ControlledHopper, run
 from .terrain import Terrain
 
-__all__ = ["seed_hopper", "closest_seed_hopper", "seed_claims", "readings", "seed_gaits", "design_search", "step_study", "largest_step", "minimal_speed", "disturbance_recovery",
+__all__ = ["seed_hopper", "closest_seed_hopper", "seed_claims", "readings", "seed_gaits", "step_study", "largest_step", "minimal_speed", "disturbance_recovery",
            "sensing_error_curve", "tolerated_sensing_error"]
 
 #: Start apex of the seed's step study (Table 3.3): y0 = 0.155 m, vx0 = 1 m/s.
