@@ -8,9 +8,11 @@ together) and ``reference_leg = "telescopic"`` (the SLIP region of equal k10%
 drawn in grey behind).  ``demo_vary`` replaces ``vary`` in the coarse demo.
 """
 
-from .config import (_ANGLES, LEGS,  # noqa: F401 (used by the CLI) Experiment, MapSpec, _split_fixed, build_model, check_number,
-                     check_numbers, list_experiments, load_experiment, reference_model, to_si)
-from .run import _format_summary, run_experiment, summarize
+# (_ANGLES, _split_fixed and _format_summary: for the CLI and the gait experiments)
+from .config import (_ANGLES, LEGS, Experiment, MapSpec, _split_fixed, build_model,  # noqa: F401
+                     check_number, check_numbers, list_experiments, load_experiment, reference_model,
+                     to_si)
+from .run import _format_summary, run_experiment, summarize  # noqa: F401
 
 __all__ = ["Experiment", "LEGS", "MapSpec", "build_model", "check_number", "check_numbers",
            "list_experiments", "load_experiment", "reference_model", "run_experiment", "summarize",
