@@ -242,7 +242,7 @@ class Experiment:
 
 def list_experiments() -> list[str]:
     """Names of the built-in experiments."""
-    return sorted(p.name[:-5] for p in resources.files(__name__).iterdir() if p.name.endswith(".toml"))
+    return sorted(p.name[:-5] for p in resources.files(__package__).iterdir() if p.name.endswith(".toml"))
 
 
 def load_experiment(name_or_path) -> Experiment:
@@ -258,7 +258,7 @@ def load_experiment(name_or_path) -> Experiment:
             close = difflib.get_close_matches(name, list_experiments(), n=1)
             raise ValueError(f"unknown experiment {name!r}" + (f"; did you mean {close[0]!r}?" if close else "")
                              + f"; built-in: {', '.join(list_experiments())} (or a path to a .toml file)")
-        text = resources.files(__name__).joinpath(f"{name}.toml").read_text()
+        text = resources.files(__package__).joinpath(f"{name}.toml").read_text()
         path = None
     try:
         data = tomllib.loads(text)
