@@ -10,7 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import Quantity
-from .legs import Damped, Pantograph, PowerLaw, Tabulated, Telescopic, TwoSegment
+from .legs import AbstractLeg, Damped, Pantograph, PowerLaw, Tabulated, Telescopic, TwoSegment
+from .legs._base import leg_classes
 
 __all__ = ["Parameter", "PARAMETERS", "valid_names", "check_names"]
 
@@ -59,6 +60,25 @@ PARAMETERS = {p.name: p for p in [
     Parameter("energy", "J", "system energy E", "start"),
 ]}
 
+
+
+def _collect_leg_fields():
+    """Each leg class's own sweepable fields (``AbstractLeg.FIELDS``) into :data:`PARAMETERS`
+    (a known name applies to the class too), and ``k10`` to every class that sets it
+    (``with_k10``): a leg added by the recipe of docs/developing.md needs no entry here."""
+    for cls in leg_classes():
+        for name, (units, long_name) in cls.FIELDS.items():
+            known = PARAMETERS.get(name)
+            if known is None:
+                PARAMETERS[name] = Parameter(name, units, long_name, "leg", (cls,))
+            elif cls not in known.legs:
+                PARAMETERS[name] = dataclasses.replace(known, legs=known.legs + (cls,))
+        k10 = PARAMETERS["k10"]
+        if cls.with_k10 is not AbstractLeg.with_k10 and cls not in k10.legs:
+            PARAMETERS["k10"] = dataclasses.replace(k10, legs=k10.legs + (cls,))
+
+
+_collect_leg_fields()
 
 #: valid ranges (low, high, closed ends) where they are not (0, inf)
 _RANGES = {
@@ -110,17 +130,7 @@ def build_leg(base, values: dict):
         return Damped(inner, base.damping if damping is None else damping)
     leg = dataclasses.replace(base, **values) if values else base
     if k10 is not None:
-        k10 = float(k10)
-        if isinstance(leg, Telescopic):
-            leg = dataclasses.replace(leg, stiffness=k10)
-        elif isinstance(leg, Pantograph):
-            leg = leg.from_k10(k10, rest_length=leg.rest_length, nu2=leg.nu2, d14=leg.d14,
-                               preload=leg.preload)
-        elif isinstance(leg, PowerLaw):
-            leg = leg.from_k10(k10, rest_length=leg.rest_length, exponent=leg.exponent)
-        else:
-            leg = leg.from_k10(k10, thigh_length=leg.thigh_length, shank_length=leg.shank_length,
-                               rest_angle=leg.rest_angle)
+        leg = leg.with_k10(float(k10))
     return leg
 
 

@@ -19,6 +19,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
 
+from .legs._laws import LANE_LAWS as _LANE_LAWS
+
 __all__ = ["TASKS", "cache_is_cold", "compile_engine"]
 
 
@@ -26,13 +28,6 @@ def _slip():
     from .legs import Telescopic
     from .runner import SpringMass
     return SpringMass(Telescopic(1.0, 20e3), 80.0, math.radians(68.0))
-
-
-def _cheetah():
-    from .legs import Pantograph
-    from .runner import SpringMass
-    leg = Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1, preload=0.02)
-    return SpringMass(leg, 0.5, math.radians(70.0))
 
 
 def _hopper():
@@ -59,18 +54,25 @@ def _lanes(runner):
     leglab.steps_to_fall(runner, np.full(2, runner.leg.rest_length), np.full(2, 1.0), max_steps=2)
 
 
-def _telescopic_lanes():
-    _lanes(_slip())
-
-
-def _pantograph_lanes():
-    _lanes(_cheetah())
-
-
-def _power_law_lanes():
-    from .legs import PowerLaw
+def _example_runner(code: int):
+    """A human-scale runner on the example leg of the class whose law is ``code``."""
+    from .legs._base import leg_classes
     from .runner import SpringMass
-    _lanes(SpringMass(PowerLaw(1.0, 20e3, 1.5), 80.0, math.radians(68.0)))
+
+    for cls in leg_classes():
+        try:
+            leg = cls.example()
+        except NotImplementedError:
+            continue
+        if leg._law()[0] == code:
+            return SpringMass(leg, 80.0, math.radians(68.0))
+    raise LookupError(f"no leg class with an example() follows the lane law {code}")
+
+
+def _lane_task(code: int) -> Callable[[], None]:
+    def task():
+        _lanes(_example_runner(code))
+    return task
 
 
 def _mixed_batches():
@@ -107,11 +109,10 @@ TASKS: dict[str, Callable[[], None]] = {
     "single steps": _steps,  # the passive stance, which the next ones share
     "periodic gaits": _gaits,  # 15-20 s
     "batches of mixed legs": _mixed_batches,  # 15-20 s
-    "batches, telescopic legs": _telescopic_lanes,  # 10 s
-    "batches, pantograph legs": _pantograph_lanes,  # 7-9 s
-    "batches, power-law legs": _power_law_lanes,  # 6-8 s
-    "apex-map stability maps": _apex_maps,  # 1 s
+    # then one per lane law (legs._laws.LANE_LAWS, each 6-10 s), and the apex maps (1 s)
 }
+TASKS |= {f"batches, {name.replace('_', '-')} legs": _lane_task(code) for name, code in _LANE_LAWS.items()}
+TASKS["apex-map stability maps"] = _apex_maps
 
 
 def _run(name: str) -> float:

@@ -28,11 +28,11 @@ from numba.extending import overload
 
 from .._jit import KERNEL
 from .._jit import batch_kernel as batch_kernel_of
-from ..legs._laws import PANTOGRAPH, POWER_LAW, TELESCOPIC
+from ..legs._laws import LANE_LAWS as _LAWS_BY_NAME
 from . import dop853 as rk
 from . import driver
 from . import stance as st
-from ._dop853_unrolled import rk_lanes_pantograph, rk_lanes_power_law, rk_lanes_telescopic
+from . import _dop853_unrolled as _unrolled
 from ._layout import (LANES, LEG, LIN_H, LIN_K0, LIN_ROW, LIN_Y, LOUT_ERR, LOUT_G, LOUT_GROW,
                       LOUT_K, LOUT_ROWS, LOUT_SHRINK, LOUT_Y_NEW, OUT_WIDTH)
 from .step import (
@@ -52,27 +52,17 @@ from .step import (
 
 # Each lane law has a type of its own, so that the batch kernel compiles per law, on
 # first use, with that law's lane step only (a kernel that chose the step by a law code
-# at run time compiled all three: 12 of a first batch's 35 s).  Their one field is the
-# law code, for reading; numba tells them apart by their class.
-class TelescopicLanes(NamedTuple):
-    law: int = TELESCOPIC
-
-
-class PantographLanes(NamedTuple):
-    law: int = PANTOGRAPH
-
-
-class PowerLawLanes(NamedTuple):
-    law: int = POWER_LAW
-
-
-_LANE_STEPS = {TelescopicLanes: rk_lanes_telescopic, PantographLanes: rk_lanes_pantograph,
-               PowerLawLanes: rk_lanes_power_law}
+# at run time compiled them all).  Their one field is the law code, for reading; numba
+# tells them apart by their class.  One type per entry of ``LANE_LAWS``, with the
+# generator's ``rk_lanes_<name>``.
+_TYPES = {name: NamedTuple(f"{''.join(p.capitalize() for p in name.split('_'))}Lanes", [("law", int)])
+          for name in _LAWS_BY_NAME}
+_LANE_STEPS = {_TYPES[name]: getattr(_unrolled, f"rk_lanes_{name}") for name in _LAWS_BY_NAME}
 #: the law type of each lane law code (what :func:`lanes_kernel` takes)
-LANE_LAW_TYPES = {TELESCOPIC: TelescopicLanes(), PANTOGRAPH: PantographLanes(),
-                  POWER_LAW: PowerLawLanes()}
+LANE_LAW_TYPES = {code: _TYPES[name](code) for name, code in _LAWS_BY_NAME.items()}
 #: the law codes with a lane kernel
 LANE_LAWS = tuple(LANE_LAW_TYPES)
+globals().update({t.__name__: t for t in _TYPES.values()})  # (numba's cache finds them by name)
 
 
 def lanes_step(law, lin, lout, aux, rtol, atol):

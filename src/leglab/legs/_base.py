@@ -9,7 +9,15 @@ import numpy as np
 from .._validate import check_finite
 from ._laws import pack_law
 
-__all__ = ["AbstractLeg"]
+__all__ = ["AbstractLeg", "leg_classes"]
+
+_CLASSES: list[type] = []
+
+
+def leg_classes() -> tuple[type, ...]:
+    """Every concrete leg class defined so far (leglab's and any other subclass of
+    :class:`AbstractLeg`), in order of definition."""
+    return tuple(_CLASSES)
 
 
 class AbstractLeg(abc.ABC):
@@ -22,6 +30,27 @@ class AbstractLeg(abc.ABC):
 
     #: Rest length L0 (m): the leg is fully extended and unloaded (preload aside).
     rest_length: float
+
+    #: The fields that maps, continuation and ``runner.replace`` may vary by name, with
+    #: their unit and a long name: ``{"stiffness": ("N/m", "leg stiffness k")}``
+    #: (:mod:`leglab.parameters` collects them; a name it knows already keeps its own
+    #: description, and applies to this class too).
+    FIELDS: dict[str, tuple[str, str]] = {}
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        _CLASSES.append(cls)
+
+    @classmethod
+    def example(cls) -> AbstractLeg:
+        """A typical leg of this class at human scale (rest length 1 m, k10% about 20 kN/m):
+        what ``leglab compile`` warms this law's kernels with."""
+        raise NotImplementedError(f"{cls.__name__} gives no example leg")
+
+    def with_k10(self, k10: float) -> AbstractLeg:
+        """This leg with its stiffness scaled so that its k10% is ``k10`` (N/m), its geometry
+        kept: what a sweep of ``k10`` builds."""
+        raise NotImplementedError(f"a {type(self).__name__} leg has no k10% to set")
 
     @property
     @abc.abstractmethod

@@ -61,6 +61,12 @@ def pack_law(law: int, **params: float) -> np.ndarray:
     return row
 
 
+#: The laws that run in the batch engine's SIMD lanes, by name: each has its force in
+#: :func:`law_force_of` (a closed form in elementary operations), and the generator
+#: (``tools/generate_dop853.py``) writes a lane kernel ``rk_lanes_<name>`` for each, which
+#: :mod:`leglab.engine.batch` takes by this name.  A name's upper case is its code's constant.
+LANE_LAWS = {"telescopic": TELESCOPIC, "pantograph": PANTOGRAPH, "power_law": POWER_LAW}
+
 REST_LENGTH = 1  # every law's first parameter
 assert all(slot(law, "rest_length") == REST_LENGTH for law in LAW_PARAMETERS)
 assert max(len(p) for p in LAW_PARAMETERS.values()) < DAMPING
@@ -189,10 +195,10 @@ def leg_force_pair(p, o, aux, length, length_rate):
     kind = int(p[o + LAW])
     if kind == TELESCOPIC:
         force = _telescopic(p, o, 1, length)
-    elif kind == PANTOGRAPH or kind == POWER_LAW:
-        force = _elastic_call(p, o, aux, length, kind)
-    else:
+    elif kind == TWO_SEGMENT or kind == TABULATED:
         force = _other_law(p, o, aux, length, kind)
+    else:  # every law written in law_force_of (and any other: _other_law's, through it)
+        force = _elastic_call(p, o, aux, length, kind)
     return with_damping(p, o, 1, force, length_rate)
 
 

@@ -49,6 +49,13 @@ class PowerLaw(AbstractLeg):
         set_(self, "exponent", check_interval("exponent", self.exponent, 0.0, 5.0, closed="right", scalar=True))
 
     @classmethod
+    def example(cls) -> PowerLaw:
+        return cls.from_k10(20e3, rest_length=1.0, exponent=1.5)
+
+    def with_k10(self, k10: float) -> PowerLaw:
+        return self.from_k10(k10, rest_length=self.rest_length, exponent=self.exponent)
+
+    @classmethod
     def from_k10(cls, k10: float, *, rest_length: float, exponent: float) -> PowerLaw:
         """The power-law leg whose k10% equals ``k10`` (N/m)."""
         k10 = check_positive("k10", k10, "N/m", scalar=True)

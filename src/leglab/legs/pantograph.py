@@ -74,6 +74,14 @@ class Pantograph(AbstractLeg):
         ))
 
     @classmethod
+    def example(cls) -> Pantograph:
+        return cls.from_k10(20e3, rest_length=1.0, nu2=0.5, d14=0.1, preload=0.02)
+
+    def with_k10(self, k10: float) -> Pantograph:
+        return self.from_k10(k10, rest_length=self.rest_length, nu2=self.nu2, d14=self.d14,
+                             preload=self.preload)
+
+    @classmethod
     def from_k10(cls, k10: float, *, rest_length: float, nu2: float, d14: float,
                  preload: float = 0.0) -> Pantograph:
         """The pantograph whose reference stiffness k10% equals ``k10`` (N/m).

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import dataclass
 
 
@@ -42,6 +44,13 @@ class Telescopic(AbstractLeg):
     def __post_init__(self):
         object.__setattr__(self, "rest_length", check_positive("rest_length", self.rest_length, "m", scalar=True))
         object.__setattr__(self, "stiffness", check_positive("stiffness", self.stiffness, "N/m", scalar=True))
+
+    @classmethod
+    def example(cls) -> Telescopic:
+        return cls(1.0, 20e3)
+
+    def with_k10(self, k10: float) -> Telescopic:
+        return dataclasses.replace(self, stiffness=float(k10))
 
     @classmethod
     def from_k10(cls, k10: float, *, rest_length: float) -> Telescopic:

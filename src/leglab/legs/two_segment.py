@@ -106,6 +106,14 @@ class TwoSegment(AbstractLeg):
                              "rest_angle": self.rest_angle}
 
     @classmethod
+    def example(cls) -> TwoSegment:
+        return cls.from_rest_length(1.0, math.radians(165.0), k10=20e3)
+
+    def with_k10(self, k10: float) -> TwoSegment:
+        return self.from_k10(k10, thigh_length=self.thigh_length, shank_length=self.shank_length,
+                             rest_angle=self.rest_angle)
+
+    @classmethod
     def from_rest_length(cls, rest_length: float, rest_angle: float, *, k10: float) -> TwoSegment:
         """Equal segments sized so that the knee at ``rest_angle`` gives ``rest_length`` (m),
         with the knee spring that makes k10% equal ``k10`` (N/m)."""
