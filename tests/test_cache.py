@@ -119,3 +119,15 @@ def test_making_this_versions_folder_removes_the_others(tmp_path, monkeypatch):
     locator.ensure_cache_path()
     assert not old.exists() and not (base / "flat.nbi").exists()
     assert (base / _cache.STAMP_FOLDER).exists()
+
+
+def test_a_model_package_is_stamped_with_the_engine_and_itself():
+    """The quadruped's kernels inline the engine's: their stamp is the engine's and their
+    package's, so an edit of either recompiles them, and an edit of the quadruped alone
+    leaves the engine's kernels cached."""
+    package = _cache.PACKAGE
+    assert _cache._stamp_of(package / "engine" / "step.py") == _cache._STAMP
+    quad = _cache._stamp_of(package / "quadruped" / "_kernels.py")
+    assert quad != _cache._STAMP
+    assert quad == _cache.engine_stamp(("quadruped",), _cache._STAMP)
+    assert quad != _cache.engine_stamp(("quadruped",), "another engine")

@@ -43,7 +43,9 @@ ENGINE = Path(__file__).resolve().parent.parent / "src" / "leglab" / "engine"
 TARGET = ENGINE / "_dop853_unrolled.py"
 # other dynamics: (module file, state size, module of the right-hand side, its name)
 GENERIC = [(Path(__file__).resolve().parent.parent / "src" / "leglab" / "control" / "_dop853_hopper.py",
-            5, "._dynamics", "hopper_rhs")]
+            5, "._dynamics", "hopper_rhs"),
+           (Path(__file__).resolve().parent.parent / "src" / "leglab" / "quadruped" / "_dop853_quadruped.py",
+            6, "._dynamics", "quadruped_rhs")]
 N_EXT = 16
 LAWS = Path(__file__).resolve().parent.parent / "src" / "leglab" / "legs" / "_laws.py"
 HOPPER_LANES = Path(__file__).resolve().parent.parent / "src" / "leglab" / "control" / "_hopper_lanes.py"

@@ -8,6 +8,9 @@ from .animation import animate as animate
 from .control import PID as PID
 from .control import ControlledHopper as ControlledHopper
 from .control import Terrain as Terrain
+from .quadruped import Quadruped as Quadruped
+from .quadruped import cheetah_quadruped as cheetah_quadruped
+from .quadruped import scout_quadruped as scout_quadruped
 from .engine.status import LiftoffReason as LiftoffReason
 from .engine.status import StepStatus as StepStatus
 from .io import load as load

@@ -11,6 +11,10 @@ cache directory), in a folder named after the hash: numba reads a cache's index
 (pickled types) before its stamp, so an index written by another version of the
 engine, whose types may no longer exist, must never be read.  The folders of
 other versions are removed when this version's is made.
+
+A model built on the engine in a package of its own (the bounding quadruped, ``quadruped/``)
+is stamped with the engine's hash and its own package's: an edit of the engine recompiles it
+too, an edit of it recompiles it alone.
 """
 
 from __future__ import annotations
@@ -29,13 +33,17 @@ ENGINE_SOURCES = ("engine", "legs", "control", "stability", "_jit.py", "_cache.p
 #: there keeps the cache
 PURE_PYTHON = ("stability/gaits.py", "stability/continuation.py", "stability/fixed_points.py",
                "control/hopper.py", "control/studies.py", "control/controllers.py",
-               "control/terrain.py", "control/gait.py")
+               "control/terrain.py", "control/gait.py", "quadruped/model.py")
+#: the models on the engine in packages of their own: their kernels' stamp is the engine's and
+#: their package's
+MODEL_PACKAGES = ("quadruped",)
 
 
-def engine_stamp() -> str:
-    """Hash of every engine source file (paths and contents) and of numba's version."""
-    digest = hashlib.sha256(numba.__version__.encode())
-    for entry in ENGINE_SOURCES:
+def engine_stamp(sources=ENGINE_SOURCES, base: str = "") -> str:
+    """Hash of every engine source file (paths and contents) and of numba's version (or of
+    ``sources`` after the hash ``base``)."""
+    digest = hashlib.sha256((base or numba.__version__).encode())
+    for entry in sources:
         path = PACKAGE / entry
         files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
         for f in files:
@@ -47,6 +55,19 @@ def engine_stamp() -> str:
 
 
 _STAMP = engine_stamp()
+#: each model package's stamp (the engine's and its own sources')
+_PACKAGE_STAMPS = {name: engine_stamp((name,), _STAMP) for name in MODEL_PACKAGES}
+
+
+def _stamp_of(py_file) -> str:
+    """The stamp of the kernels in ``py_file``: its model package's, else the engine's."""
+    if py_file is None:
+        return _STAMP
+    try:
+        parts = Path(py_file).resolve().relative_to(PACKAGE).parts
+    except (OSError, ValueError):
+        return _STAMP
+    return _PACKAGE_STAMPS.get(parts[0], _STAMP) if len(parts) > 1 else _STAMP
 
 
 def _in_package(py_file: str) -> bool:
@@ -66,10 +87,11 @@ class _EngineStamped:
     in a folder of their own per stamp."""
 
     def get_source_stamp(self):
-        return _STAMP
+        return _stamp_of(getattr(self, "_py_file", None))
 
     def get_cache_path(self):
-        return str(Path(super().get_cache_path()) / STAMP_FOLDER)
+        stamp = _stamp_of(getattr(self, "_py_file", None))
+        return str(Path(super().get_cache_path()) / f"leglab-{stamp[:16]}")
 
     def ensure_cache_path(self):
         super().ensure_cache_path()

@@ -86,6 +86,11 @@ def _mixed_batches():
     leglab.steps_to_fall([_slip(), two], np.full(2, 1.0), np.full(2, 5.0), max_steps=2)
 
 
+def _quadruped():
+    import leglab
+    leglab.scout_quadruped().section_map([[0.36, 0.0, 1.1, -3.6]], steps=1)
+
+
 def _gaits():
     import leglab
     leglab.find_gait(_slip(), 1.0, 5.0)
@@ -108,6 +113,7 @@ TASKS: dict[str, Callable[[], None]] = {
     "the controlled hopper": _hopper,  # the longest family
     "single steps": _steps,  # the passive stance, which the next ones share
     "periodic gaits": _gaits,  # 15-20 s
+    "the bounding quadruped": _quadruped,  # 30-40 s
     "batches of mixed legs": _mixed_batches,  # 15-20 s
     # then one per lane law (legs._laws.LANE_LAWS, each 6-10 s), and the apex maps (1 s)
 }

@@ -29,6 +29,8 @@ class StepStatus(enum.IntEnum):
     LEG_PAST_VERTICAL = 9
     OVERCOMPRESSED = 10
     NO_FLIGHT = 11
+    PITCH_LIMIT = 12
+    BODY_GROUND = 13
 
     def __str__(self) -> str:
         return self.name
@@ -59,6 +61,8 @@ _MESSAGES = {
                                "limit (min_length)",
     StepStatus.NO_FLIGHT: "fell: the controlled hopper's flight shrank to nothing (under 1e-3 "
                           "sqrt(L_td/g)): it bounces on its leg, ever shorter, instead of running",
+    StepStatus.PITCH_LIMIT: "fell: the quadruped's body pitched beyond its limit (pitch_limit)",
+    StepStatus.BODY_GROUND: "fell: the quadruped's body or a hip reached the ground",
 }
 
 

@@ -100,6 +100,15 @@ class Gait:
         return {q.name: float(x) for q, x in zip(self.model.section, self.coordinates)}
 
     @property
+    def contact_sequence(self) -> str | None:
+        """The phases of one period where the model names them (a quadruped's: "flight, H,
+        HF, F, flight"), else None."""
+        sequence = getattr(self.model, "contact_sequence", None)
+        if sequence is None or not self.converged or self.coordinates is None:
+            return None
+        return sequence(self.coordinates, self.period)
+
+    @property
     def stable(self) -> bool:
         """All non-trivial multipliers inside the unit circle (False if not converged)."""
         nontrivial = np.abs(self.multipliers[~self.trivial])

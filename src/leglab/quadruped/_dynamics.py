@@ -1,0 +1,82 @@
+"""The bounding quadruped's equations: the stance's right-hand side (any contact set) and
+the flight in closed form (docs/model.md §7)."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..legs._laws import leg_force
+from . import _layout as Q
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hip(p, d, x, z, th, vx, vz, w):
+    """A hip ``d`` along the body axis from the COM (front > 0): position and velocity."""
+    c = math.cos(th)
+    s = math.sin(th)
+    return x + d * c, z + d * s, vx - d * w * s, vz + d * w * c
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def leg_state(p, o, aux, hx, hz, hvx, hvz, foot):
+    """A standing leg from its foot at (foot, 0) to its hip: length, rate and axial force."""
+    rx = hx - foot
+    length = math.sqrt(rx * rx + hz * hz)
+    rate = (rx * hvx + hz * hvz) / length
+    return rx, length, rate, leg_force(p, o, aux, length, rate)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def quadruped_rhs(p, aux, t, x, z, th, vx, vz, w):
+    """The body's accelerations with the standing legs' forces at their hips:
+    m a = Σ F - m g ẑ, I ω' = Σ (p - c) × F."""
+    fx = 0.0
+    fz = 0.0
+    moment = 0.0
+    c = math.cos(th)
+    s = math.sin(th)
+    if p[Q.IN_F] != 0.0:
+        d = p[Q.D_F]
+        hx, hz, hvx, hvz = x + d * c, z + d * s, vx - d * w * s, vz + d * w * c
+        rx, length, rate, force = leg_state(p, Q.LEG_F, aux, hx, hz, hvx, hvz, p[Q.FOOT_F])
+        ax = force * rx / length
+        az = force * hz / length
+        fx += ax
+        fz += az
+        moment += d * (c * az - s * ax)
+    if p[Q.IN_H] != 0.0:
+        d = -p[Q.D_H]
+        hx, hz, hvx, hvz = x + d * c, z + d * s, vx - d * w * s, vz + d * w * c
+        rx, length, rate, force = leg_state(p, Q.LEG_H, aux, hx, hz, hvx, hvz, p[Q.FOOT_H])
+        ax = force * rx / length
+        az = force * hz / length
+        fx += ax
+        fz += az
+        moment += d * (c * az - s * ax)
+    m = p[Q.MASS]
+    return vx, vz, w, fx / m, fz / m - p[Q.G], moment / p[Q.INERTIA]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def flight_state(p, t, x, z, th, vx, vz, w):
+    """The flight's state ``t`` after (x, z, θ, vx, vz, ω): a parabola and a steady spin."""
+    g = p[Q.G]
+    return x + vx * t, z + vz * t - 0.5 * g * t * t, th + w * t, vx, vz - g * t, w
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def foot_height(p, front, z, th):
+    """A flying leg's foot height: its hip's height less the leg held at its touchdown angle."""
+    if front:
+        return z + p[Q.D_F] * math.sin(th) - p[Q.LTD_F] * math.sin(p[Q.ALPHA_F])
+    return z - p[Q.D_H] * math.sin(th) - p[Q.LTD_H] * math.sin(p[Q.ALPHA_H])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def foot_x(p, front, x, th):
+    """Where a leg touching down places its foot."""
+    if front:
+        return x + p[Q.D_F] * math.cos(th) + p[Q.LTD_F] * math.cos(p[Q.ALPHA_F])
+    return x - p[Q.D_H] * math.cos(th) + p[Q.LTD_H] * math.cos(p[Q.ALPHA_H])

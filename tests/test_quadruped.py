@@ -1,0 +1,145 @@
+"""The bounding quadruped (leglab.Quadruped): against an independent SciPy reference
+(tests/reference_quadruped.py), its energy, the pronk as the one-leg runner, its gaits and
+their continuation, and bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+import leglab
+from leglab import StepStatus
+from reference_quadruped import reference_sections
+
+SCOUT = leglab.scout_quadruped()
+LEG = leglab.Telescopic(1.0, 10e3)
+#: the pronk of two equal leg pairs at equal angles, and the runner on one leg twice as stiff
+PRONK = leglab.Quadruped(LEG, LEG, 80.0, 20.0, 0.5, 0.5, math.radians(68), math.radians(68))
+RUNNER = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(68))
+
+
+def _starts(n, seed):
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(0.33, 0.40, n), rng.uniform(-0.05, 0.05, n),
+                            rng.uniform(0.8, 2.0, n), rng.uniform(-3.0, 3.0, n)])
+
+
+@pytest.mark.parametrize("model, starts", [
+    (SCOUT, _starts(30, 3)),
+    # the pronk's leg pairs, a little out of phase: pronks, bounds, single and double stances
+    (PRONK, np.vstack([[1.0, 0.0, 5.0, 0.0],
+                       np.column_stack([np.full(12, 1.0), np.linspace(-0.02, 0.02, 12), np.full(12, 5.0),
+                                        np.linspace(0.3, -0.3, 12)])])),
+], ids=["scout", "pronk"])
+def test_strides_equal_an_independent_scipy_reference(model, starts):
+    """Random apexes over two apexes: the same count, the same apexes to 1e-9, through every
+    kind of phase; the falls at the same apex."""
+    sequences, compared = set(), 0
+    for s in starts:
+        ref = reference_sections(model, s, 2)
+        k = ref["count"]
+        if k == 0:
+            assert model.section_map([s]).steps[0] == 0
+            continue
+        got = model.section_map([s], steps=k)
+        assert got.steps[0] == k
+        np.testing.assert_allclose(got.states[0], ref["apex"], rtol=0, atol=1e-9)
+        if k < 2:  # it fell after k: so does leglab
+            assert model.section_map([s], steps=2).status[0] != StepStatus.OK
+        sequences.add(model.contact_sequence(s, 1))
+        compared += 1
+    assert compared >= 8
+    SEEN.update(sequences)
+
+
+SEEN: set = set()
+
+
+def test_the_reference_saw_every_kind_of_phase():
+    """(after the two above) flights, hind, front and double stances, in several orders"""
+    phases = {p for seq in SEEN for p in seq.split(", ")}
+    assert phases == {"flight", "H", "F", "HF"} and len(SEEN) >= 3, SEEN
+
+
+@pytest.mark.parametrize("quadruped", [SCOUT, leglab.cheetah_quadruped(
+    leg=leglab.Pantograph.from_k10(1000.0, rest_length=0.16, nu2=0.5, d14=0.1, preload=0.0215))],
+    ids=["scout", "cheetah-preloaded"])
+def test_an_elastic_quadruped_keeps_its_energy(quadruped):
+    found = 0
+    L0 = quadruped.front_leg.rest_length
+    for s in _starts(40, 5) * np.array([L0 / 0.323, 1.0, 1.0, 1.0]):
+        out = quadruped.section_map([s], steps=1)
+        if np.isfinite(out.states[0, 0]):
+            e0, e1 = quadruped.energy(*s), quadruped.energy(*out.states[0])
+            assert abs(e1 - e0) <= 1e-9 * e0
+            found += 1
+    assert found >= 5
+
+
+def test_the_pronk_is_the_runner_on_one_leg_twice_as_stiff():
+    """θ = ω = 0, equal hips, legs and angles: both legs stand and lift off together, and the
+    body is the one-leg runner's point mass (to 1e-10 over three strides; the pitch, which
+    rounding alone starts, stays below 1e-10)."""
+    got = PRONK.section_map([[1.0, 0.0, 5.0, 0.0]], steps=3)
+    ref = leglab.steps_to_fall(RUNNER, 1.0, 5.0, max_steps=3, rtol=1e-12, atol=1e-14)
+    assert got.steps[0] == ref.steps == 3
+    assert abs(got.states[0, 0] - ref.apex_height) < 1e-10 and abs(got.states[0, 2] - ref.speed) < 1e-10
+    assert abs(got.states[0, 1]) < 1e-10 and abs(got.states[0, 3]) < 1e-10
+    assert PRONK.contact_sequence([1.0, 0.0, 5.0, 0.0]) == "flight, HF, flight"
+
+
+@pytest.fixture(scope="module")
+def bound():
+    return leglab.find_gait(SCOUT, apex_height=0.366, speed=1.097, pitch=0.0, pitch_rate=-3.65)
+
+
+def test_a_bound_of_scout_is_a_fixed_point_with_a_trivial_multiplier(bound):
+    assert bound.converged and bound.residual < 1e-9
+    x = bound.coordinates
+    np.testing.assert_allclose(SCOUT.section_map([x]).states[0], x, atol=1e-9)
+    assert bound.trivial.sum() == 1 and abs(bound.multipliers[bound.trivial][0] - 1) < 1e-6
+    assert bound.contact_sequence == "flight, F, HF, H, flight"
+    assert not bound.stable  # (Scout II's passive bound at 73° is unstable: |μ|max 3.6)
+
+
+def test_continuation_of_the_bound_in_the_dimensionless_inertia(bound):
+    """Along J = I / (m d_f d_h) (I moves): every point a gait at the held energy."""
+    J = SCOUT.dimensionless_inertia
+    branch = leglab.continue_gait(bound, SCOUT, "dimensionless_inertia", J * 1.1, max_points=12)
+    assert len(branch) >= 3
+    e0 = float(SCOUT.energy(*bound.coordinates))
+    for point in range(len(branch)):
+        row = branch.points.isel(point=point)
+        model = SCOUT.replace(dimensionless_inertia=float(row.dimensionless_inertia))
+        x = np.array([float(row[n]) for n in ("apex_height", "pitch", "speed", "pitch_rate")])
+        np.testing.assert_allclose(model.section_map([x]).states[0], x, atol=1e-8)
+        assert abs(float(model.energy(*x)) - e0) < 1e-8 * e0
+
+
+def test_maps_of_the_touchdown_angles_run_through_the_interface():
+    ds = leglab.stability_map(SCOUT, {"front_angle": np.radians([71.0, 73.0]),
+                                      "hind_angle": np.radians([71.0, 73.0])},
+                              apex_height=0.366, speed=1.097, start={"pitch": 0.0, "pitch_rate": -3.65},
+                              max_steps=5, progress=False)
+    assert ds["steps"].shape == (2, 2) and int(ds["steps"].sel(front_angle=np.radians(73.0),
+                                                               hind_angle=np.radians(73.0))) >= 1
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: SCOUT.replace(pitch_inertia=-1.0), r"pitch_inertia must be > 0"),
+    (lambda: SCOUT.replace(front_angle=math.radians(95)), r"front_angle"),
+    (lambda: SCOUT.replace(hind_touchdown_length=0.5), r"hind_touchdown_length must be in"),
+    (lambda: SCOUT.replace(tail=1.0), r"'tail' is not a parameter of this quadruped"),
+    (lambda: SCOUT.replace(angle=1.2, front_angle=1.1), r"give angle \(both legs\) or front_angle"),
+    (lambda: leglab.Quadruped(SCOUT.front_leg, "leg", 1, 1, 1, 1, 1, 1), r"hind_leg must be a leglab leg"),
+])
+def test_bad_input_is_refused_by_name(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_a_start_whose_feet_are_below_the_ground_is_refused():
+    low = SCOUT.section_map([[0.30, 0.0, 1.0, 0.0]])  # (its hips at 0.30 m; its legs reach 0.309)
+    assert low.steps[0] == 0 and low.status[0] == StepStatus.APEX_BELOW_TOUCHDOWN
+    with pytest.raises(ValueError, match="falls: no gait can start there"):
+        leglab.find_gait(SCOUT, apex_height=0.30, speed=1.0, pitch=0.0, pitch_rate=0.0)
