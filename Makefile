@@ -55,6 +55,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/threads.py
 	$(BIN)/python benchmarks/gaits.py
 	$(BIN)/python benchmarks/robustness.py
+	$(BIN)/python benchmarks/quadruped.py
 	$(BIN)/python benchmarks/cold_start.py
 
 # The kernels' cache is keyed on a hash of the engine's sources (src/leglab/_cache.py), so an

@@ -10,6 +10,7 @@ nav:
   - Gait analysis: gaits.md
   - Robustness: robustness.md
   - Controlled hopper: hopper.md
+  - Bounding quadruped: quadruped.md
   - Leg designs: designs.md
   - Validation: validation.md
   - Performance: performance.md

@@ -143,3 +143,20 @@ def test_a_start_whose_feet_are_below_the_ground_is_refused():
     assert low.steps[0] == 0 and low.status[0] == StepStatus.APEX_BELOW_TOUCHDOWN
     with pytest.raises(ValueError, match="falls: no gait can start there"):
         leglab.find_gait(SCOUT, apex_height=0.30, speed=1.0, pitch=0.0, pitch_rate=0.0)
+
+
+def test_the_pronk_is_stable_only_in_a_window_of_pitch_inertia():
+    """The seed's reduction: the Cheetah-scale pronk is the one-leg runner with half the mass
+    (the same apex; the runner's multiplier among its own) at every J, and stable only where
+    the pitch's multiplier is inside the unit circle, J between about 1.01 and 1.43."""
+    from leglab.quadruped.studies import pronk_reduction
+
+    leg = leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
+    runner = leglab.SpringMass(leg, 0.5, math.radians(65))
+    g = leglab.find_gait(runner, 0.147, float(runner.speed_at(0.147, runner.energy(0.16, 1.5))))
+    ds = pronk_reduction(leglab.cheetah_quadruped(leg=leg, angle=math.radians(65)), g,
+                         [0.6, 0.9, 1.1, 1.3, 1.6])
+    np.testing.assert_allclose(ds.apex_height.values, g.apex_height, atol=1e-9)
+    np.testing.assert_allclose(ds.runner_multiplier.values, g.multipliers[~g.trivial][0].real, atol=1e-5)
+    assert ds.stable.values.tolist() == [0, 0, 1, 1, 0]
+    assert 1.0 < ds.attrs["stable_from"] < 1.1 and 1.3 < ds.attrs["stable_to"] < 1.6

@@ -56,7 +56,7 @@ from .trajectory import simulate as simulate
 
 __all__ = [
     "AbstractLeg", "ApexMap", "BasinExtent", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason", "Model", "Quantity", "SectionMap",
-    "Pantograph", "PowerLaw", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
+    "Pantograph", "PowerLaw", "Quadruped", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
     "Trajectory", "TwoSegment", "__version__", "animate", "apex_map", "basin", "basin_extent", "continue_gait", "find_gait", "gait_sensitivity", "fixed_points", "gaits", "load", "recovery_steps", "rough_ground", "save", "simulate",
-    "stability_boundary", "stability_map", "step", "steps_to_fall",
+    "cheetah_quadruped", "scout_quadruped", "stability_boundary", "stability_map", "step", "steps_to_fall",
 ]
