@@ -482,3 +482,24 @@ def test_a_large_map_says_its_size_first_and_a_huge_one_needs_yes(tmp_path, monk
     code, out = run("map", "--sweep", "angle_of_attack_deg=64:72:3", "--sweep", "stiffness=15000:25000:3",
                     "--speed", "5", "--out", str(tmp_path / "small"))
     assert "this map holds 9 points" in out and "min of work" in out
+
+
+def test_quadruped_gait_and_map(tmp_path):
+    """leglab quadruped: a preset's gait (its phases and multipliers) and an angle map, the
+    angles in degrees at the command line."""
+    import numpy as np
+
+    import leglab
+
+    result = runner.invoke(app, ["quadruped", "--preset", "cheetah", "--inertia", "1.2", "gait",
+                                 "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "phases: flight, HF, flight" in result.output and "(stable;" in result.output
+    assert leglab.load(tmp_path / "quadruped_gait.nc").attrs["stable"] == 1
+    result = runner.invoke(app, ["quadruped", "map", "--angles-deg", "72:74:3", "--max-steps", "3",
+                                 "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    ds = leglab.load(tmp_path / "quadruped_map.nc")
+    np.testing.assert_allclose(np.degrees(ds.front_angle.values), [72.0, 73.0, 74.0])
+    bad = runner.invoke(app, ["quadruped", "--angle-deg", "1.2", "gait"])
+    assert bad.exit_code == 2 and "deg" in bad.output

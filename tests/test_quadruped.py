@@ -154,7 +154,7 @@ def test_the_pronk_is_stable_only_in_a_window_of_pitch_inertia():
     leg = leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
     runner = leglab.SpringMass(leg, 0.5, math.radians(65))
     g = leglab.find_gait(runner, 0.147, float(runner.speed_at(0.147, runner.energy(0.16, 1.5))))
-    ds = pronk_reduction(leglab.cheetah_quadruped(leg=leg, angle=math.radians(65)), g,
+    ds = pronk_reduction(leglab.cheetah_quadruped(leg=leg), g,
                          [0.6, 0.9, 1.1, 1.3, 1.6])
     np.testing.assert_allclose(ds.apex_height.values, g.apex_height, atol=1e-9)
     np.testing.assert_allclose(ds.runner_multiplier.values, g.multipliers[~g.trivial][0].real, atol=1e-5)

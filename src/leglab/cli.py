@@ -1006,6 +1006,156 @@ def design_search_command(
     typer.echo(f"{time.perf_counter() - t0:.0f} s; wrote {out / 'design_search.png'}")
 
 
+quadruped_app = typer.Typer(help="The bounding quadruped: a pitching body on two compliant leg pairs "
+                            "(docs/quadruped.md).  Options go before the command: leglab quadruped "
+                            "--preset cheetah gait.", no_args_is_help=True)
+app.add_typer(quadruped_app, name="quadruped")
+
+
+@quadruped_app.callback()
+def quadruped_options(
+    ctx: typer.Context,
+    preset: Annotated[str, typer.Option(help="scout (Scout II, Poulakakis et al. 2006) or cheetah (the seed's robot).")] = "scout",
+    angle_deg: Annotated[Optional[float], typer.Option("--angle-deg", help="Both legs' touchdown angle from the ground [deg] (default: the preset's).")] = None,
+    inertia: Annotated[Optional[float], typer.Option("--inertia", help="Dimensionless pitch inertia J = I/(m d_f d_h) (default: the preset's).")] = None,
+):
+    """Choose the quadruped the commands below run on."""
+    import leglab
+
+    from .experiments import to_si
+
+    if preset not in ("scout", "cheetah"):
+        _fail(ValueError(f"--preset must be scout or cheetah; got {preset!r}"))
+    changes = {}
+    try:
+        if angle_deg is not None:
+            changes |= {"angle": to_si({"angle_of_attack_deg": angle_deg}, "quadruped",
+                                       {"angle_of_attack_deg": "--angle-deg"})["angle_of_attack"]}
+        if inertia is not None:
+            changes["dimensionless_inertia"] = inertia
+        base = leglab.scout_quadruped() if preset == "scout" else leglab.cheetah_quadruped()
+        ctx.obj = base.replace(**changes) if changes else base
+    except ValueError as err:
+        _fail(err)
+
+
+#: where the presets' gaits start Newton (their bound, and the Cheetah's pronk)
+_QUADRUPED_GUESS = {"scout": (0.366, 1.097, 0.0, -3.65), "cheetah": (0.1473, 1.581, 0.0, 0.0)}
+
+
+@quadruped_app.command("gait")
+def quadruped_gait(
+    ctx: typer.Context,
+    apex_height: Annotated[Optional[float], typer.Option(help="Guess: apex height [m] (default: the preset's gait).")] = None,
+    speed: Annotated[Optional[float], typer.Option(help="Guess: apex speed [m/s].")] = None,
+    pitch_deg: Annotated[Optional[float], typer.Option("--pitch-deg", help="Guess: pitch at the apex [deg].")] = None,
+    pitch_rate_deg: Annotated[Optional[float], typer.Option("--pitch-rate-deg", help="Guess: pitch rate at the apex [deg/s].")] = None,
+    period: Annotated[int, typer.Option(help="Apexes per period.")] = 1,
+    out: Out = Path("out"),
+):
+    """A periodic gait (bound or pronk) near a guess: its apex, phases and multipliers, saved
+    as quadruped_gait.nc."""
+    import math
+
+    import numpy as np
+
+    import leglab
+
+    q = ctx.obj
+    preset = "scout" if q.mass > 5 else "cheetah"
+    y, v, th, w = _QUADRUPED_GUESS[preset]
+    for flag, value in (("--pitch-deg", pitch_deg), ("--pitch-rate-deg", pitch_rate_deg)):
+        if value is not None and not math.isfinite(value):
+            _fail(ValueError(f"{flag} must be a finite number of degrees; got {value}"))
+    y = y if apex_height is None else apex_height
+    v = v if speed is None else speed
+    th = th if pitch_deg is None else math.radians(pitch_deg)
+    w = w if pitch_rate_deg is None else math.radians(pitch_rate_deg)
+    try:
+        g = leglab.find_gait(q, apex_height=y, speed=v, pitch=th, pitch_rate=w, period=period)
+    except ValueError as err:
+        _fail(err)
+    typer.echo(f"{q!r}")
+    if not g.converged:
+        typer.echo(f"no gait from this guess ({g.status}, residual {g.residual:.2e})")
+        raise typer.Exit(1)
+    s = g.state
+    typer.echo(f"gait: apex {s['apex_height']:.6f} m, pitch {math.degrees(s['pitch']):.4f}°, speed "
+               f"{s['speed']:.6f} m/s, pitch rate {math.degrees(s['pitch_rate']):.3f}°/s; period {g.period}")
+    typer.echo(f"phases: {g.contact_sequence}")
+    mu = ", ".join(f"{m.real:.5g}{m.imag:+.3g}j" if abs(m.imag) > 1e-12 else f"{m.real:.5g}"
+                   for m in g.multipliers)
+    typer.echo(f"multipliers: {mu} ({'stable' if g.stable else 'unstable'}; "
+               f"|μ|max {np.max(np.abs(g.multipliers[~g.trivial])):.4f} besides the trivial 1)")
+    import xarray as xr
+
+    from .io import save_result
+
+    ds = xr.Dataset({"state": ("coordinate", g.coordinates),
+                     "multiplier_real": ("multiplier", g.multipliers.real),
+                     "multiplier_imag": ("multiplier", g.multipliers.imag),
+                     "trivial": ("multiplier", g.trivial.astype(np.int8))},
+                    coords={"coordinate": [c.name for c in q.section]},
+                    attrs={"contact_sequence": g.contact_sequence, "period": g.period,
+                           "stable": int(g.stable), "residual": g.residual, "model": repr(q)})
+    out.mkdir(parents=True, exist_ok=True)
+    save_result(ds, out / "quadruped_gait.nc")
+    typer.echo(f"wrote {out / 'quadruped_gait.nc'}")
+
+
+@quadruped_app.command("map")
+def quadruped_map(
+    ctx: typer.Context,
+    angles_deg: Annotated[str, typer.Option("--angles-deg", help="Both axes' touchdown angles [deg], start:stop:num.")] = "65:80:31",
+    max_steps: Annotated[int, typer.Option(help="Apexes to run at most.")] = 25,
+    out: Out = Path("out"),
+):
+    """Apexes to fall over the front and the hind touchdown angles, from the preset's gait:
+    quadruped_map.nc and .png."""
+    import math
+
+    import numpy as np
+
+    import leglab
+
+    q = ctx.obj
+    preset = "scout" if q.mass > 5 else "cheetah"
+    try:
+        lo, hi, num = (float(x) for x in angles_deg.split(":"))
+        if num != int(num) or num < 1:
+            raise ValueError(f"--angles-deg num must be a whole number >= 1; got {num:g}")
+        angles = np.asarray(to_radians(np.linspace(lo, hi, int(num)), "--angles-deg"))
+        y, v, th, w = _QUADRUPED_GUESS[preset]
+        ds = leglab.stability_map(q, {"front_angle": angles, "hind_angle": angles}, apex_height=y,
+                                  speed=v, start={"pitch": th, "pitch_rate": w}, max_steps=max_steps)
+    except ValueError as err:
+        _fail(err)
+
+    def draw(ds):
+        import matplotlib.pyplot as plt
+
+        _, ax = plt.subplots(figsize=(5.5, 4.5))
+        mesh = ax.pcolormesh(np.degrees(ds.front_angle), np.degrees(ds.hind_angle), ds.steps.T,
+                             shading="nearest", cmap="viridis")
+        ax.figure.colorbar(mesh, ax=ax, label="apexes before the fall")
+        ax.set_xlabel("front touchdown angle α_f [deg]")
+        ax.set_ylabel("hind touchdown angle α_h [deg]")
+        return ax
+
+    typer.echo(f"{int((ds.steps == max_steps).sum())} of {ds.steps.size} points run {max_steps} apexes")
+    _save_result(ds, out, "quadruped_map", draw)
+
+
+def to_radians(values, flag):
+    """Degrees from a flag, checked as every angle flag is (0 to 90), in radians."""
+    import numpy as np
+
+    values = np.asarray(values, float)
+    if np.any(values <= 0) or np.any(values > 90):
+        raise ValueError(f"{flag} must be in (0, 90] degrees; got {values.min():g} to {values.max():g}")
+    return np.radians(values)
+
+
 hopper_app = typer.Typer(help="The controlled hopper (seed chapter 3): studies on the configuration "
                          "closest to the seed's Table 3.3 (or on the Table's values, --seed-table). "
                          "Options go before the study: leglab hopper --stance-motor sweep step-study.",

@@ -339,13 +339,14 @@ def scout_quadruped(**changes) -> Quadruped:
 
 
 def cheetah_quadruped(leg: AbstractLeg | None = None, **changes) -> Quadruped:
-    """The Cheetah-scale bound of the seed's robot: total mass 1 kg (the seed's 0.5 kg is the
-    half carried by each leg pair), hips 0.1 m from the COM, pitch inertia J = 1 (m d_f d_h =
-    0.01 kg·m²), touchdown angles 70°, and the seed's pantograph legs (k10% 500 N/m per leg, so
-    1,000 N/m per pair: ``leg`` stands for the pair).  The hip distances and the inertia are
-    estimates for a robot of the Cheetah's size (Rutishauser et al. 2008 give its leg length,
-    0.16 m, and its mass, about 1 kg, but no pitch inertia): docs/quadruped.md."""
+    """The Cheetah-scale bound of the seed's robot: total mass 1 kg (the seed's runner carries
+    0.5 kg, half of it, on one leg), hips 0.1 m from the COM, pitch inertia J = 1
+    (m d_f d_h = 0.01 kg·m²), touchdown angles 65° (the seed's Fig. 2.14), and the seed's
+    pantograph leg (k10% 500 N/m, ν2 0.5, d14 0.1) for each leg pair, so that the pronk is the
+    seed's runner.  The hip distances and the inertia are estimates for a robot of the
+    Cheetah's size (Rutishauser et al. 2008 give its leg length, 0.16 m, and a mass of about
+    1 kg, but no pitch inertia): docs/quadruped.md."""
     if leg is None:
-        leg = Pantograph.from_k10(1000.0, rest_length=0.16, nu2=0.5, d14=0.1)
-    base = Quadruped(leg, leg, 1.0, 0.01, 0.1, 0.1, math.radians(70.0), math.radians(70.0))
+        leg = Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
+    base = Quadruped(leg, leg, 1.0, 0.01, 0.1, 0.1, math.radians(65.0), math.radians(65.0))
     return base.replace(**changes) if changes else base
