@@ -877,6 +877,19 @@ def demo_command(out: Out = Path("out")):
                             ["design_comparison.png"], ["design_comparison.nc"], [],
                             {"leglab": __version__},
                             time.perf_counter() - started))
+    from .experiments.quadruped import run_quadruped
+
+    typer.echo("\nThe bounding quadruped (docs/quadruped.md)")
+    started = time.perf_counter()
+    rows = run_quadruped(Path(out), demo=True, echo=typer.echo)
+    lines.append("## The bounding quadruped\n")
+    lines += [f"- {r['text']}" for r in rows]
+    sections.append(Section("The bounding quadruped", "docs/quadruped.md",
+                            "Scout II's bound and its touchdown angles; the seed's reduction to one leg "
+                            "tested on the Cheetah's pronk along the pitch inertia.", rows, [],
+                            ["quadruped/scout_angle_map.png", "quadruped/cheetah_pronk.png"],
+                            ["quadruped/scout_angle_map.nc", "quadruped/cheetah_pronk.nc"], [],
+                            {"leglab": __version__}, time.perf_counter() - started))
     (Path(out) / "summary.md").write_text("# leglab demo\n\n" + "\n".join(lines) + "\n")
     typer.echo("\nAnimations of one gait per leg design")
     anims = animations(Path(out))
