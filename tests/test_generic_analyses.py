@@ -81,3 +81,21 @@ def test_a_model_whose_section_is_not_its_state_is_refused_by_name():
     model = Memory(lambda z, p: 0.5 * z, 2)
     with pytest.raises(ValueError, match="needs the implementation its package registers"):
         leglab.basin(model, axes={"z0": [0.1], "z1": [0.1]})
+
+
+def test_a_gait_of_forty_coordinates_by_newton_krylov():
+    """Past DENSE_LIMIT coordinates Newton's Jacobian is applied (Newton-Krylov), and the
+    multipliers are the largest by ARPACK: here -1/2 - p = -0.7 and the contractions' 0.3."""
+    from leglab.stability.gaits import DENSE_LIMIT
+
+    def f(z, p):
+        out = 0.3 * z
+        out[0] = (-0.5 - p) * z[0] + z[0] ** 3
+        return out
+
+    model = MapModel(f, 40, p=0.2)
+    assert len(model.section) > DENSE_LIMIT
+    gait = leglab.find_gait(model, **{f"z{i}": 0.05 for i in range(40)})
+    assert gait.converged and np.max(np.abs(gait.coordinates)) < 1e-9
+    assert gait.multipliers[0] == pytest.approx(-0.7, abs=1e-6)
+    assert abs(gait.multipliers[1]) == pytest.approx(0.3, abs=1e-6)

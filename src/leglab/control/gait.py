@@ -321,85 +321,12 @@ def _map_for(hopper, apex_height, speed, start, rtol, atol, grid=None, period=1)
 
 
 def _newton(step_map, u, max_iterations, rtol):
-    """Newton-Krylov on P(u) - u: (u, residual, iterations, status).
+    """Newton-Krylov on P(u) - u (:func:`leglab.stability.gaits.newton_krylov_solve`, the one
+    Newton of large section states): (u, residual, iterations, status)."""
+    from ..stability.gaits import newton_krylov_solve
 
-    First SciPy's ``newton_krylov`` (GMRES inside, its line search), which converges from
-    most guesses; where it does not (its line search, finding no decrease, takes the full step,
-    which may land where the hopper falls), :func:`_damped_newton` from the same guess.
-    """
-    from scipy.optimize import NoConvergence, newton_krylov
-
-    first = step_map.residual(u)
-    if first is None:
-        return u, math.inf, 0, "fell"
-    tol = RESIDUAL_TOL * rtol
-    r0 = float(np.max(np.abs(first)))
-    if r0 < tol:
-        return u, r0, 0, "converged"
-    counter = {"n": 0}
-
-    def count(x, f):
-        counter["n"] += 1
-
-    try:
-        x = newton_krylov(lambda v: _or_fall(step_map.residual(v), v.size), u, f_tol=tol, maxiter=max_iterations, rdiff=1e-7, method="gmres",
-                          inner_maxiter=100, callback=count)
-    except NoConvergence as e:
-        x = np.asarray(e.args[0], float)
-    except ValueError:  # (a Krylov solve that returned nothing)
-        x = None
-    last = None if x is None else step_map.residual(x)
-    if last is not None and float(np.max(np.abs(last))) < NOISE_TOL * rtol:
-        return x, float(np.max(np.abs(last))), counter["n"], "converged"
-    return _damped_newton(step_map, u, max_iterations, rtol)
-
-
-def _damped_newton(step_map, u, max_iterations, rtol):
-    """Newton-Krylov on P(u) - u with a halving step: (u, residual, iterations, status).
-
-    The linear solves are SciPy's (``scipy.optimize.KrylovJacobian``: GMRES on differences of
-    the map along each Krylov direction, which are smooth where single coordinates of the
-    replayed table are not); the step is halved until the residual's norm falls (at most 14
-    times), and a trial step from which the hopper falls counts as no decrease.
-    """
-    from scipy.optimize import KrylovJacobian
-
-    residual = step_map.residual
-    F = residual(u)
-    if F is None:
-        return u, math.inf, 0, "fell"
-    tol = RESIDUAL_TOL * rtol
-    for it in range(max_iterations + 1):
-        r = float(np.max(np.abs(F)))
-        if r < tol:
-            return u, r, it, "converged"
-        if it == max_iterations:
-            break
-        J = KrylovJacobian(rdiff=1e-7, method="gmres", inner_maxiter=100)
-        J.setup(u, F, lambda v: _or_fall(residual(v), v.size))
-        try:
-            delta = -J.solve(F, tol=0.1 * float(np.linalg.norm(F)))
-        except (ValueError, np.linalg.LinAlgError):
-            break
-        norm = float(np.linalg.norm(F))
-        lam = 1.0
-        while lam > 1e-4:
-            trial = u + lam * delta
-            Ft = residual(trial)
-            if Ft is not None and float(np.linalg.norm(Ft)) < (1 - 1e-4 * lam) * norm:
-                break
-            lam *= 0.5
-        else:
-            break
-        u, F = trial, Ft
-    r = float(np.max(np.abs(F)))
-    return u, r, it, "converged" if r < NOISE_TOL * rtol else "not_converged"
-
-
-def _or_fall(F, size):
-    """A residual for the Krylov differences: where a perturbed state falls, a large one (the
-    direction's products are then meaningless, and the line search backs off)."""
-    return np.full(size, FALL_RESIDUAL) if F is None else F
+    return newton_krylov_solve(step_map.residual, u, max_iterations, RESIDUAL_TOL * rtol,
+                               NOISE_TOL * rtol, FALL_RESIDUAL)
 
 
 def find_hopper_gait(hopper: ControlledHopper, apex_height: float | None = None,
@@ -507,18 +434,11 @@ def _stepped(step_map, u, n):
 
 
 def _leading(step_map, u, k, h):
-    """The ``k`` largest multipliers (ARPACK on the difference operator), largest first."""
-    from scipy.sparse.linalg import ArpackNoConvergence, eigs
+    """The ``k`` largest multipliers (:func:`leglab.stability.gaits.leading_multipliers` on the
+    step map's difference operator), largest first."""
+    from ..stability.gaits import leading_multipliers
 
-    base = step_map(u)
-    k = min(k, u.size - 2)
-    try:
-        lam = eigs(step_map.operator(u, base, h), k=k, which="LM", tol=1e-8, maxiter=50 * u.size,
-                   v0=np.ones(u.size), return_eigenvectors=False)
-    except ArpackNoConvergence as e:
-        lam = e.eigenvalues
-    lam = np.asarray(lam, complex)
-    return lam[np.lexsort((-lam.imag, -np.abs(lam)))]
+    return leading_multipliers(step_map.operator(u, step_map(u), h), k)
 
 
 def _gait(hopper, step_map, u, residual, iterations, status, k, rtol, atol):

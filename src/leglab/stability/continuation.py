@@ -37,8 +37,8 @@ from ..model import check_model, implementation, parameter_value, register
 from ..parameters import PARAMETERS, build_leg, check_names, current_value
 from ._gait_kernel import LOOSER
 from .fixed_points import FIXED_POINT_RTOL
-from .gaits import (GENERIC_RESIDUAL_TOL, RESIDUAL_TOL, SECTION_DIFFERENCE_STEP, Gait, find_gait,
-                    period_map_jacobians, period_map_rows)
+from .gaits import (DENSE_LIMIT, GENERIC_RESIDUAL_TOL, RESIDUAL_TOL, SECTION_DIFFERENCE_STEP, Gait,
+                    find_gait, leading_multipliers, period_map_jacobians, period_map_rows)
 
 __all__ = ["Bifurcation", "Branch", "continue_gait", "stability_boundary", "with_parameter"]
 
@@ -330,9 +330,6 @@ class _Family:
             {"units": "m", "long_name": "apex heights of the period's steps"}
 
 
-#: a model with more section coordinates than this has its Jacobian applied (central
-#: differences along each direction: Newton-Krylov, ARPACK) rather than formed
-DENSE_LIMIT = 32
 #: GMRES's relative residual for the applied Jacobian's systems: near the differences' own
 #: noise (about 1e-6 of a product, at a map noise of 1e-12 and a step of 1e-6), below which
 #: it would only iterate on noise; Newton's outer iterations converge with it (inexact Newton)
@@ -562,24 +559,20 @@ def _dense_spectrum(ev, conservative):
 
 
 def _leading(jx, d, count, conservative, vectors=False):
-    """The ``count`` largest multipliers (ARPACK on the applied Jacobian), largest first, and
-    which is trivial; with ``vectors``, the real eigenvector of the one nearest -1."""
+    """The ``count`` largest multipliers (:func:`leading_multipliers` on the applied Jacobian),
+    largest first, and which is trivial; with ``vectors``, the real eigenvector of the one
+    nearest -1."""
     from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
     k = max(1, min(count, d - 2))
     op = LinearOperator((d, d), matvec=jx, dtype=float)
-    try:
-        out = eigs(op, k=k, which="LM", tol=1e-8, maxiter=50 * d, v0=np.ones(d),
-                   return_eigenvectors=vectors)
-    except ArpackNoConvergence as e:
-        out = (e.eigenvalues, e.eigenvectors) if vectors else e.eigenvalues
-    except _Undefined:
-        raise
     if vectors:
-        w, vecs = out
+        try:
+            w, vecs = eigs(op, k=k, which="LM", tol=1e-8, maxiter=50 * d, v0=np.ones(d))
+        except ArpackNoConvergence as e:
+            w, vecs = e.eigenvalues, e.eigenvectors
         return np.real(vecs[:, int(np.argmin(np.abs(np.asarray(w) + 1.0)))])
-    mu = np.asarray(out, complex)
-    mu = mu[np.lexsort((-mu.imag, -np.abs(mu)))]
+    mu = leading_multipliers(op, k)
     trivial = np.zeros(mu.size, bool)
     if conservative and mu.size:
         trivial[np.argmin(np.abs(mu - 1.0))] = True

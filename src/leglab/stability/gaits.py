@@ -453,6 +453,12 @@ def _solve_python(model, y, v, period, conservative, max_iterations):
     return y, v, J, err, residual, iterations, status
 
 
+#: a model with more section coordinates than this has its Jacobian applied (central
+#: differences along each direction: Newton-Krylov, ARPACK) rather than formed
+DENSE_LIMIT = 32
+#: the largest multipliers an applied gait computes
+APPLIED_MULTIPLIERS = 12
+
 #: relative step of the generic section map's central differences (of each coordinate's size,
 #: at least 1 in its unit)
 SECTION_DIFFERENCE_STEP = 1e-6
@@ -506,6 +512,8 @@ def section_gait(model, guess, *, period: int = 1, max_iterations: int = 20) -> 
     """
     u = np.asarray(guess, dtype=float).copy()
     d = u.size
+    if d > DENSE_LIMIT:
+        return _applied_gait(model, u, period, max_iterations)
     names = [q.name for q in model.section]
     conservative = bool(model.conservative)
     level = float(model.energy(*u)) if conservative else None
@@ -654,3 +662,140 @@ def _same_gait(a, b, tol=1e-7) -> bool:
         states.append(b.model.section_map(states[-1][None], steps=1).states[0])
     scale = np.maximum(np.abs(x), 1.0)
     return any(np.all(np.abs(s - x) <= tol * scale) for s in states)
+
+
+# --- Newton and the multipliers of large section states (the Jacobian applied, never formed) --
+
+def newton_krylov_solve(residual, u, max_iterations, tol, noise_tol, fall_residual):
+    """Newton-Krylov on ``residual(u) = P(u) - u`` (None where the model falls): (u, residual,
+    iterations, status), the residual's max norm.
+
+    First SciPy's ``newton_krylov`` (GMRES inside, its line search), which converges from
+    most guesses; where it does not (its line search, finding no decrease, takes the full step,
+    which may land where the model falls), a damped Newton from the same guess: SciPy's
+    ``KrylovJacobian`` for the linear solves (GMRES on differences of the map along each Krylov
+    direction) and the step halved until the residual's norm falls (at most 14 times), a
+    trial step from which the model falls counting as no decrease.  Converged below ``tol``,
+    or below ``noise_tol`` where no step reduces the residual further (the map's noise).
+    """
+    from scipy.optimize import KrylovJacobian, NoConvergence, newton_krylov
+
+    def or_fall(F, size):
+        # where a perturbed state falls, a large residual: the direction's products are then
+        # meaningless, and the line search backs off
+        return np.full(size, fall_residual) if F is None else F
+
+    first = residual(u)
+    if first is None:
+        return u, math.inf, 0, "fell"
+    r0 = float(np.max(np.abs(first)))
+    if r0 < tol:
+        return u, r0, 0, "converged"
+    counter = {"n": 0}
+
+    def count(x, f):
+        counter["n"] += 1
+
+    try:
+        x = newton_krylov(lambda v: or_fall(residual(v), v.size), u, f_tol=tol, maxiter=max_iterations,
+                          rdiff=1e-7, method="gmres", inner_maxiter=100, callback=count)
+    except NoConvergence as e:
+        x = np.asarray(e.args[0], float)
+    except ValueError:  # (a Krylov solve that returned nothing)
+        x = None
+    last = None if x is None else residual(x)
+    if last is not None and float(np.max(np.abs(last))) < noise_tol:
+        return x, float(np.max(np.abs(last))), counter["n"], "converged"
+    F = first
+    it = 0
+    for it in range(max_iterations + 1):
+        r = float(np.max(np.abs(F)))
+        if r < tol:
+            return u, r, it, "converged"
+        if it == max_iterations:
+            break
+        J = KrylovJacobian(rdiff=1e-7, method="gmres", inner_maxiter=100)
+        J.setup(u, F, lambda v: or_fall(residual(v), v.size))
+        try:
+            delta = -J.solve(F, tol=0.1 * float(np.linalg.norm(F)))
+        except (ValueError, np.linalg.LinAlgError):
+            break
+        norm = float(np.linalg.norm(F))
+        lam = 1.0
+        while lam > 1e-4:
+            trial = u + lam * delta
+            Ft = residual(trial)
+            if Ft is not None and float(np.linalg.norm(Ft)) < (1 - 1e-4 * lam) * norm:
+                break
+            lam *= 0.5
+        else:
+            break
+        u, F = trial, Ft
+    r = float(np.max(np.abs(F)))
+    return u, r, it, "converged" if r < noise_tol else "not_converged"
+
+
+def leading_multipliers(operator, k: int) -> np.ndarray:
+    """The ``k`` largest eigenvalues (ARPACK, ``scipy.sparse.linalg.eigs``) of the map's
+    Jacobian as a linear ``operator`` (its products: differences along each direction),
+    largest modulus first."""
+    from scipy.sparse.linalg import ArpackNoConvergence, eigs
+
+    d = operator.shape[0]
+    k = min(k, d - 2)
+    try:
+        lam = eigs(operator, k=k, which="LM", tol=1e-8, maxiter=50 * d, v0=np.ones(d),
+                   return_eigenvectors=False)
+    except ArpackNoConvergence as e:
+        lam = e.eigenvalues
+    lam = np.asarray(lam, complex)
+    return lam[np.lexsort((-lam.imag, -np.abs(lam)))]
+
+
+def _applied_gait(model, u, period, max_iterations) -> Gait:
+    """:func:`section_gait` of a model with more than ``DENSE_LIMIT`` coordinates: Newton-Krylov
+    (:func:`newton_krylov_solve`) and the ``APPLIED_MULTIPLIERS`` largest multipliers
+    (:func:`leading_multipliers`, their error the change at twice the difference step)."""
+    from scipy.sparse.linalg import LinearOperator
+
+    if model.conservative:
+        raise ValueError(f"a conservative model with {u.size} section coordinates: its gaits need the "
+                         f"dense Newton (at most {DENSE_LIMIT} coordinates), which keeps its energy level")
+
+    def P(x):
+        out = _section_period(model, x, period)[0]
+        return out if np.all(np.isfinite(out)) else None
+
+    def residual(x):
+        Px = P(x)
+        return None if Px is None else Px - x
+
+    if residual(u) is None:
+        names = [q.name for q in model.section]
+        raise ValueError(f"the model's first period from {names[0]} = {u[0]:.6g}, ... falls: no gait "
+                         "can start there")
+    u, residual_norm, iterations, status = newton_krylov_solve(
+        residual, u, max_iterations, GENERIC_RESIDUAL_TOL, GENERIC_NOISE_TOL, 1e3)
+    multipliers, error = np.full(APPLIED_MULTIPLIERS, complex(math.nan, math.nan)), math.inf
+    if status == "converged":
+        base = P(u)
+
+        def operator(h):
+            def matvec(v):
+                v = np.ravel(v)
+                size = float(np.linalg.norm(v))
+                if size == 0.0:
+                    return np.zeros_like(v)
+                plus, minus = P(u + (h / size) * v), P(u - (h / size) * v)
+                if plus is None or minus is None:
+                    return ((plus - base) if minus is None else (base - minus)) * (size / h)
+                return (plus - minus) * (size / (2 * h))
+            return LinearOperator((u.size, u.size), matvec=matvec, dtype=float)
+
+        multipliers = leading_multipliers(operator(SECTION_DIFFERENCE_STEP), APPLIED_MULTIPLIERS)
+        other = leading_multipliers(operator(2 * SECTION_DIFFERENCE_STEP), APPLIED_MULTIPLIERS)
+        error = float(max(np.min(np.abs(other - m)) for m in multipliers[:max(1, multipliers.size // 2)]))
+    by_name = {q.name: x for q, x in zip(model.section, u)}
+    return Gait(model, float(by_name.get("apex_height", math.nan)), float(by_name.get("speed", math.nan)),
+                int(period), multipliers, np.zeros(multipliers.size, bool), error, residual_norm,
+                iterations, status, coordinates=u.copy())
