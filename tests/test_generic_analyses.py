@@ -99,3 +99,18 @@ def test_a_gait_of_forty_coordinates_by_newton_krylov():
     assert gait.converged and np.max(np.abs(gait.coordinates)) < 1e-9
     assert gait.multipliers[0] == pytest.approx(-0.7, abs=1e-6)
     assert abs(gait.multipliers[1]) == pytest.approx(0.3, abs=1e-6)
+
+
+def test_rough_ground_of_a_model_is_its_section_map_over_moved_ground():
+    """Ground at h under a section is the map from the apex height above it: on x' = x* +
+    a (x - x*) (height only) a run over ground N(0, σ²) falls where the height leaves the
+    basin edge sqrt(1 - a); with σ far below it, none falls, far above, most do, the MFPT
+    from their counts."""
+    model = _contracting(0.5, 0.5)
+    gait = leglab.find_gait(model, 1.0, 2.0)
+    calm = leglab.rough_ground(model, gait, sigma=0.01, trials=200, max_steps=50)
+    assert calm.attrs["fall_fraction"] == 0.0 and calm.attrs["start_apex_height"] == 1.0
+    wild = leglab.rough_ground(model, gait, sigma=0.6, trials=200, max_steps=50)
+    assert wild.attrs["fall_fraction"] > 0.9 and 0 < wild.attrs["mfpt"] < 50
+    with pytest.raises(ValueError, match="a number per coordinate"):
+        leglab.rough_ground(model, (1.0,), sigma=0.1)

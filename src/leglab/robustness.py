@@ -295,10 +295,12 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
     first-passage time (expected steps before the fall; Byl & Tedrake 2009).
 
     ``model`` is a passive runner (:class:`SpringMass`: one compiled batch call per step
-    over all runs) or the controlled hopper (:class:`leglab.ControlledHopper`: each run
+    over all runs), the controlled hopper (:class:`leglab.ControlledHopper`: each run
     over its own random :class:`leglab.Terrain`, flat patches of length ``patch``, default
     the leg's rest length, at heights drawn from N(0, σ²); its runs are driven from Python,
-    about a millisecond per step).
+    about a millisecond per step), or any model whose section is its state and has an
+    ``apex_height`` (its section map, one batch per section; ``start`` a Gait or a number per
+    coordinate).
 
     The ground height under each touchdown is drawn independently from N(0, σ²) about
     level 0; a step over ground at h is the level-ground step from the apex height above
@@ -329,20 +331,28 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
     True
     """
     runs_of = implementation("rough_ground", model)  # (the runner's, the controlled hopper's)
-    if runs_of is None:
-        raise ValueError(f"model must be a leglab.SpringMass, or a model that registers its runs "
-                         f"on rough ground (a leglab.ControlledHopper); got {model!r}")
-    if isinstance(start, Gait):
-        if start.model != model:
-            raise ValueError("start gait belongs to another model")
-        y0, v0 = start.apex_height, start.speed
+    if runs_of is None:  # any model whose section is its state, through its section map
+        check_model(model)
+        _needs_state_section(model, "rough_ground")
+        names = [q.name for q in model.section]
+        if "apex_height" not in names:
+            raise ValueError(f"rough ground moves the ground under the apex height; this model's "
+                             f"section ({', '.join(names)}) has none")
+        x0 = _start_state(model, start)
+        runs_of = _section_rough_runs
+        y0, v0 = x0, None
     else:
-        try:
-            y0, v0 = (float(x) for x in start)
-        except (TypeError, ValueError):
-            raise ValueError(f"start must be a Gait or (apex_height, speed); got {start!r}") from None
-    check_positive("apex_height", y0, "m")
-    check_positive("speed", v0, "m/s")
+        if isinstance(start, Gait):
+            if start.model != model:
+                raise ValueError("start gait belongs to another model")
+            y0, v0 = start.apex_height, start.speed
+        else:
+            try:
+                y0, v0 = (float(x) for x in start)
+            except (TypeError, ValueError):
+                raise ValueError(f"start must be a Gait or (apex_height, speed); got {start!r}") from None
+        check_positive("apex_height", y0, "m")
+        check_positive("speed", v0, "m/s")
     check_interval("sigma", sigma, 0.0, 1.0, closed="right", unit="m", scalar=True)
     check_interval("level", level, 0.0, 1.0, scalar=True)
     if patch is not None:  # (the controlled hopper's patch length; checked for any model)
@@ -361,6 +371,10 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
                          f"({_memory_budget() / 2**30:.1f} GiB); use fewer runs or steps")
     steps, status, interrupted, cap = runs_of(model, y0, v0, float(sigma), int(trials),
                                               int(max_steps), int(seed), patch)
+    if v0 is None:  # (a model's whole start state)
+        start_attrs = {f"start_{q.name}": float(x) for q, x in zip(model.section, y0)}
+    else:
+        start_attrs = {"start_apex_height": y0, "start_speed": v0}
     trials = len(steps)
     if interrupted:
         import warnings
@@ -377,8 +391,7 @@ def rough_ground(model, start, *, sigma: float, trials: int = 1000,
         coords={"trial": np.arange(trials)},
         attrs={"mfpt": mfpt, "mfpt_low": low, "mfpt_high": high, "level": level,
                "fall_fraction": float(fell.mean()), "sigma": float(sigma), "max_steps": cap,
-               "interrupted": int(interrupted),
-               "seed": seed, "start_apex_height": y0, "start_speed": v0, "model": repr(model)})
+               "interrupted": int(interrupted), "seed": seed, **start_attrs, "model": repr(model)})
 
 
 @register("rough_ground", SpringMass)
@@ -739,3 +752,58 @@ def _section_extent(model, gait, max_steps, resolution, samples):
 
     up, down = extent(+1), extent(-1)
     return BasinExtent(gait, up, down, y_star + up, y_star - down, res)
+
+
+def _start_state(model, start):
+    """A start's section state: a Gait of the model, or a number per coordinate."""
+    if isinstance(start, Gait):
+        if start.model is not model and start.model != model:
+            raise ValueError("start gait belongs to another model")
+        from .stability.gaits import _coordinates
+
+        return _coordinates(start)
+    names = [q.name for q in model.section]
+    try:
+        x = np.asarray(start, float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"start must be a Gait or a number per coordinate ({', '.join(names)}); "
+                         f"got {start!r}") from None
+    if x.size != len(names):
+        raise ValueError(f"start must be a Gait or a number per coordinate ({', '.join(names)}); "
+                         f"got {start!r}")
+    for q, v in zip(model.section, x):
+        q.check(v)
+    return x
+
+
+def _section_rough_runs(model, x0, _unused, sigma, trials, max_steps, seed, patch):
+    """:func:`rough_ground`'s runs of any model whose section is its state: each section over
+    ground at a height h drawn from N(0, σ²) is the section map from the apex height above h
+    (``apex_height - h``), h added back after; one batch per section over the runs still going."""
+    if patch is not None:
+        raise ValueError("patch applies to the controlled hopper's terrain; another model's ground "
+                         "changes under each section")
+    i = [q.name for q in model.section].index("apex_height")
+    rng = np.random.default_rng(seed)
+    X = np.repeat(np.asarray(x0, float)[None], trials, axis=0)
+    steps = np.full(trials, max_steps, _rb.steps_dtype(max_steps))
+    status = np.zeros(trials, np.int8)
+    live = np.arange(trials)
+    k = 0
+    try:
+        for k in range(max_steps):
+            if not live.size:
+                break
+            h = rng.normal(0.0, sigma, trials)[live]
+            start = X.copy()
+            start[:, i] -= h
+            out = model.section_map(start, steps=1)
+            ok = np.all(np.isfinite(out.states), axis=1)
+            steps[live[~ok]], status[live[~ok]] = k, np.asarray(out.status)[~ok]
+            X = out.states[ok]
+            X[:, i] += h[ok]
+            live = live[ok]
+    except KeyboardInterrupt:  # Ctrl-C: every run censored where it got to
+        steps[live] = k
+        return steps, status, True, k
+    return steps, status, False, max_steps
