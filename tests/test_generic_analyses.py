@@ -114,3 +114,42 @@ def test_rough_ground_of_a_model_is_its_section_map_over_moved_ground():
     assert wild.attrs["fall_fraction"] > 0.9 and 0 < wild.attrs["mfpt"] < 50
     with pytest.raises(ValueError, match="a number per coordinate"):
         leglab.rough_ground(model, (1.0,), sigma=0.1)
+
+
+class TwoParameterMap(MapModel):
+    """x' = (-1/2 - p - q) x + x³: a period doubling where p + q = 1/2."""
+
+    def __init__(self, p=0.0, q=0.0):
+        super().__init__(lambda z, p_: np.array([(-0.5 - p_[0] - p_[1]) * z[0] + z[0] ** 3, 0.3 * z[1]]), 2)
+        self.p, self.q = float(p), float(q)
+        self.parameters = {"p": leglab.Quantity("p", "1", "p", -5.0, 5.0),
+                           "q": leglab.Quantity("q", "1", "q", -5.0, 5.0)}
+
+    def replace(self, **changes):
+        return TwoParameterMap(changes.get("p", self.p), changes.get("q", self.q))
+
+    def value(self, name):
+        return getattr(self, name)
+
+    def section_map(self, states, *, steps=1):
+        s = np.array(states, float)
+        for _ in range(steps):
+            s = np.array([self.f(z, (self.p, self.q)) for z in s])
+        return leglab.SectionMap(s, np.zeros(len(s), np.int8), np.full(len(s), steps))
+
+    def __eq__(self, other):
+        return isinstance(other, TwoParameterMap) and (self.p, self.q) == (other.p, other.q)
+
+    def __hash__(self):
+        return hash((self.p, self.q))
+
+
+def test_the_stability_boundary_of_a_model_is_its_bifurcations_on_lines():
+    """The period doubling of p + q = 1/2, located on lines of q across the box."""
+    model = TwoParameterMap()
+    ds = leglab.stability_boundary(model, {"p": (-0.5, 1.0), "q": (-0.4, 0.4)}, z0=0.0, z1=0.0)
+    (k,) = np.flatnonzero(ds.kind.values == "period_doubling")
+    p, q = ds.p.values[k], ds.q.values[k]
+    ok = np.isfinite(p)
+    assert ok.sum() >= 7
+    np.testing.assert_allclose(p[ok] + q[ok], 0.5, atol=1e-7)

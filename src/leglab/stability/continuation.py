@@ -1278,11 +1278,15 @@ def _seed_direction(problem, u0, arc):
     return t
 
 
-def stability_boundary(model: SpringMass, sweep: dict, *, apex_height: float | None = None,
+def stability_boundary(model, sweep: dict, *, apex_height: float | None = None,
                        speed: float | None = None, energy: float | None = None,
-                       step: float = 0.02, max_points: int = 400) -> xr.Dataset:
+                       step: float = 0.02, max_points: int = 400, **coordinates) -> xr.Dataset:
     """The fold, period-doubling (and Neimark-Sacker) curves of a runner's gaits in a
-    two-parameter plane, by two-parameter continuation of the bifurcation points.
+    two-parameter plane, by two-parameter continuation of the bifurcation points.  For any
+    other model whose section is its state, the curves' points are the bifurcations located on
+    ``BOUNDARY_LINES`` branches along the first parameter, one per value of the second across
+    the box (its gait's guess by its coordinates: ``apex_height``, ``speed`` and the others by
+    name).
 
     The runner's own gait (found from ``apex_height``/``speed``, or for a conservative
     runner at ``energy``) is continued along both parameters across the box; every
@@ -1317,9 +1321,12 @@ def stability_boundary(model: SpringMass, sweep: dict, *, apex_height: float | N
     from .fixed_points import fixed_points
 
     t_start = time.perf_counter()
-    if implementation("gait_family", model) is None:  # (its test functions' exact Jacobians)
-        raise ValueError(f"model must be a leglab.SpringMass (stability_boundary follows the bifurcation "
-                         f"curves with the apex map's exact Jacobian); got {model!r}")
+    if implementation("gait_family", model) is None:  # (no exact Jacobian: curves by lines)
+        return _section_boundary(model, sweep, apex_height=apex_height, speed=speed, energy=energy,
+                                 step=step, max_points=max_points, t_start=t_start, **coordinates)
+    if coordinates:
+        raise ValueError(f"{sorted(coordinates)[0]} is not a coordinate of a runner's section "
+                         "(apex_height, speed)")
     if not isinstance(sweep, dict) or len(sweep) != 2:
         raise ValueError(f"sweep must be a dict of two parameter ranges; got {sweep!r}")
     names = list(sweep)
@@ -1417,3 +1424,97 @@ def stability_boundary(model: SpringMass, sweep: dict, *, apex_height: float | N
 def _near(points, u, scales):
     d = (points[:, -2:] - u[-2:]) / np.asarray(scales)
     return bool(np.min(np.max(np.abs(d), axis=1)) < 0.02)
+
+
+#: lines across the box along which a model without an exact Jacobian has its gaits continued
+BOUNDARY_LINES = 9
+
+
+def _section_boundary(model, sweep, *, apex_height, speed, energy, step, max_points, t_start,
+                      lines=BOUNDARY_LINES, **start):
+    """:func:`stability_boundary` of any model whose section is its state: its gait continued
+    along the first parameter on ``lines`` values of the second across the box (reached by
+    continuing it along the second first), each branch's located bifurcations a point of the
+    curve of its kind.  (The runner's curves are followed by two-parameter continuation
+    instead, on its exact Jacobians.)"""
+    import time
+
+    check_model(model)
+    if not isinstance(sweep, dict) or len(sweep) != 2:
+        raise ValueError(f"sweep must be a dict of two parameter ranges; got {sweep!r}")
+    names = list(sweep)
+    quantities = dict(model.parameters)
+    bounds = []
+    for name in names:
+        if name not in quantities:
+            raise ValueError(f"{name!r} is not a parameter of this model; its parameters: "
+                             f"{', '.join(quantities)}")
+        lo, hi = (float(v) for v in check_finite(name, np.asarray(sweep[name], dtype=float)))
+        if not lo < hi:
+            raise ValueError(f"{name} must be a range (low, high) with low < high; got {sweep[name]!r}")
+        quantities[name].check([lo, hi])
+        here = float(parameter_value(model, name))
+        if not lo <= here <= hi:
+            raise ValueError(f"the model's {name} = {here:.6g} must lie inside the range "
+                             f"[{lo:.6g}, {hi:.6g}]: its gait starts the curves")
+        bounds.append((lo, hi))
+    check_integer("max_points", max_points, 4)
+    check_positive("step", step, scalar=True)
+    guess = dict(start)
+    if apex_height is not None:
+        guess["apex_height"] = apex_height
+    if speed is not None:
+        guess["speed"] = speed
+    if energy is not None:
+        raise ValueError("energy applies to a conservative runner's boundaries; give this model's "
+                         "gait guess by its coordinates")
+    gait = find_gait(model, **guess)
+    if not gait.converged:
+        raise ValueError(f"no gait of the model was found from the guess ({gait.status})")
+    (a, (a_lo, a_hi)), (b, (b_lo, b_hi)) = zip(names, bounds)
+    b_here = float(parameter_value(model, b))
+    found = {}  # kind -> [(a value, b value, state)]
+    for b_value in np.linspace(b_lo, b_hi, lines):
+        start_gait = gait
+        if b_value != b_here:  # the gait at this b: continued along b from the model's own
+            branch = continue_gait(gait, model, b, float(b_value), step=step, max_points=max_points,
+                                   switch_period_doubling=False)
+            last = branch.points.isel(point=-1)
+            if abs(float(last[b]) - b_value) > 1e-9 * max(1.0, abs(b_value)):
+                continue  # (no gait reaches it)
+            m = model.replace(**{b: float(b_value)})
+            coords = {q.name: float(last[q.name]) for q in m.section} if "state" not in branch.points \
+                else dict(zip([q.name for q in m.section], last["state"].values))
+            start_gait = find_gait(m, **coords)
+            if not start_gait.converged:
+                continue
+        else:
+            m = model
+        a_here = float(parameter_value(m, a))
+        for stop in (a_lo, a_hi):
+            if stop == a_here:
+                continue
+            branch = continue_gait(start_gait, m, a, stop, step=step, max_points=max_points,
+                                   switch_period_doubling=False)
+            for bif in branch.bifurcations:
+                found.setdefault(bif.kind, []).append((bif.value, float(b_value), bif.gait))
+    curves = [(kind, sorted(points, key=lambda p: p[1])) for kind, points in found.items()]
+    width = max((len(p) for _, p in curves), default=0)
+    data = {n: np.full((len(curves), width), np.nan) for n in names}
+    section = [q.name for q in model.section if q.name in ("apex_height", "speed")]
+    for n in section:
+        data[n] = np.full((len(curves), width), np.nan)
+    for c, (kind, points) in enumerate(curves):
+        for k, (av, bv, g) in enumerate(points):
+            data[a][c, k], data[b][c, k] = av, bv
+            for n in section:
+                data[n][c, k] = g.state[n]
+    units = {q.name: q.unit for q in model.section} | {n: quantities[n].unit for n in names}
+    ds = xr.Dataset({k: (("curve", "point"), v, {"units": units.get(k, "")}) for k, v in data.items()},
+                    coords={"curve": np.arange(len(curves)), "point": np.arange(width)},
+                    attrs={"x": a, "y": b, "kind_of_result": "stability boundary",
+                           "method": f"bifurcations located on {lines} lines of {b}",
+                           "held_energy": np.nan, "seconds": time.perf_counter() - t_start,
+                           "model": repr(model)})
+    ds["kind"] = ("curve", np.array([k for k, _ in curves], dtype=str))
+    return ds
