@@ -15,7 +15,7 @@ import math
 import time
 
 import numpy as np
-from _common import ROOT, best_time  # noqa: F401  (puts the tests' references on the path)
+from _common import best_time  # (puts the tests' references on the path)
 from scipy.optimize import fsolve
 
 import leglab
@@ -27,8 +27,11 @@ GUESS = GAIT * np.array([1.0, 1.0, 1.01, 1.01])
 
 
 def scipy_map(x):
+    """The reference's section map (a large residual where it falls: fsolve backs off)."""
+    if not np.all(np.isfinite(x)):
+        return np.full(4, 1e3)
     r = reference_sections(SCOUT, x, 1)
-    return np.array(r["apex"]) if r["count"] == 1 else np.full(4, np.nan)
+    return np.array(r["apex"]) if r["count"] == 1 else np.full(4, 1e3)
 
 
 def scipy_gait():

@@ -160,3 +160,10 @@ def test_the_pronk_is_stable_only_in_a_window_of_pitch_inertia():
     np.testing.assert_allclose(ds.runner_multiplier.values, g.multipliers[~g.trivial][0].real, atol=1e-5)
     assert ds.stable.values.tolist() == [0, 0, 1, 1, 0]
     assert 1.0 < ds.attrs["stable_from"] < 1.1 and 1.3 < ds.attrs["stable_to"] < 1.6
+
+
+def test_step_and_steps_to_fall_take_the_quadruped():
+    one = leglab.step(SCOUT, 0.366, 1.097, pitch=0.0, pitch_rate=-3.65)
+    ten = leglab.steps_to_fall(SCOUT, 0.366, 1.097, max_steps=10, pitch=0.0, pitch_rate=-3.65)
+    assert one.steps == 1 and one.status == StepStatus.OK and 1 <= ten.steps <= 10
+    np.testing.assert_allclose(one.state, SCOUT.section_map([[0.366, 0.0, 1.097, -3.65]]).states[0])

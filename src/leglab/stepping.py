@@ -174,8 +174,12 @@ def _workspace():
     return ws
 
 
-def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> StepResult:
+def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL, **coordinates) -> StepResult:
     """Simulate one step, apex to apex.
+
+    ``model`` may be any :class:`leglab.Model`: one section of its ``section_map``, its start's
+    other coordinates by name (``pitch=0.0``), returned as :func:`steps_to_fall`'s result
+    with ``max_steps=1`` (the runner's own has the stance's numbers besides).
 
     Flight is ballistic (closed form); stance is integrated by a compiled
     adaptive DOP853 with touchdown, lift-off, ground contact and reversal
@@ -204,6 +208,11 @@ def step(model, apex_height, speed, *, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL) -> 
     >>> r.status
     <StepStatus.OK: 0>
     """
+    if runners_of(model) is None and hasattr(model, "section_map"):
+        return _model_steps_to_fall(model, apex_height, speed, 1, coordinates)
+    if coordinates:
+        raise ValueError(f"{sorted(coordinates)[0]} is not a coordinate of a runner's section "
+                         "(apex_height, speed)")
     _check_tolerances(rtol, atol)
     start = _scalar_start(model, apex_height, speed)
     if start is not None:

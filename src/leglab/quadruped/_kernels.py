@@ -14,7 +14,7 @@ DOP853 step generated for its six states (``_dop853_quadruped``) to its first ev
 
 A flight is closed form (a parabola and a steady spin); its events (either foot's
 touchdown, the apex, the pitch limit) are the first zeros of their closed forms, bracketed on
-a grid and bisected to the last bit.
+a grid and located by the Illinois method to the last bit.
 """
 
 from __future__ import annotations
@@ -27,11 +27,12 @@ from numba import njit
 
 from .._jit import ALLOCATING, KERNEL, batch_kernel
 from ..engine import driver
+from ..engine._roots import illinois_guess, illinois_update
 from ..engine.driver import implements
 from ..engine.status import StepStatus
 from . import _dop853_quadruped as rk
 from . import _layout as Q
-from ._dynamics import flight_state, foot_height, foot_x, hip, leg_state, quadruped_rhs
+from ._dynamics import flight_state, foot_height, foot_x, leg_state, quadruped_rhs
 
 N = Q.STATE_SIZE
 N_EVENTS = 5
@@ -236,16 +237,20 @@ def _first_touchdown(p, which, z, th, vz, w, armed, t_end, n):
     for k in range(1, n + 1):
         b = t_end * k / n
         gb = _foot_at(p, which, b, z, th, vz, w)
-        if armed and ga > 0.0 and gb <= 0.0:
-            for _ in range(200):
-                m = 0.5 * (a + b)
-                if m <= a or m >= b:
+        if armed and ga > 0.0 and gb <= 0.0:  # the Illinois method on the bracket, to the last bit
+            if gb == 0.0:
+                return b
+            side = 0
+            for _ in range(100):
+                c = illinois_guess(a, b, ga, gb)
+                if c <= a or c >= b:
                     break
-                gm = _foot_at(p, which, m, z, th, vz, w)
-                if gm > 0.0:
-                    a = m
-                else:
-                    b = m
+                gc = _foot_at(p, which, c, z, th, vz, w)
+                if gc == 0.0:
+                    return c
+                a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, gc)
+                if b - a <= 4e-16 * b:
+                    break
             return b
         if gb > clearance:
             armed = True
@@ -278,7 +283,8 @@ def flight_event(p, z, th, vz, w, armed_f, armed_h):
     n = 64 + int(min(abs(w) * t_end * 16.0, 4096.0))
     t_f = _first_touchdown(p, 0, z, th, vz, w, armed_f, t_end, n)
     t_h = _first_touchdown(p, 1, z, th, vz, w, armed_h, t_end, n)
-    t_ground = _first_touchdown(p, 2, z, th, vz, w, True, t_end, n)
+    # (a hip or the COM reaches the ground before a foot only where a foot never cleared it)
+    t_ground = math.inf if armed_f and armed_h else _first_touchdown(p, 2, z, th, vz, w, True, t_end, n)
     t_apex = vz / g if vz > 0.0 else math.inf
     t_pitch = math.inf
     if w > 0.0:
