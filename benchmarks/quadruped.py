@@ -23,7 +23,7 @@ from reference_quadruped import reference_sections
 
 SCOUT = leglab.scout_quadruped()
 GAIT = np.array([0.36601298, 0.0, 1.09713396, -3.64879378])  # Scout II's bound (test_quadruped)
-GUESS = GAIT * np.array([1.0, 1.0, 1.01, 1.01])
+GUESS = GAIT + np.array([0.002, 0.0, 0.0, 0.02])
 
 
 def scipy_map(x):
