@@ -142,6 +142,7 @@ def test_continuation_ends_at_the_fold_when_told_not_to_turn(closest_gait):
     assert np.all(np.diff(y) > 0)  # (the other gait lies 3 mm higher at d_rot 0.012)
 
 
+@pytest.mark.slow
 def test_continuation_turns_the_fold_onto_the_unstable_gait(closest_gait):
     """The branch goes on through the fold near 0.01244: d_rot turns there, a multiplier
     passes through +1 at the turn, and the branch comes back down in d_rot on the unstable
