@@ -78,3 +78,23 @@ def test_fixed_points_bad_input():
         leglab.fixed_points(runner, 1.3, samples=2)
     with pytest.raises(ValueError, match=r"energy must be > 0 J"):
         leglab.apex_map(runner, 0.15, -1.0)
+
+
+def test_seed_fig_2_6_the_human_scale_slip_at_its_own_parameters():
+    """Seed Fig. 2.6 is the human-scale SLIP (E_sys 1784.8 J, α0 68°, 80 kg, 20 kN/m, L0 1 m)
+    with fixed points near 0.95, 1.35 and 2 m.  leglab: the first two (0.9403 m stable,
+    1.3377 m unstable); the map is undefined from 1.879 m up (the runner stops over its foot
+    and falls back, a fall in docs/model.md §1), where the seed's third lies, and P(y) - y > 0
+    from the second fixed point up to that band: no third crossing where the map is defined."""
+    slip = leglab.SpringMass(leglab.Telescopic(1.0, 20e3), 80.0, math.radians(68))
+    fp = leglab.fixed_points(slip, 1784.8)
+    (y1, l1), (y2, l2) = [(p.apex_height, p.multiplier) for p in fp]
+    assert abs(y1 - 0.9403) < 1e-4 and fp[0].stable and abs(l1 + 0.1613) < 1e-3
+    assert abs(y2 - 1.3377) < 1e-4 and not fp[1].stable and abs(l2 - 1.687) < 1e-3
+    y = np.linspace(1.34, 2.27, 931)
+    am = leglab.apex_map(slip, y, energy=1784.8)
+    status = np.asarray(am.status)
+    ok = status == leglab.StepStatus.OK
+    assert set(status[~ok]) == {leglab.StepStatus.REVERSED}
+    assert 1.87 < y[~ok].min() < 1.89 and y[ok].max() < y[~ok].min()
+    assert np.all(np.asarray(am.next_apex_height)[ok] - y[ok] > 0)
