@@ -12,7 +12,7 @@ from leglab.cli import app
 
 
 def test_bad_tasks_and_jobs_are_refused_before_any_work():
-    with pytest.raises(ValueError, match="tasks: unknown 'everything'; valid: 'the controlled hopper'"):
+    with pytest.raises(ValueError, match="tasks: unknown 'everything'; valid: 'the bounding quadruped', 'the controlled hopper'"):
         warmup.compile_engine(["everything"])
     with pytest.raises(ValueError, match="jobs must be an integer >= 1, got 0"):
         warmup.compile_engine(["single steps"], jobs=0)
@@ -20,7 +20,7 @@ def test_bad_tasks_and_jobs_are_refused_before_any_work():
     result = runner.invoke(app, ["compile", "--jobs", "0"])
     assert result.exit_code == 2 and "--jobs must be >= 1, got 0" in result.output
     result = runner.invoke(app, ["compile", "--task", "nonsense"])
-    assert result.exit_code == 2 and "valid: 'the controlled hopper'" in result.output
+    assert result.exit_code == 2 and "valid: 'the bounding quadruped', 'the controlled hopper'" in result.output
 
 
 def test_a_task_runs_in_a_process_of_its_own():
