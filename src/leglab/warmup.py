@@ -110,12 +110,12 @@ def _apex_maps():
 #: hopper does not wait for the single steps it shares: that would put the gaits beside the
 #: single steps, which share more, and all of them would take longer on two cores.
 TASKS: dict[str, Callable[[], None]] = {
-    "the bounding quadruped": _quadruped,  # the longest family (70-80 s)
-    "the controlled hopper": _hopper,  # 55-60 s
+    "the bounding quadruped": _quadruped,  # the longest family
+    "the controlled hopper": _hopper,
     "single steps": _steps,  # the passive stance, which the next ones share
-    "periodic gaits": _gaits,  # 15-20 s
-    "batches of mixed legs": _mixed_batches,  # 15-20 s
-    # then one per lane law (legs._laws.LANE_LAWS, each 6-10 s), and the apex maps (1 s)
+    "periodic gaits": _gaits,
+    "batches of mixed legs": _mixed_batches,
+    # then one per lane law (legs._laws.LANE_LAWS), and the apex maps (the shortest)
 }
 TASKS |= {f"batches, {name.replace('_', '-')} legs": _lane_task(code) for name, code in _LANE_LAWS.items()}
 TASKS["apex-map stability maps"] = _apex_maps
