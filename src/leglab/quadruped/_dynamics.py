@@ -12,20 +12,16 @@ from . import _layout as Q
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def hip(p, d, x, z, th, vx, vz, w):
-    """A hip ``d`` along the body axis from the COM (front > 0): position and velocity."""
-    c = math.cos(th)
-    s = math.sin(th)
-    return x + d * c, z + d * s, vx - d * w * s, vz + d * w * c
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def leg_state(p, o, aux, hx, hz, hvx, hvz, foot):
-    """A standing leg from its foot at (foot, 0) to its hip: length, rate and axial force."""
+def standing_leg(p, o, aux, d, foot, x, z, vx, vz, w, c, s):
+    """A standing leg (packed at ``o``) from its foot at (foot, 0) to its hip, ``d`` along the
+    body axis from the COM (front > 0; ``c``, ``s`` the pitch's cosine and sine): the leg's
+    vector (rx, hz), its length and its axial force (its rate from the hip's velocity)."""
+    hx = x + d * c
+    hz = z + d * s
     rx = hx - foot
     length = math.sqrt(rx * rx + hz * hz)
-    rate = (rx * hvx + hz * hvz) / length
-    return rx, length, rate, leg_force(p, o, aux, length, rate)
+    rate = (rx * (vx - d * w * s) + hz * (vz + d * w * c)) / length
+    return rx, hz, length, leg_force(p, o, aux, length, rate)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -37,24 +33,16 @@ def quadruped_rhs(p, aux, t, x, z, th, vx, vz, w):
     moment = 0.0
     c = math.cos(th)
     s = math.sin(th)
-    if p[Q.IN_F] != 0.0:
-        d = p[Q.D_F]
-        hx, hz, hvx, hvz = x + d * c, z + d * s, vx - d * w * s, vz + d * w * c
-        rx, length, rate, force = leg_state(p, Q.LEG_F, aux, hx, hz, hvx, hvz, p[Q.FOOT_F])
-        ax = force * rx / length
-        az = force * hz / length
-        fx += ax
-        fz += az
-        moment += d * (c * az - s * ax)
-    if p[Q.IN_H] != 0.0:
-        d = -p[Q.D_H]
-        hx, hz, hvx, hvz = x + d * c, z + d * s, vx - d * w * s, vz + d * w * c
-        rx, length, rate, force = leg_state(p, Q.LEG_H, aux, hx, hz, hvx, hvz, p[Q.FOOT_H])
-        ax = force * rx / length
-        az = force * hz / length
-        fx += ax
-        fz += az
-        moment += d * (c * az - s * ax)
+    for front in (True, False):
+        if p[Q.IN_F if front else Q.IN_H] != 0.0:
+            d = p[Q.D_F] if front else -p[Q.D_H]
+            rx, hz, length, force = standing_leg(p, Q.LEG_F if front else Q.LEG_H, aux, d,
+                                                 p[Q.FOOT_F if front else Q.FOOT_H], x, z, vx, vz, w, c, s)
+            ax = force * rx / length
+            az = force * hz / length
+            fx += ax
+            fz += az
+            moment += d * (c * az - s * ax)
     m = p[Q.MASS]
     return vx, vz, w, fx / m, fz / m - p[Q.G], moment / p[Q.INERTIA]
 

@@ -32,7 +32,7 @@ from ..engine.driver import implements
 from ..engine.status import StepStatus
 from . import _dop853_quadruped as rk
 from . import _layout as Q
-from ._dynamics import flight_state, foot_height, foot_x, leg_state, quadruped_rhs
+from ._dynamics import flight_state, foot_height, foot_x, quadruped_rhs, standing_leg
 
 N = Q.STATE_SIZE
 N_EVENTS = 5
@@ -92,18 +92,14 @@ def stance_events(p, aux, x, z, th, vx, vz, w, g):
     shortest = math.inf
     g[LIFTOFF_F] = -1.0
     g[LIFTOFF_H] = -1.0
-    if p[Q.IN_F] != 0.0:
-        d = p[Q.D_F]
-        rx, length, rate, force = leg_state(p, Q.LEG_F, aux, x + d * c, hz_f, vx - d * w * s,
-                                            vz + d * w * c, p[Q.FOOT_F])
-        g[LIFTOFF_F] = max(length - p[Q.LLO_F], -force * scale / weight)
-        shortest = min(shortest, length - p[Q.MIN_F])
-    if p[Q.IN_H] != 0.0:
-        d = -p[Q.D_H]
-        rx, length, rate, force = leg_state(p, Q.LEG_H, aux, x + d * c, hz_h, vx - d * w * s,
-                                            vz + d * w * c, p[Q.FOOT_H])
-        g[LIFTOFF_H] = max(length - p[Q.LLO_H], -force * scale / weight)
-        shortest = min(shortest, length - p[Q.MIN_H])
+    for front in (True, False):
+        if p[Q.IN_F if front else Q.IN_H] != 0.0:
+            rx, hz, length, force = standing_leg(p, Q.LEG_F if front else Q.LEG_H, aux,
+                                                 p[Q.D_F] if front else -p[Q.D_H],
+                                                 p[Q.FOOT_F if front else Q.FOOT_H], x, z, vx, vz, w, c, s)
+            g[LIFTOFF_F if front else LIFTOFF_H] = max(length - p[Q.LLO_F if front else Q.LLO_H],
+                                                       -force * scale / weight)
+            shortest = min(shortest, length - p[Q.MIN_F if front else Q.MIN_H])
     g[FALL] = min(hz_f, hz_h, z, (p[Q.PITCH_LIMIT] - abs(th)) * scale)
     g[LEG_LIMIT] = shortest
 
