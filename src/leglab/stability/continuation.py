@@ -330,9 +330,10 @@ class _Family:
             {"units": "m", "long_name": "apex heights of the period's steps"}
 
 
-#: GMRES's relative residual for the applied Jacobian's systems: near the differences' own
-#: noise (about 1e-6 of a product, at a map noise of 1e-12 and a step of 1e-6), below which
-#: it would only iterate on noise; Newton's outer iterations converge with it (inexact Newton)
+#: GMRES's relative residual for the applied Jacobian's systems, where the differences' noise
+#: lets it get there (a map noise of 1e-12 over a step of 1e-6: about 1e-6 of a product; the
+#: hopper's closed loop, 1e-10: about 1e-4, where GMRES stops at its iteration limit); Newton's
+#: outer iterations converge on the inexact solves
 GMRES_RTOL = 1e-7
 #: a section with up to this many coordinates has a variable for each in a branch (more:
 #: one ``state`` variable along ``coordinate``)
