@@ -33,7 +33,8 @@ ENGINE_SOURCES = ("engine", "legs", "control", "stability", "_jit.py", "_cache.p
 #: there keeps the cache
 PURE_PYTHON = ("stability/gaits.py", "stability/continuation.py", "stability/fixed_points.py",
                "control/hopper.py", "control/studies.py", "control/controllers.py",
-               "control/terrain.py", "control/gait.py", "quadruped/model.py")
+               "control/terrain.py", "control/gait.py", "quadruped/model.py",
+               "quadruped/studies.py", "quadruped/trajectory.py")
 #: the models on the engine in packages of their own: their kernels' stamp is the engine's and
 #: their package's
 MODEL_PACKAGES = ("quadruped",)

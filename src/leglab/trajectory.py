@@ -139,7 +139,7 @@ class Trajectory:
 
 
 def simulate(model, apex_height, speed, steps: int = 1, *, dt: float | None = None,
-             rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL) -> Trajectory:
+             rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, **start) -> Trajectory:
     """Simulate ``steps`` steps from an apex and sample the motion every ``dt``.
 
     Flight samples come from the closed form, stance samples from the
@@ -147,7 +147,9 @@ def simulate(model, apex_height, speed, steps: int = 1, *, dt: float | None = No
 
     Parameters
     ----------
-    model : SpringMass
+    model : SpringMass, or a model that registers its own simulation
+        (:class:`leglab.Quadruped`: a :class:`~leglab.quadruped.trajectory.QuadrupedTrajectory`,
+        its other apex coordinates as keywords, ``pitch=`` and ``pitch_rate=``)
     apex_height, speed : float
         Start apex (m, m/s).
     steps : int
@@ -163,6 +165,16 @@ def simulate(model, apex_height, speed, steps: int = 1, *, dt: float | None = No
     >>> traj.statuses
     (<StepStatus.OK: 0>, <StepStatus.OK: 0>)
     """
+    from .model import implementation
+
+    own = implementation("simulate", model)
+    if own is not None:
+        tolerances = {k: v for k, v in (("rtol", rtol), ("atol", atol))
+                      if v != {"rtol": DEFAULT_RTOL, "atol": DEFAULT_ATOL}[k]}  # (else the model's)
+        return own(model, apex_height, speed, steps, dt=dt, **tolerances, **start)
+    if start:
+        raise ValueError(f"simulate takes no {', '.join(sorted(start))} for a {type(model).__name__} "
+                         "(its start is the apex height and speed)")
     _check_tolerances(rtol, atol)
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
         raise ValueError(f"steps must be an integer >= 1; got {steps!r}")

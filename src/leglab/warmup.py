@@ -88,7 +88,9 @@ def _mixed_batches():
 
 def _quadruped():
     import leglab
-    leglab.scout_quadruped().section_map([[0.36, 0.0, 1.1, -3.6]], steps=1)
+    scout = leglab.scout_quadruped()
+    scout.section_map([[0.36, 0.0, 1.1, -3.6]], steps=1)
+    leglab.simulate(scout, 0.36, 1.1, pitch=0.0, pitch_rate=-3.6)  # (its traced strides)
 
 
 def _gaits():

@@ -327,14 +327,57 @@ def _phase_code(p):
     return Q.FLIGHT
 
 
+#: the columns of a trace: time, the state (x, z, θ, vx, vz, ω), the phase's code, the
+#: standing feet's x (NaN for a leg in the air), the sections (apexes) passed
+TRACE_WIDTH = 11
+
+
 @njit(**KERNEL)
-def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out):
+def _record(trace, n, t, x_offset, y, p, count):
+    """Write one row of a trace (if it has room); the rows written.  A row at the time of the
+    one before replaces it (an event's state, then the next phase's first sample)."""
+    if n > 0 and trace[n - 1, 0] >= t:
+        n -= 1
+    if n >= trace.shape[0]:
+        return n
+    trace[n, 0] = t
+    trace[n, 1] = y[0] + x_offset
+    for k in range(1, N):
+        trace[n, 1 + k] = y[k]
+    trace[n, 7] = _phase_code(p)
+    trace[n, 8] = p[Q.FOOT_F] + x_offset if p[Q.IN_F] != 0.0 else math.nan
+    trace[n, 9] = p[Q.FOOT_H] + x_offset if p[Q.IN_H] != 0.0 else math.nan
+    trace[n, 10] = count
+    return n + 1
+
+
+@njit(**KERNEL)
+def _trace_flight(p, trace, n, t0, x_offset, y, t_event, dt, y_k, count):
+    """The flight from ``y`` sampled every ``dt`` before its event at ``t_event``."""
+    k = 0
+    while k * dt < t_event and n < trace.shape[0]:
+        y_k[0], y_k[1], y_k[2], y_k[3], y_k[4], y_k[5] = flight_state(p, k * dt, y[0], y[1], y[2],
+                                                                     y[3], y[4], y[5])
+        n = _record(trace, n, t0 + k * dt, x_offset, y_k, p, count)
+        k += 1
+    return n
+
+
+@njit(**KERNEL)
+def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trace, n_trace):
     """``steps`` sections on from the apex ``start`` = (height, pitch, speed, pitch rate)
     (``p`` is written: the phase).  Returns ``(count, status, n_phases)``: the sections
     reached, the status of the fall that ended the run (OK: none), and the last section's
     phases in ``phases`` (codes of ``_layout``; the running one's if it fell); the state at the
     last apex reached in ``out`` (the section's four coordinates).  ``y`` is a scratch of
-    the six states; ``samples`` the driver's (none taken)."""
+    the six states.  With ``samples.dt > 0`` the motion is traced into the rows of ``trace``
+    (:data:`TRACE_WIDTH` columns; x from the start, time from the start), every
+    ``samples.dt`` and at every event, their number in ``n_trace[0]``; ``samples`` is the
+    stances' buffer (the driver's :class:`~leglab.engine.driver.Samples`)."""
+    tracing = samples.dt > 0.0
+    t_total = 0.0
+    x_offset = 0.0
+    n_trace[0] = 0
     p[Q.IN_F] = 0.0
     p[Q.IN_H] = 0.0
     y[0] = 0.0
@@ -366,11 +409,17 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out):
             kind, t = flight_event(p, y[1], y[2], y[4], y[5], armed_f, armed_h)
             if kind == F_NONE:
                 return count, APEX_BELOW_TOUCHDOWN, n_phases
+            if tracing:
+                n_trace[0] = _trace_flight(p, trace, n_trace[0], t_total, x_offset, y, t, samples.dt,
+                                           samples.y[0], count)  # (the stances' buffer: free in flight)
             if not armed_f:
                 armed_f = cleared_by(p, 0, y[1], y[2], y[4], y[5], t, 64)
             if not armed_h:
                 armed_h = cleared_by(p, 1, y[1], y[2], y[4], y[5], t, 64)
             y[0], y[1], y[2], y[3], y[4], y[5] = flight_state(p, t, y[0], y[1], y[2], y[3], y[4], y[5])
+            t_total += t
+            if tracing and kind != F_APEX:
+                n_trace[0] = _record(trace, n_trace[0], t_total, x_offset, y, p, count)
             if kind == F_PITCH:
                 return count, PITCH_LIMIT, n_phases
             if kind == F_GROUND:
@@ -380,6 +429,9 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out):
                 if y[3] <= 0.0:
                     return count, REVERSED, n_phases
                 count += 1
+                if tracing:
+                    n_trace[0] = _record(trace, n_trace[0], t_total, x_offset, y, p, count)
+                x_offset += y[0]
                 y[0] = 0.0
                 out[0] = y[1]
                 out[1] = y[2]
@@ -404,9 +456,14 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out):
             if kind == F_TD_HIND or kind == F_TD_BOTH:
                 _touch_down(p, False, y)
             continue
-        code, t_end, _ = driver.integrate(model, y, t_stance, rtol, atol, samples, ws)
+        code, t_end, n_samples = driver.integrate(model, y, t_stance, rtol, atol, samples, ws)
         for k in range(N):
             y[k] = ws.y_end[k]
+        if tracing:
+            for j in range(n_samples):
+                n_trace[0] = _record(trace, n_trace[0], t_total + samples.t[j], x_offset, samples.y[j], p,
+                                     count)
+        t_total += t_end
         if ws.scalars[driver.S_ARMED] != 0.0:  # (the flying foot cleared the ground in stance)
             if p[Q.IN_F] == 0.0:
                 armed_f = True
@@ -446,12 +503,32 @@ def section_batch(rows, aux, starts, steps, rtol, atol, out, count, status, phas
     (every ``n_chunks``-th point), each on its own copy of its row."""
     ws = workspace()
     samples = driver.Samples(0.0, np.empty(0), np.empty((0, N)))
+    trace = np.empty((0, TRACE_WIDTH))
+    n_trace = np.zeros(1, np.int64)
     y = np.empty(N)
     p = np.empty(rows.shape[1])
     for i in range(chunk, rows.shape[0], n_chunks):
         for k in range(rows.shape[1]):
             p[k] = rows[i, k]
-        c, s, m = sections(p, aux, starts[i], steps, rtol, atol, ws, samples, y, phases[i], out[i])
+        c, s, m = sections(p, aux, starts[i], steps, rtol, atol, ws, samples, y, phases[i], out[i],
+                           trace, n_trace)
         count[i] = c
         status[i] = s
         n_phases[i] = m
+
+
+@njit(**ALLOCATING)
+def traced(row, aux, start, steps, rtol, atol, dt, capacity, stance_capacity):
+    """:func:`sections` of one start with its motion traced every ``dt``: ``(trace, n_trace,
+    count, status)`` (at most ``capacity`` rows; a stance holds at most ``stance_capacity``
+    samples)."""
+    ws = workspace()
+    samples = driver.Samples(dt, np.empty(stance_capacity), np.empty((stance_capacity, N)))
+    trace = np.full((capacity, TRACE_WIDTH), np.nan)
+    n_trace = np.zeros(1, np.int64)
+    y = np.empty(N)
+    p = row.copy()
+    phases = np.zeros(MAX_PHASES, np.int8)
+    out = np.empty(Q.SECTION_SIZE)
+    c, s, _ = sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trace, n_trace)
+    return trace, n_trace[0], c, s

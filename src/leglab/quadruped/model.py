@@ -282,10 +282,20 @@ class Quadruped:
 
     def contact_sequence(self, state, steps: int = 1) -> str:
         """The phases from the apex ``state`` over ``steps`` sections, as footfalls: "H" (hind
-        stance), "F" (front), "HF" (both), "flight", joined by commas."""
-        result, phases, n = _run(self, np.atleast_2d(state), steps, SECTION_RTOL, SECTION_ATOL,
-                                 record=True)
-        return ", ".join(_PHASE_NAMES[int(c)] for c in phases[0][:n[0]])
+        stance), "F" (front), "HF" (both), "flight", joined by commas (a flight an apex
+        divides named once: "flight, H, flight, F, flight" for a two-flight bound)."""
+        names = []
+        state = np.atleast_2d(np.asarray(state, float))
+        for _ in range(steps):
+            result, phases, n = _run(self, state, 1, SECTION_RTOL, SECTION_ATOL, record=True)
+            for c in phases[0][:n[0]]:
+                name = _PHASE_NAMES[int(c)]
+                if not (names and name == names[-1] == "flight"):
+                    names.append(name)
+            if result.steps[0] < 1:
+                break
+            state = result.states
+        return ", ".join(names)
 
     def __repr__(self):
         deg = math.degrees
