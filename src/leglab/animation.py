@@ -46,6 +46,35 @@ def leg_points(leg, hip, length, angle):
     return [hip, foot], (hip, foot)
 
 
+#: the legs' colours wherever a quadruped is drawn
+FRONT_COLOUR, HIND_COLOUR = "tab:red", "tab:blue"
+
+
+def quadruped_pose(ax, trajectory, k, *, alpha=1.0, spring=True):
+    """Draw the body and both legs of a quadruped's ``trajectory`` at sample ``k`` on ``ax``
+    (the legs with their geometry: :func:`leg_points`); returns the artists drawn."""
+    q = trajectory.model
+    (fx, fz), (hx, hz) = trajectory.hips()
+    artists = ax.plot([hx[k], fx[k]], [hz[k], fz[k]], "-", color="k", lw=3, alpha=alpha,
+                      solid_capstyle="round", zorder=5)
+    artists += ax.plot([trajectory.x[k]], [trajectory.z[k]], "o", color="k", ms=4, alpha=alpha, zorder=6)
+    for end, hip, colour in (("front", (fx[k], fz[k]), FRONT_COLOUR), ("hind", (hx[k], hz[k]), HIND_COLOUR)):
+        leg = getattr(q, f"{end}_leg")
+        foot = getattr(trajectory, f"{end}_foot")[k]
+        if np.isfinite(foot):  # standing: from the hip to its foot
+            length = math.hypot(hip[0] - foot, hip[1])
+            angle = math.atan2(hip[1], foot - hip[0])
+        else:  # held at its touchdown angle and length
+            length = getattr(q, f"{end}_touchdown_length")
+            angle = getattr(q, f"{end}_angle")
+        pts, coil = leg_points(leg, hip, length, angle)
+        artists += ax.plot([p[0] for p in pts], [p[1] for p in pts], "-o", color=colour, lw=1.5, ms=2,
+                           alpha=alpha, zorder=4)
+        if spring and coil is not None:
+            artists += ax.plot(*_spring(*coil), "-", color="tab:orange", lw=0.8, alpha=alpha, zorder=4)
+    return artists
+
+
 def _spring(p, q, turns=6, width=0.06):
     """A zigzag between p and q (its middle half), as (xs, ys)."""
     p, q = np.asarray(p, float), np.asarray(q, float)
@@ -89,8 +118,9 @@ def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
 
     Parameters
     ----------
-    source : Trajectory or HopperRun
-        From :func:`leglab.simulate` (the runner's leg geometry is taken from it) or
+    source : Trajectory, QuadrupedTrajectory or HopperRun
+        From :func:`leglab.simulate` (the runner's or the quadruped's leg geometry is taken
+        from it: a quadruped is drawn with its body and both legs) or
         :func:`leglab.control.hopper.run`.
     fps : float
         Frames per second of the video.
@@ -104,8 +134,6 @@ def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
     matplotlib.animation.FuncAnimation
         The animation (already written); ``anim.leglab_frames`` holds its frame data.
     """
-    import matplotlib
-
     from matplotlib import animation
     import matplotlib.pyplot as plt
 
@@ -117,6 +145,8 @@ def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
     check_positive("fps", fps, "frames/s", scalar=True)
     check_positive("speed", speed, "", scalar=True)
     check_integer("dpi", dpi, 1)
+    if callable(getattr(source, "hips", None)):  # a QuadrupedTrajectory: the body and both legs
+        return _animate_quadruped(source, path, fps=fps, speed=speed, dpi=dpi)
     frames = frames_of(source, fps=fps, speed=speed)
     runner = model if model is not None else source._animation_runner()
     leg = runner.leg if runner is not None else None
@@ -165,6 +195,19 @@ def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
 
     anim = animation.FuncAnimation(fig, draw, frames=len(frames["time"]), interval=1000 / fps,
                                    blit=False)
+    _save(anim, path, fps, dpi)
+    anim.leglab_frames = frames
+    anim.leglab_draw = draw
+    anim.leglab_artists = {"leg": leg_line, "spring": spring_line, "body": body, "force": arrow}
+    plt.close(fig)
+    return anim
+
+
+def _save(anim, path, fps, dpi):
+    """Write ``anim`` to ``path``: Pillow for GIF, the wheel's ffmpeg for MP4."""
+    import matplotlib
+    from matplotlib import animation
+
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".gif":
         writer = animation.PillowWriter(fps=fps)
@@ -174,8 +217,48 @@ def animate(source, path, *, fps: float = 30.0, speed: float = 1.0, model=None,
         matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
         writer = animation.FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
     anim.save(path, writer=writer, dpi=dpi)
-    anim.leglab_frames = frames
+
+
+def _animate_quadruped(tr, path, *, fps, speed, dpi):
+    """The quadruped's animation: its body and both legs (their geometry), the ground, the
+    time, the section and the phase."""
+    from matplotlib import animation
+    import matplotlib.pyplot as plt
+
+    if tr.time.size < 2:
+        raise ValueError("the trajectory has fewer than two samples: nothing to animate")
+    duration = (tr.time[-1] - tr.time[0]) / speed
+    times = tr.time[0] + np.arange(int(math.floor(duration * fps + 1e-9)) + 1) * speed / fps
+    index = np.clip(np.searchsorted(tr.time, times), 0, tr.time.size - 1)
+    q = tr.model
+    L = max(q.front_touchdown_length, q.hind_touchdown_length)
+    span = q.front_distance + q.hind_distance + 2 * L
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    fig.subplots_adjust(left=0.04, right=0.98, bottom=0.15, top=0.97)
+    ax.set_aspect("equal")
+    ax.set_ylim(-0.1 * L, max(float(tr.z.max()) + q.front_distance + 0.2 * L, 1.6 * L))
+    ax.set_xlabel("x [m]")
+    ax.set_yticks([])
+    xs = np.array([tr.x.min() - span, tr.x.max() + span])
+    ax.fill_between(xs, 0.0, -L, color="0.85", zorder=0)
+    ax.axhline(0.0, color="0.3", lw=1)
+    label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize="small")
+    drawn = []
+
+    def draw(j):
+        for artist in drawn:
+            artist.remove()
+        k = int(index[j])
+        drawn[:] = quadruped_pose(ax, tr, k)
+        ax.set_xlim(tr.x[k] - 0.6 * span, tr.x[k] + 0.6 * span)
+        label.set_text(f"t = {times[j]:.3f} s   section {int(tr.apex[k]) + 1}   "
+                       f"{tr.phase_name(k)}   θ = {math.degrees(tr.pitch[k]):+.1f}°"
+                       + (f"   ({speed:g}× real time)" if speed != 1 else ""))
+        return drawn + [label]
+
+    anim = animation.FuncAnimation(fig, draw, frames=times.size, interval=1000 / fps, blit=False)
+    _save(anim, path, fps, dpi)
+    anim.leglab_frames = {"time": times, "index": index, "duration": duration}
     anim.leglab_draw = draw
-    anim.leglab_artists = {"leg": leg_line, "spring": spring_line, "body": body, "force": arrow}
     plt.close(fig)
     return anim

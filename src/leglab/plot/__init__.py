@@ -19,6 +19,7 @@ from .maps import hopper_map as hopper_map
 from .maps import poincare as poincare
 from .maps import stable_region as stable_region
 from .maps import steps_map as steps_map
+from .quadruped import quadruped_stride as quadruped_stride
 
 __all__ = ["basin_map", "bifurcation_diagram", "boundary_overlay", "com_path", "design_comparison", "design_front", "design_objective", "first_passage", "force_length", "hopper_map", "hopper_overview",
-           "hopper_stance_forces", "mfpt_map", "multipliers", "swing_commands", "poincare", "stable_region", "stance_forces", "steps_map"]
+           "hopper_stance_forces", "mfpt_map", "multipliers", "swing_commands", "poincare", "quadruped_stride", "stable_region", "stance_forces", "steps_map"]
