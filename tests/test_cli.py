@@ -445,7 +445,8 @@ def _number_options():
 
 
 _BASE = {("map",): ["--sweep", "angle_of_attack_deg=64:72:3", "--speed", "5"],
-         ("boundary",): ["--sweep", "angle_of_attack_deg=60:75", "--sweep", "stiffness=15000:30000"]}
+         ("boundary",): ["--sweep", "angle_of_attack_deg=60:75", "--sweep", "stiffness=15000:30000"],
+         ("quadruped", "continue"): ["energy", "100"]}
 
 
 @pytest.mark.parametrize("path, option, kind", list(_number_options()),
@@ -456,7 +457,7 @@ def test_every_number_option_of_every_command_refuses_a_bad_value_naming_it(tmp_
     with exit 2, naming the option (or its parameter), before any work."""
     bad = "nan" if kind == "float" else "-5"
     args = list(path) + _BASE.get(path, [])
-    if path == ("animate",):
+    if path[-1] == "animate":
         args.append(str(tmp_path / "a.gif"))
     else:
         args += ["--out", str(tmp_path)]

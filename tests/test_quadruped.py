@@ -167,3 +167,101 @@ def test_step_and_steps_to_fall_take_the_quadruped():
     ten = leglab.steps_to_fall(SCOUT, 0.366, 1.097, max_steps=10, pitch=0.0, pitch_rate=-3.65)
     assert one.steps == 1 and one.status == StepStatus.OK and 1 <= ten.steps <= 10
     np.testing.assert_allclose(one.state, SCOUT.section_map([[0.366, 0.0, 1.097, -3.65]]).states[0])
+
+
+#: Scout II's two-flight bound at 55° (hind stance, flight, front stance, flight): stable
+SCOUT_55 = SCOUT.replace(angle=math.radians(55))
+STABLE_BOUND = dict(apex_height=0.2698, speed=2.877, pitch=0.0, pitch_rate=-2.937)
+
+
+def test_scout_has_a_passively_stable_two_flight_bound_by_the_reference_too():
+    """Poulakakis, Smith & Buehler (2005): the energy-conserving bounding model has locally
+    open-loop stable bounds.  leglab's at 55° is a fixed point of the independent SciPy map
+    (two apexes), and the multipliers of that map by central differences (at the held
+    energy's three directions and the energy's) lie inside the unit circle as leglab's do."""
+    g = leglab.find_gait(SCOUT_55, **STABLE_BOUND, period=2)
+    assert g.converged and g.period == 2 and g.stable
+    assert g.contact_sequence == "flight, F, flight, H, flight"
+    x = g.coordinates
+    ref = reference_sections(SCOUT_55, x, 2)
+    assert ref["fell"] is None and ref["phases"] == ["flight", "H", "flight"]  # (the last section's)
+    np.testing.assert_allclose(ref["apex"], x, atol=1e-8)
+    h = 1e-6
+    J = np.empty((4, 4))
+    for k in range(4):
+        e = np.zeros(4)
+        e[k] = h
+        J[:, k] = (np.array(reference_sections(SCOUT_55, x + e, 2)["apex"])
+                   - np.array(reference_sections(SCOUT_55, x - e, 2)["apex"])) / (2 * h)
+    ref_mu = np.sort(np.abs(np.linalg.eigvals(J)))
+    np.testing.assert_allclose(ref_mu, np.sort(np.abs(g.multipliers)), atol=1e-5)
+    assert ref_mu[-1] == pytest.approx(1.0, abs=1e-5) and ref_mu[-2] < 0.7
+
+
+def _spring_energy(leg, length):
+    """A telescopic leg's stored energy, k (L0 - L)² / 2: its closed form."""
+    return 0.5 * leg.stiffness * (leg.rest_length - length) ** 2
+
+
+@pytest.mark.parametrize("start, steps", [((0.366013, 0.0, 1.097134, -3.648794), 2),
+                                          ((0.2698, 0.0, 2.877, -2.937), 3)], ids=["73deg", "55deg"])
+def test_a_trajectory_keeps_the_energy_and_ends_where_the_section_map_does(start, steps):
+    q = SCOUT if start[0] > 0.3 else SCOUT_55
+    tr = leglab.simulate(q, start[0], start[2], steps=steps, pitch=start[1], pitch_rate=start[3])
+    assert tr.status == StepStatus.OK and tr.sections == steps and np.all(np.diff(tr.time) > 0)
+    end = q.section_map([start], steps=steps).states[0]
+    np.testing.assert_allclose([tr.z[-1], tr.pitch[-1], tr.vx[-1], tr.pitch_rate[-1]], end, atol=1e-10)
+    assert tr.vz[-1] == 0.0 and tr.apex[-1] == steps and tr.apex[0] == 0
+    energy = (q.mass * (q.gravity * tr.z + 0.5 * (tr.vx ** 2 + tr.vz ** 2)) + 0.5 * q.pitch_inertia * tr.pitch_rate ** 2
+              + _spring_energy(q.front_leg, tr.front_length) + _spring_energy(q.hind_leg, tr.hind_length))
+    assert np.ptp(energy) / energy[0] < 1e-9
+    # each standing leg's force is the spring's, k (L0 - L), and zero in the air
+    for end_ in ("front", "hind"):
+        standing = np.isfinite(getattr(tr, f"{end_}_foot"))
+        leg = getattr(q, f"{end_}_leg")
+        np.testing.assert_allclose(getattr(tr, f"{end_}_force")[standing],
+                                   leg.stiffness * (leg.rest_length - getattr(tr, f"{end_}_length")[standing]),
+                                   rtol=1e-12, atol=1e-9)
+        assert np.all(getattr(tr, f"{end_}_force")[~standing] == 0.0)
+    # the phases traced are the section map's
+    seen = [leglab.quadruped.trajectory.PHASES[int(c)] for c in tr.phase[np.r_[True, np.diff(tr.phase) != 0]]]
+    assert ", ".join(seen).startswith(q.contact_sequence(start))
+
+
+def test_a_trajectory_that_falls_stops_at_the_fall():
+    tr = leglab.simulate(SCOUT, 0.366, 1.097, steps=40, pitch=0.0, pitch_rate=-3.65)  # (unstable)
+    ten = SCOUT.section_map([[0.366, 0.0, 1.097, -3.65]], steps=40)
+    assert tr.status == StepStatus(int(ten.status[0])) and tr.sections == ten.steps[0] < 40
+
+
+def test_the_stride_figure_and_the_animation(tmp_path):
+    import matplotlib.pyplot as plt
+
+    tr = leglab.simulate(SCOUT_55, **{k: v for k, v in STABLE_BOUND.items()}, steps=2)
+    fig = tr.plot(poses=5)
+    top, mid, bottom = fig.axes[:3]
+    assert mid.get_ylabel() == "pitch θ [deg]" and len(bottom.collections) == 2
+    np.testing.assert_allclose(mid.lines[0].get_ydata(), np.degrees(tr.pitch))
+    plt.close(fig)
+    anim = leglab.animate(tr, tmp_path / "bound.gif", fps=10, speed=1.0, dpi=40)
+    assert (tmp_path / "bound.gif").stat().st_size > 0
+    assert anim.leglab_frames["time"].size == int(tr.time[-1] * 10 + 1e-9) + 1
+    with pytest.raises(ValueError, match="simulate takes no pitch"):
+        leglab.simulate(RUNNER, 1.0, 5.0, pitch=0.0)
+
+
+def test_the_quadruped_commands(tmp_path):
+    from typer.testing import CliRunner
+
+    from leglab.cli import app
+
+    run = CliRunner().invoke
+    r = run(app, ["quadruped", "--angle-deg", "55", "continue", "energy", "150", "--apex-height", "0.2698",
+                  "--speed", "2.877", "--pitch-rate-deg", "-168.3", "--period", "2", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    branch = leglab.load(tmp_path / "quadruped_branch.nc")
+    assert branch.energy.values[-1] == pytest.approx(150.0) and branch.stable.values.all()
+    r = run(app, ["quadruped", "continue", "angle", "1.2", "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "give it in degrees as angle_deg" in r.output
+    r = run(app, ["quadruped", "--preset", "cheetah", "animate", str(tmp_path / "c.gif"), "--steps", "1"])
+    assert r.exit_code == 0 and (tmp_path / "c.gif").exists(), r.output

@@ -877,19 +877,6 @@ def demo_command(out: Out = Path("out")):
                             ["design_comparison.png"], ["design_comparison.nc"], [],
                             {"leglab": __version__},
                             time.perf_counter() - started))
-    from .experiments.quadruped import run_quadruped
-
-    typer.echo("\nThe bounding quadruped (docs/quadruped.md)")
-    started = time.perf_counter()
-    rows = run_quadruped(Path(out), demo=True, echo=typer.echo)
-    lines.append("## The bounding quadruped\n")
-    lines += [f"- {r['text']}" for r in rows]
-    sections.append(Section("The bounding quadruped", "docs/quadruped.md",
-                            "Scout II's bound and its touchdown angles; the seed's reduction to one leg "
-                            "tested on the Cheetah's pronk along the pitch inertia.", rows, [],
-                            ["quadruped/scout_angle_map.png", "quadruped/cheetah_pronk.png"],
-                            ["quadruped/scout_angle_map.nc", "quadruped/cheetah_pronk.nc"], [],
-                            {"leglab": __version__}, time.perf_counter() - started))
     (Path(out) / "summary.md").write_text("# leglab demo\n\n" + "\n".join(lines) + "\n")
     typer.echo("\nAnimations of one gait per leg design")
     anims = animations(Path(out))
@@ -1056,14 +1043,18 @@ def quadruped_options(
 _QUADRUPED_GUESS = {"scout": (0.366, 1.097, 0.0, -3.65), "cheetah": (0.1473, 1.581, 0.0, 0.0)}
 
 
+_GuessHeight = Annotated[Optional[float], typer.Option("--apex-height", help="Guess: apex height [m] (default: the preset's gait).")]
+_GuessSpeed = Annotated[Optional[float], typer.Option("--speed", help="Guess: apex speed [m/s].")]
+_GuessPitch = Annotated[Optional[float], typer.Option("--pitch-deg", help="Guess: pitch at the apex [deg].")]
+_GuessRate = Annotated[Optional[float], typer.Option("--pitch-rate-deg", help="Guess: pitch rate at the apex [deg/s].")]
+_Period = Annotated[int, typer.Option(help="Apexes per period.")]
+
+
 @quadruped_app.command("gait")
 def quadruped_gait(
     ctx: typer.Context,
-    apex_height: Annotated[Optional[float], typer.Option(help="Guess: apex height [m] (default: the preset's gait).")] = None,
-    speed: Annotated[Optional[float], typer.Option(help="Guess: apex speed [m/s].")] = None,
-    pitch_deg: Annotated[Optional[float], typer.Option("--pitch-deg", help="Guess: pitch at the apex [deg].")] = None,
-    pitch_rate_deg: Annotated[Optional[float], typer.Option("--pitch-rate-deg", help="Guess: pitch rate at the apex [deg/s].")] = None,
-    period: Annotated[int, typer.Option(help="Apexes per period.")] = 1,
+    apex_height: _GuessHeight = None, speed: _GuessSpeed = None, pitch_deg: _GuessPitch = None,
+    pitch_rate_deg: _GuessRate = None, period: _Period = 1,
     out: Out = Path("out"),
 ):
     """A periodic gait (bound or pronk) near a guess: its apex, phases and multipliers, saved
@@ -1075,23 +1066,7 @@ def quadruped_gait(
     import leglab
 
     q = ctx.obj
-    preset = "scout" if q.mass > 5 else "cheetah"
-    y, v, th, w = _QUADRUPED_GUESS[preset]
-    for flag, value in (("--pitch-deg", pitch_deg), ("--pitch-rate-deg", pitch_rate_deg)):
-        if value is not None and not math.isfinite(value):
-            _fail(ValueError(f"{flag} must be a finite number of degrees; got {value}"))
-    y = y if apex_height is None else apex_height
-    v = v if speed is None else speed
-    th = th if pitch_deg is None else math.radians(pitch_deg)
-    w = w if pitch_rate_deg is None else math.radians(pitch_rate_deg)
-    try:
-        g = leglab.find_gait(q, apex_height=y, speed=v, pitch=th, pitch_rate=w, period=period)
-    except ValueError as err:
-        _fail(err)
-    typer.echo(f"{q!r}")
-    if not g.converged:
-        typer.echo(f"no gait from this guess ({g.status}, residual {g.residual:.2e})")
-        raise typer.Exit(1)
+    g = _quadruped_gait(q, apex_height, speed, pitch_deg, pitch_rate_deg, period)
     s = g.state
     typer.echo(f"gait: apex {s['apex_height']:.6f} m, pitch {math.degrees(s['pitch']):.4f}°, speed "
                f"{s['speed']:.6f} m/s, pitch rate {math.degrees(s['pitch_rate']):.3f}°/s; period {g.period}")
@@ -1114,6 +1089,108 @@ def quadruped_gait(
     out.mkdir(parents=True, exist_ok=True)
     save_result(ds, out / "quadruped_gait.nc")
     typer.echo(f"wrote {out / 'quadruped_gait.nc'}")
+
+
+def _quadruped_gait(q, apex_height, speed, pitch_deg, pitch_rate_deg, period):
+    """The gait near a guess (the preset's gait where a coordinate is not given), printed;
+    exits with 1 where Newton does not converge."""
+    import math
+
+    import leglab
+
+    y, v, th, w = _QUADRUPED_GUESS["scout" if q.mass > 5 else "cheetah"]
+    for flag, value in (("--pitch-deg", pitch_deg), ("--pitch-rate-deg", pitch_rate_deg)):
+        if value is not None and not math.isfinite(value):
+            _fail(ValueError(f"{flag} must be a finite number of degrees; got {value}"))
+    y = y if apex_height is None else apex_height
+    v = v if speed is None else speed
+    th = th if pitch_deg is None else math.radians(pitch_deg)
+    w = w if pitch_rate_deg is None else math.radians(pitch_rate_deg)
+    try:
+        g = leglab.find_gait(q, apex_height=y, speed=v, pitch=th, pitch_rate=w, period=period)
+    except ValueError as err:
+        _fail(err)
+    typer.echo(f"{q!r}")
+    if not g.converged:
+        typer.echo(f"no gait from this guess ({g.status}, residual {g.residual:.2e})")
+        raise typer.Exit(1)
+    return g
+
+
+@quadruped_app.command("continue")
+def quadruped_continue(
+    ctx: typer.Context,
+    parameter: Annotated[str, typer.Argument(help="The parameter to follow: dimensionless_inertia, energy, k10, front_distance, ...; an angle as front_angle_deg, hind_angle_deg or angle_deg (both).")],
+    end: Annotated[float, typer.Argument(help="Where to follow it to, in the parameter's units (degrees for *_deg).")],
+    apex_height: _GuessHeight = None, speed: _GuessSpeed = None, pitch_deg: _GuessPitch = None,
+    pitch_rate_deg: _GuessRate = None, period: _Period = 1,
+    out: Out = Path("out"),
+):
+    """Follow a gait (the preset's, or one near the guess) in one parameter, with its folds,
+    period doublings and Neimark-Sacker points: quadruped_branch.nc and .png."""
+    import math
+
+    import leglab
+
+    from .plot import bifurcation_diagram
+
+    q = ctx.obj
+    name = parameter
+    if name.endswith("_deg"):
+        name = name[:-4]
+        quantity = q.parameters.get(name)
+        if quantity is None or quantity.unit != "rad":
+            _fail(ValueError(f"{parameter!r}: only angles are given in degrees; {name!r} is not an angle "
+                             "parameter of this quadruped"))
+        end = math.radians(end)
+    elif name in q.parameters and q.parameters[name].unit == "rad":
+        _fail(ValueError(f"{parameter!r} is an angle: give it in degrees as {parameter}_deg"))
+    g = _quadruped_gait(q, apex_height, speed, pitch_deg, pitch_rate_deg, period)
+    try:
+        branch = leglab.continue_gait(g, q, name, end)
+    except ValueError as err:
+        _fail(err)
+    p = branch.points
+    marks = [f"{label} at {float(v):.6g}" for v, label in zip(p[name].values, p.label.values)
+             if label and label not in ("start", "end")]
+    typer.echo(f"{p.sizes['point']} points to {float(p[name].values[-1]):.6g} ({branch.attrs.get('end')}); "
+               + (", ".join(marks) if marks else "no bifurcation on the way"))
+    _save_result(p, out, "quadruped_branch", lambda ds: bifurcation_diagram(ds))
+
+
+@quadruped_app.command("animate")
+def quadruped_animate(
+    ctx: typer.Context,
+    path: Annotated[Path, typer.Argument(help="Output file: .gif or .mp4.")] = Path("out/quadruped.gif"),
+    apex_height: _GuessHeight = None, speed: _GuessSpeed = None, pitch_deg: _GuessPitch = None,
+    pitch_rate_deg: _GuessRate = None, period: _Period = 1,
+    steps: Annotated[int, typer.Option(help="Apexes to simulate from the gait's.")] = 4,
+    playback: Annotated[float, typer.Option(help="Playback speed (1: real time, 0.25: four times slower).")] = 0.25,
+    fps: Annotated[float, typer.Option(help="Frames per second.")] = 30.0,
+):
+    """Animate the quadruped on its gait (the preset's, or one near the guess): the body and
+    both legs with their geometry, the time, the section and the phase."""
+    import leglab
+
+    from ._validate import check_integer, check_positive
+
+    try:  # (before any work)
+        check_positive("--playback", playback, "× real time", scalar=True)
+        check_positive("--fps", fps, "frames/s", scalar=True)
+        check_integer("--steps", steps, 1)
+        if path.suffix.lower() not in (".gif", ".mp4"):
+            raise ValueError(f"PATH must end in .gif or .mp4; got {str(path)!r}")
+    except ValueError as err:
+        _fail(err)
+    q = ctx.obj
+    g = _quadruped_gait(q, apex_height, speed, pitch_deg, pitch_rate_deg, period)
+    x = g.coordinates
+    try:
+        traj = leglab.simulate(q, x[0], x[2], steps=steps, pitch=x[1], pitch_rate=x[3])
+        anim = leglab.animate(traj, path, fps=fps, speed=playback)
+    except ValueError as err:
+        _fail(err)
+    typer.echo(f"{len(anim.leglab_frames['time'])} frames, {anim.leglab_frames['duration']:.2f} s: wrote {path}")
 
 
 @quadruped_app.command("map")

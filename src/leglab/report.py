@@ -76,7 +76,7 @@ def experiment_section(exp, summaries, out: Path, seconds: float, scale: float) 
             if len(maps) >= 2:
                 break
     provenance = {"leglab": __version__, "python": platform.python_version(),
-                  "resolution": f"{scale:g} × the published grid", "model": json.dumps(exp.model)}
+                  "resolution": f"{scale:g} × the published grid", "model": json.dumps(exp.model or exp.quadruped or exp.hopper)}
     return Section(exp.title, exp.figure, exp.description, summaries, published, images, netcdf,
                    maps, provenance, seconds)
 

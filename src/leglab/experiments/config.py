@@ -65,6 +65,21 @@ def check_number(value, where: str, *, integer: bool = False):
     return value
 
 
+def figure_entries(exp, table: str, keys, kinds):
+    """The entries of an experiment's ``[[<table>]]`` figures, each with where it stands
+    (``exp.table.name``), after checking its keys and its ``kind``."""
+    out = []
+    for entry in getattr(exp, table):
+        where = f"{exp.name}.{table}.{entry.get('name', '?')}"
+        unknown = set(entry) - set(keys)
+        if unknown:
+            raise ValueError(f"{where}: unknown keys {sorted(unknown)}; valid: {sorted(keys)}")
+        if entry.get("kind") not in kinds:
+            raise ValueError(f"{where}: kind must be one of {kinds}; got {entry.get('kind')!r}")
+        out.append((entry, where))
+    return out
+
+
 def check_numbers(values, where: str):
     """Every value of a mapping (or a list's items) a number: :func:`check_number` each."""
     for key, value in values.items():
@@ -196,6 +211,8 @@ class Experiment:
     published_table: list = field(default_factory=list)  # [[published]]: the report's table
     hopper: dict = field(default_factory=dict)  # [hopper] and [[hopper_figures]]: experiments/hopper.py
     hopper_figures: list = field(default_factory=list)
+    quadruped: dict = field(default_factory=dict)  # [quadruped], [[quadruped_figures]]: experiments/quadruped.py
+    quadruped_figures: list = field(default_factory=list)
 
     def expand(self, demo: bool = False, scale: float = 1.0) -> list[MapSpec]:
         """All maps, with ``vary`` combinations expanded and axes at ``scale`` resolution."""
@@ -265,20 +282,23 @@ def load_experiment(name_or_path) -> Experiment:
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"experiment {name!r}: invalid TOML: {err}") from None
     unknown = set(data) - {"title", "figure", "description", "model", "maps", "branches",
-                           "boundaries", "published_min_speed", "published", "hopper", "hopper_figures"}
+                           "boundaries", "published_min_speed", "published", "hopper", "hopper_figures",
+                           "quadruped", "quadruped_figures"}
     if unknown:
         raise ValueError(f"experiment {name!r}: unknown top-level keys {sorted(unknown)}")
-    hopper_only = "hopper_figures" in data and not any(k in data for k in ("model", "maps", "branches",
-                                                                          "boundaries"))
-    if not hopper_only and ("model" not in data or not any(k in data for k in ("maps", "branches",
+    own_figures = any(k in data for k in ("hopper_figures", "quadruped_figures")) and \
+        not any(k in data for k in ("model", "maps", "branches", "boundaries"))
+    if not own_figures and ("model" not in data or not any(k in data for k in ("maps", "branches",
                                                                               "boundaries"))):
         raise ValueError(f"experiment {name!r}: needs a [model] table and [[maps]], [[branches]] "
-                         "or [[boundaries]] entries (or a [hopper] table and [[hopper_figures]])")
+                         "or [[boundaries]] entries (or a [hopper] table and [[hopper_figures]], or "
+                         "a [quadruped] table and [[quadruped_figures]])")
     exp = Experiment(name, data.get("title", name), data.get("figure", ""), data.get("description", ""),
                      data.get("model", {}), data.get("maps", []),
                      {"min_speed": data.get("published_min_speed", {})}, path,
                      data.get("branches", []), data.get("boundaries", []),
-                     data.get("published", []), data.get("hopper", {}), data.get("hopper_figures", []))
+                     data.get("published", []), data.get("hopper", {}), data.get("hopper_figures", []),
+                     data.get("quadruped", {}), data.get("quadruped_figures", []))
     for k, entry in enumerate(exp.maps):
         where = f"{name}.maps[{k}]" + (f" ({entry['name']})" if isinstance(entry.get("name"), str) else "")
         for key in entry:
@@ -301,9 +321,11 @@ def load_experiment(name_or_path) -> Experiment:
         build_model(exp.model, f"{name}.model")  # validate early
     from .gaits import check_entries
     from .hopper import check_hopper_entries
+    from .quadruped import check_quadruped_entries
 
     check_entries(exp)
     check_hopper_entries(exp)
+    check_quadruped_entries(exp)
     for spec in exp.expand(scale=0.05):
         _split_fixed(exp, spec)
     return exp

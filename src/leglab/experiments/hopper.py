@@ -39,13 +39,9 @@ def check_hopper_entries(exp):
 
     if exp.hopper_figures:
         _hopper(exp)
-    for entry in exp.hopper_figures:
-        where = f"{exp.name}.hopper_figures.{entry.get('name', '?')}"
-        unknown = set(entry) - _KEYS
-        if unknown:
-            raise ValueError(f"{where}: unknown keys {sorted(unknown)}; valid: {sorted(_KEYS)}")
-        if entry.get("kind") not in _KINDS:
-            raise ValueError(f"{where}: kind must be one of {_KINDS}; got {entry.get('kind')!r}")
+    from .config import figure_entries
+
+    for entry, where in figure_entries(exp, "hopper_figures", _KEYS, _KINDS):
         for key in ("readings", "demo_readings"):
             for pair in entry.get(key, []):
                 if len(pair) != 2 or pair[0] not in STANCE_MOTORS or pair[1] not in DAMPERS:

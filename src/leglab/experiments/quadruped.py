@@ -1,6 +1,22 @@
-"""The bounding quadruped's part of the demo and the report (docs/quadruped.md): Scout II's
-bound and its touchdown-angle map, and the seed's reduction tested on the Cheetah's pronk
-along the pitch inertia."""
+"""The bounding quadruped's figures as built-in experiments (docs/quadruped.md).
+
+An experiment's ``[quadruped]`` table picks the quadruped (``preset = "scout"`` or
+``"cheetah"``, and any of its parameters, angles as ``*_deg``) and each
+``[[quadruped_figures]]`` entry makes one figure:
+
+Each may change the quadruped (``changes``, angles as ``*_deg``).
+
+- ``kind = "gait"``: a gait found from ``guess`` (the apex: ``apex_height``, ``speed``,
+  ``pitch_deg``, ``pitch_rate_deg``; ``period``), its stride drawn, its multipliers;
+- ``"bound_branches"``: at each of ``angles_deg`` (``demo_angles_deg``) the two-flight bound
+  (hind stance, flight, front stance, flight) searched in ``box`` and continued in the energy
+  over ``energy`` (J): its largest multiplier against its speed, the speeds where it is stable;
+- ``"angle_map"``: steps to fall over the front × hind touchdown angles (``angles_deg = [start,
+  stop, num]``) from a gait's apex (``guess``);
+- ``"pronk_reduction"``: each design of ``designs`` (a ``[model]`` table of the one-leg runner
+  each, with ``start = [y0, vx0]``) as the quadruped's two leg pairs, its pronk along the pitch
+  inertia J (``inertias = [start, stop, num]``) against the runner (the seed's reduction).
+"""
 
 from __future__ import annotations
 
@@ -10,13 +26,286 @@ from pathlib import Path
 
 import numpy as np
 
-#: Scout II's bound (docs/quadruped.md) and the Cheetah pronk's one-leg runner
-SCOUT_GUESS = {"apex_height": 0.366, "speed": 1.097, "pitch": 0.0, "pitch_rate": -3.65}
+_KINDS = ("gait", "bound_branches", "angle_map", "pronk_reduction")
+_KEYS = {"name", "kind", "figure", "changes", "guess", "period", "angles_deg", "demo_angles_deg", "box", "energy",
+         "max_steps", "designs", "inertias", "demo_inertias", "steps"}
+_PRESETS = ("scout", "cheetah")
 
 
-def run_quadruped(out: Path, *, demo: bool = True, echo=print):
-    """Write ``out/quadruped/``: the bound's gait and angle map, the pronk's reduction.
-    Returns the report's rows (a dict per result: ``map``, ``text``, ``seconds``)."""
+def _quadruped(exp):
+    """The experiment's quadruped (degrees converted, validated)."""
+    import leglab
+
+    from .config import check_numbers
+
+    config = dict(exp.quadruped)
+    preset = config.pop("preset", "scout")
+    if preset not in _PRESETS:
+        raise ValueError(f"{exp.name}.quadruped: preset must be one of {_PRESETS}; got {preset!r}")
+    check_numbers(config, f"{exp.name}.quadruped")
+    changes = {}
+    for key, value in config.items():
+        if key.endswith("_deg"):
+            changes[key[:-4]] = math.radians(value)
+        else:
+            changes[key] = value
+    base = leglab.scout_quadruped() if preset == "scout" else leglab.cheetah_quadruped()
+    try:
+        return base.replace(**changes) if changes else base
+    except ValueError as err:
+        raise ValueError(f"{exp.name}.quadruped: {err}") from None
+
+
+def _changed(q, entry, where):
+    """The quadruped with the entry's ``changes`` (angles as ``*_deg``)."""
+    from .config import check_numbers
+
+    changes = dict(entry.get("changes", {}))
+    check_numbers(changes, f"{where}.changes")
+    changes = {(k[:-4] if k.endswith("_deg") else k): (math.radians(v) if k.endswith("_deg") else v)
+               for k, v in changes.items()}
+    try:
+        return q.replace(**changes) if changes else q
+    except ValueError as err:
+        raise ValueError(f"{where}.changes: {err}") from None
+
+
+def _guess(entry, where):
+    guess = dict(entry.get("guess", {}))
+    out = {}
+    for key in ("apex_height", "speed", "pitch_deg", "pitch_rate_deg"):
+        if key not in guess:
+            raise ValueError(f"{where}.guess needs apex_height, speed, pitch_deg and pitch_rate_deg; "
+                             f"{key} is missing")
+        value = guess.pop(key)
+        out[key[:-4] if key.endswith("_deg") else key] = math.radians(value) if key.endswith("_deg") else value
+    if guess:
+        raise ValueError(f"{where}.guess: unknown keys {sorted(guess)}")
+    return out
+
+
+def _designs(entry, where):
+    """The designs of a ``pronk_reduction`` entry: (name, runner, (y0, vx0)) each."""
+    from .config import build_model
+
+    out = []
+    for k, design in enumerate(entry.get("designs", [])):
+        design = dict(design)
+        name = design.pop("name", f"design{k}")
+        start = design.pop("start", None)
+        if not (isinstance(start, list) and len(start) == 2):
+            raise ValueError(f"{where}.designs[{k}] ({name}): start must be [y0, vx0] (m, m/s); got {start!r}")
+        out.append((name, build_model(design, f"{where}.designs[{k}] ({name})"), tuple(map(float, start))))
+    if not out:
+        raise ValueError(f"{where}: a pronk_reduction needs designs")
+    return out
+
+
+def check_quadruped_entries(exp):
+    """Validate an experiment's quadruped figures before any work."""
+    from .config import check_number, figure_entries
+
+    if not exp.quadruped_figures:
+        return
+    _quadruped(exp)
+    for entry, where in figure_entries(exp, "quadruped_figures", _KEYS, _KINDS):
+        kind = entry["kind"]
+        _changed(_quadruped(exp), entry, where)
+        if kind in ("gait", "angle_map"):
+            _guess(entry, where)
+        if kind == "pronk_reduction":
+            _designs(entry, where)
+        for key in ("angles_deg", "inertias", "demo_inertias") if kind != "bound_branches" else ():
+            if key in entry:
+                value = entry[key]
+                if not (isinstance(value, list) and len(value) == 3):
+                    raise ValueError(f"{where}.{key} must be [start, stop, num]; got {value!r}")
+                check_number(value[2], f"{where}.{key}[2] (num)", integer=True)
+        if kind == "bound_branches":
+            for key in ("angles_deg", "energy", "box"):
+                if key not in entry:
+                    raise ValueError(f"{where}: a bound_branches figure needs {key}")
+
+
+def run_quadruped_figures(exp, out: Path, echo, demo: bool = False) -> list[dict]:
+    """Make the experiment's quadruped figures in ``out``: PNG and NetCDF each, one summary
+    (or one per design) each."""
+    if not exp.quadruped_figures:
+        return []
+    base = _quadruped(exp)
+    summaries = []
+    for entry in exp.quadruped_figures:
+        run = {"gait": _gait_figure, "bound_branches": _bound_branches, "angle_map": _angle_map,
+               "pronk_reduction": _pronk_reduction}[entry["kind"]]
+        where = f"{exp.name}.{entry['name']}"
+        for summary in run(_changed(base, entry, where), entry, Path(out), demo, where):
+            echo("  " + summary["text"])
+            summaries.append(summary)
+    return summaries
+
+
+def _radius(gait):
+    return float(np.max(np.abs(gait.multipliers[~gait.trivial]))) if gait.converged else math.nan
+
+
+def _gait_text(gait):
+    mu = sorted(np.abs(gait.multipliers[~gait.trivial]), reverse=True)
+    s = gait.state
+    return (f"apex {s['apex_height']:.4f} m, {s['speed']:.4f} m/s, pitch {math.degrees(s['pitch']):.2f}°, "
+            f"pitch rate {math.degrees(s['pitch_rate']):.1f}°/s; {gait.contact_sequence}; "
+            f"|μ| {', '.join(f'{m:.3f}' for m in mu)} ({'stable' if gait.stable else 'unstable'})")
+
+
+def _gait_figure(q, entry, out, demo, where):
+    import matplotlib.pyplot as plt
+
+    import leglab
+
+    from ..io import save_result
+
+    t0 = time.perf_counter()
+    guess = _guess(entry, where)
+    period = int(entry.get("period", 1))
+    gait = leglab.find_gait(q, **guess, period=period)
+    if not gait.converged:
+        return [{"map": entry["name"], "text": f"{entry['name']}: no gait from the guess ({gait.status})",
+                 "seconds": time.perf_counter() - t0}]
+    x = gait.coordinates
+    tr = leglab.simulate(q, x[0], x[2], steps=period, pitch=x[1], pitch_rate=x[3])
+    fig = leglab.plot.quadruped_stride(tr, title=f"{entry.get('figure', '')}: {gait.contact_sequence}")
+    fig.savefig(out / f"{entry['name']}.png", dpi=110)
+    plt.close(fig)
+    save_result(tr.to_xarray(), out / f"{entry['name']}.nc")
+    return [{"map": entry["name"], "seconds": time.perf_counter() - t0,
+             "text": f"{entry['name']}: {_gait_text(gait)}; pitch amplitude {math.degrees(tr.pitch_amplitude):.2f}°",
+             "apex_height": x[0], "speed": x[2], "pitch_rate": x[3], "spectral_radius": _radius(gait),
+             "pitch_amplitude": math.degrees(tr.pitch_amplitude)}]
+
+
+def two_flight_bound(q, box, *, starts=4000, tries=16, seed=0):
+    """The two-flight bound of ``q`` (period 2: hind stance, flight, front stance, flight)
+    nearest to stable among those :func:`~leglab.quadruped.studies.bound_search` finds in
+    ``box`` (ranges of apex height, speed, pitch, pitch rate), or None."""
+    from ..quadruped.studies import bound_search
+
+    found = bound_search(q, box[0], box[1], box[2], box[3], starts=starts, tries=tries, seed=seed)
+    two = [g for g in found if g.period == 2 and set(g.contact_sequence.split(", ")) == {"flight", "F", "H"}]
+    return two[0] if two else None
+
+
+def _bound_branches(q, entry, out, demo, where):
+    import matplotlib.pyplot as plt
+    import xarray as xr
+
+    import leglab
+
+    from ..io import save_result
+
+    t0 = time.perf_counter()
+    angles = entry.get("demo_angles_deg", entry["angles_deg"]) if demo else entry["angles_deg"]
+    lo, hi = map(float, entry["energy"])
+    box = [tuple(map(float, r)) for r in entry["box"]]
+    box[2] = tuple(math.radians(v) for v in box[2])  # pitch, pitch rate: degrees in the file
+    box[3] = tuple(math.radians(v) for v in box[3])
+    fig, ax = plt.subplots(figsize=(6, 4))
+    rows, parts = [], []
+    stable_speeds, stable_angles = [], []
+    for angle_deg in angles:
+        qa = q.replace(angle=math.radians(angle_deg))
+        bound = two_flight_bound(qa, box)
+        if bound is None:
+            rows.append(f"{angle_deg:g}°: no two-flight bound in the box")
+            continue
+        pts = []
+        for end in (lo, hi):
+            branch = leglab.continue_gait(bound, qa, "energy", end)
+            p = branch.points
+            order = slice(None, None, -1) if end == lo else slice(1, None)
+            pts.append(p.isel(point=np.arange(p.sizes["point"])[order]))
+        p = xr.concat(pts, "point")
+        speed, radius = p.speed.values, p.spectral_radius.values
+        ax.plot(speed, radius, "-", label=f"α = {angle_deg:g}°")
+        stable = radius < 1.0
+        if stable.any():
+            stable_speeds += [float(speed[stable].min()), float(speed[stable].max())]
+            stable_angles.append(float(angle_deg))
+            rows.append(f"{angle_deg:g}°: stable for {speed[stable].min():.3g}–{speed[stable].max():.3g} m/s "
+                        f"(least |μ| {radius.min():.3f})")
+        else:
+            rows.append(f"{angle_deg:g}°: unstable at every speed reached {speed.min():.3g}–{speed.max():.3g} m/s "
+                        f"(least |μ| {radius.min():.3f})")
+        parts.append(xr.Dataset({"speed": ("point", speed, {"units": "m/s"}),
+                                 "apex_height": ("point", p.apex_height.values, {"units": "m"}),
+                                 "pitch_rate": ("point", p.pitch_rate.values, {"units": "rad/s"}),
+                                 "energy": ("point", p.energy.values, {"units": "J"}),
+                                 "spectral_radius": ("point", radius),
+                                 "stable": ("point", stable.astype(float))},
+                                coords={"point": np.arange(speed.size)})
+                     .expand_dims(angle=[math.radians(angle_deg)]))
+    _save_multipliers(fig, ax, "forward speed at the apex [m/s]", "largest multiplier |μ|",
+                      f"{entry.get('figure', '')}: the two-flight bound along its energy",
+                      out / f"{entry['name']}.png")
+    if parts:
+        ds = xr.concat(parts, "angle", join="outer")
+        ds["angle"].attrs.update(units="rad", long_name="both legs' touchdown angle")
+        ds.attrs.update(model=repr(q), kind="bound branches in the energy")
+        save_result(ds, out / f"{entry['name']}.nc")
+    summary = {"map": entry["name"], "seconds": time.perf_counter() - t0,
+               "text": f"{entry['name']}: " + "; ".join(rows)}
+    if stable_speeds:
+        summary["stable_speed_range"] = (min(stable_speeds), max(stable_speeds), "m/s")
+        summary["stable_angle_range"] = (min(stable_angles), max(stable_angles), "deg")
+    return [summary]
+
+
+def _angle_map(q, entry, out, demo, where):
+    import matplotlib.pyplot as plt
+
+    import leglab
+
+    from ..io import save_result
+
+    t0 = time.perf_counter()
+    gait = leglab.find_gait(q, **_guess(entry, where), period=int(entry.get("period", 1)))
+    start, stop, num = entry.get("angles_deg", [65.0, 80.0, 101])
+    n = max(5, int(num) // 5) if demo else int(num)
+    angles = np.radians(np.linspace(float(start), float(stop), n))
+    x = gait.coordinates if gait.converged else np.array([*_guess(entry, where).values()])
+    cap = int(entry.get("max_steps", 10))
+    ds = leglab.stability_map(q, {"front_angle": angles, "hind_angle": angles}, apex_height=x[0],
+                              speed=x[2], start={"pitch": x[1], "pitch_rate": x[3]}, max_steps=cap,
+                              progress=False)
+    save_result(ds, out / f"{entry['name']}.nc")
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    mesh = ax.pcolormesh(np.degrees(angles), np.degrees(angles), ds.steps.values.T, shading="nearest",
+                         cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label=f"apexes before the fall (of {cap})")
+    ax.plot(math.degrees(q.front_angle), math.degrees(q.hind_angle), "r+", ms=12, label="the gait")
+    ax.set_xlabel("front touchdown angle α_f [deg]")
+    ax.set_ylabel("hind touchdown angle α_h [deg]")
+    ax.set_title(f"{entry.get('figure', '')}: from the gait's apex", fontsize="small")
+    ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    fig.savefig(out / f"{entry['name']}.png", dpi=110)
+    plt.close(fig)
+    lasting = int((ds.steps == cap).sum())
+    return [{"map": entry["name"], "seconds": time.perf_counter() - t0, "lasting_points": lasting,
+             "text": f"{entry['name']}: {n} × {n} touchdown angles {start:g}–{stop:g}°: {lasting} points run "
+                     f"{cap} apexes from the gait's apex"}]
+
+
+def _settled(runner, y0, vx0, steps: int = 60):
+    """Where the runner's apexes settle from the start y0, vx0 (its first apex after
+    ``steps`` apexes, or the start's apex where it falls first): a guess for its gait."""
+    energy = runner.energy(y0, vx0)
+    y, v = y0, float(runner.speed_at(y0, energy))
+    run = runner.section_map([[y, v]], steps=steps)
+    if np.all(np.isfinite(run.states[0])):
+        y, v = map(float, run.states[0])
+    return y, v
+
+
+def _pronk_reduction(q, entry, out, demo, where):
     import matplotlib.pyplot as plt
 
     import leglab
@@ -24,70 +313,54 @@ def run_quadruped(out: Path, *, demo: bool = True, echo=print):
     from ..io import save_result
     from ..quadruped.studies import pronk_reduction
 
-    folder = Path(out) / "quadruped"
-    folder.mkdir(parents=True, exist_ok=True)
-    rows = []
-    # Scout II's bound and the map of its touchdown angles
-    t = time.perf_counter()
-    scout = leglab.scout_quadruped()
-    bound = leglab.find_gait(scout, **SCOUT_GUESS)
-    mu = np.abs(bound.multipliers[~bound.trivial])
-    text = (f"Scout II's bound: apex {bound.state['apex_height']:.4f} m, "
-            f"{bound.state['speed']:.4f} m/s, pitch rate {math.degrees(bound.state['pitch_rate']):.1f}°/s; "
-            f"{bound.contact_sequence}; |μ| {', '.join(f'{m:.3f}' for m in sorted(mu, reverse=True))} "
-            f"({'stable' if bound.stable else 'unstable'})")
-    echo("  " + text)
-    rows.append({"map": "scout_bound", "text": text, "seconds": time.perf_counter() - t})
-    t = time.perf_counter()
-    n = 21 if demo else 101
-    angles = np.radians(np.linspace(65.0, 80.0, n))
-    x = bound.coordinates
-    ds = leglab.stability_map(scout, {"front_angle": angles, "hind_angle": angles},
-                              apex_height=x[0], speed=x[2], start={"pitch": x[1], "pitch_rate": x[3]},
-                              max_steps=10, progress=False)
-    save_result(ds, folder / "scout_angle_map.nc")
-    fig, ax = plt.subplots(figsize=(5.5, 4.5))
-    mesh = ax.pcolormesh(np.degrees(angles), np.degrees(angles), ds.steps.values.T, shading="nearest",
-                         cmap="viridis")
-    fig.colorbar(mesh, ax=ax, label="apexes before the fall (of 10)")
-    ax.plot(math.degrees(scout.front_angle), math.degrees(scout.hind_angle), "r+", ms=12, label="the bound")
-    ax.set_xlabel("front touchdown angle α_f [deg]")
-    ax.set_ylabel("hind touchdown angle α_h [deg]")
-    ax.set_title("Scout II from its bound's apex", fontsize="small")
+    start, stop, num = entry.get("demo_inertias" if demo and "demo_inertias" in entry else "inertias",
+                                 [0.6, 2.0, 57])
+    inertias = np.round(np.linspace(float(start), float(stop), int(num)), 6)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    summaries = []
+    for name, runner, (y0, v0) in _designs(entry, where):
+        t0 = time.perf_counter()
+        gait = leglab.find_gait(runner, *_settled(runner, y0, v0))
+        label = f"{entry['name']}_{name}"
+        if not gait.converged:
+            summaries.append({"map": label, "seconds": time.perf_counter() - t0,
+                              "text": f"{label}: Newton finds no gait of the one-leg runner from where it settles (y0 {y0:g} m, vx0 {v0:g} m/s)"})
+            continue
+        quad = q.replace(front_leg=runner.leg, hind_leg=runner.leg, angle=runner.angle_of_attack,
+                         front_touchdown_length=runner.touchdown_length,
+                         hind_touchdown_length=runner.touchdown_length, mass=2 * runner.mass)
+        red = pronk_reduction(quad, gait, inertias)
+        save_result(red, out / f"{label}.nc")
+        (line,) = ax.plot(red.dimensionless_inertia, red.spectral_radius, "-", label=name)
+        lam = red.attrs["runner_multiplier"]
+        ax.axhline(abs(lam), color=line.get_color(), ls="--", lw=0.8)
+        window = (red.attrs["stable_from"], red.attrs["stable_to"])
+        where_stable = (f"stable for J in [{window[0]:.3f}, {window[1]:.3f}]"
+                        if math.isfinite(window[0]) else "stable at no J of the grid")
+        summary = {"map": label, "seconds": time.perf_counter() - t0,
+                   "runner_multiplier": lam,
+                   "text": f"{label}: the runner's gait (apex {gait.apex_height:.4f} m, {gait.speed:.3f} m/s, "
+                           f"multiplier {lam:.3f}) is the quadruped's pronk at every J; {where_stable}"}
+        if math.isfinite(window[0]):
+            summary["stable_inertia_range"] = (window[0], window[1], "")
+        summaries.append(summary)
+    _save_multipliers(fig, ax, "dimensionless pitch inertia J = I/(m d_f d_h)",
+                      "the pronk's largest multiplier |μ|",
+                      f"{entry.get('figure', '')}: the pronk (solid) and its one-leg runner (dashed)",
+                      out / f"{entry['name']}.png")
+    return summaries
+
+
+def _save_multipliers(fig, ax, xlabel, ylabel, title, path):
+    """Finish and write a figure of multipliers' moduli: log scale, the unit circle's 1."""
+    import matplotlib.pyplot as plt
+
+    ax.axhline(1.0, color="k", ls=":", lw=1)
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize="small")
     ax.legend(fontsize="x-small")
     fig.tight_layout()
-    fig.savefig(folder / "scout_angle_map.png", dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
-    text = (f"Scout II, {n} × {n} touchdown angles 65–80°: {int((ds.steps == 10).sum())} points run "
-            "10 apexes from the bound's apex")
-    echo("  " + text)
-    rows.append({"map": "scout_angle_map", "text": text, "seconds": time.perf_counter() - t})
-    # the seed's reduction on the Cheetah's pronk
-    t = time.perf_counter()
-    leg = leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
-    runner = leglab.SpringMass(leg, 0.5, math.radians(65))
-    gait = leglab.find_gait(runner, 0.147, float(runner.speed_at(0.147, runner.energy(0.16, 1.5))))
-    inertias = np.round(np.linspace(0.6, 2.0, 15 if demo else 57), 4)
-    red = pronk_reduction(leglab.cheetah_quadruped(leg=leg), gait, inertias)
-    save_result(red, folder / "cheetah_pronk.nc")
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    ax.plot(red.dimensionless_inertia, red.pitch_multiplier, "o-", label="the pitch's multiplier")
-    ax.axhline(red.attrs["runner_multiplier"], color="k", lw=1, label="the one-leg runner's")
-    for level in (1.0, -1.0):
-        ax.axhline(level, color="gray", ls=":", lw=1)
-    ax.axvspan(red.attrs["stable_from"], red.attrs["stable_to"], color="tab:green", alpha=0.15,
-               label="the pronk is stable")
-    ax.set_ylim(-2.5, 3.0)
-    ax.set_xlabel("dimensionless pitch inertia J = I/(m d_f d_h)")
-    ax.set_ylabel("multiplier")
-    ax.set_title("The Cheetah's pronk is the seed's one-leg runner, but for its pitch", fontsize="small")
-    ax.legend(fontsize="x-small")
-    fig.tight_layout()
-    fig.savefig(folder / "cheetah_pronk.png", dpi=110)
-    plt.close(fig)
-    text = (f"The seed's reduction: the Cheetah's pronk is its one-leg runner (apex "
-            f"{gait.apex_height:.4f} m, multiplier {red.attrs['runner_multiplier']:.3f}) at every J, "
-            f"stable only for J in [{red.attrs['stable_from']:.3f}, {red.attrs['stable_to']:.3f}]")
-    echo("  " + text)
-    rows.append({"map": "cheetah_pronk", "text": text, "seconds": time.perf_counter() - t})
-    return rows
