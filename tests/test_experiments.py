@@ -181,6 +181,39 @@ def test_seed_chapter3_regenerates_the_hopper_figures(tmp_path):
         load_experiment(bad)
 
 
+@pytest.mark.slow
+def test_the_quadruped_experiments_regenerate_their_figures(tmp_path):
+    """poulakakis2006 and cheetah_bound, coarse: each figure leaves its PNG and NetCDF, and
+    their numbers are those of the analyses they run (a bound's multipliers, the pronk's J
+    window, a saved map read back)."""
+    import leglab
+
+    summaries = {}
+    for name in ("poulakakis2006", "cheetah_bound"):
+        for s in run_experiment(load_experiment(name), tmp_path, demo=True, echo=lambda *a: None):
+            summaries[f"{name}/{s['map']}"] = s
+    for key in summaries:
+        folder, figure = key.split("/")
+        stem = figure.split("_pantograph")[0].split("_telescopic")[0]
+        assert (tmp_path / folder / f"{stem}.png").exists(), key
+    scout55 = leglab.scout_quadruped(angle=math.radians(55))
+    g = leglab.find_gait(scout55, apex_height=0.2698, speed=2.877, pitch=0.0, pitch_rate=math.radians(-168.3),
+                         period=2)
+    radius = summaries["poulakakis2006/two_flight_bound"]["spectral_radius"]
+    assert radius == pytest.approx(np.max(np.abs(g.multipliers[~g.trivial])), rel=1e-9) and radius < 1
+    low, high, unit = summaries["poulakakis2006/bound_branches"]["stable_speed_range"]
+    assert unit == "m/s" and low < 2.877 < high
+    window = summaries["cheetah_bound/pronk_reduction_pantograph"]["stable_inertia_range"]
+    assert 1.0 < window[0] < 1.05 and 1.35 < window[1] < 1.5
+    saved = leglab.load(tmp_path / "cheetah_bound" / "touchdown_angles.nc")
+    assert saved.attrs["method"] == "gait" and (saved.converged.values >= 0).all()
+    assert summaries["cheetah_bound/robustness"]["mfpt"] >= 1
+    with pytest.raises(ValueError, match="kind must be one of"):
+        bad = tmp_path / "bad.toml"
+        bad.write_text('title = "x"\nfigure = "y"\n[quadruped]\n[[quadruped_figures]]\nname = "a"\nkind = "fig"\n')
+        load_experiment(bad)
+
+
 _TOML = """title = "t"
 figure = "none"
 [model]

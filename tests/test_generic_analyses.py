@@ -153,3 +153,26 @@ def test_the_stability_boundary_of_a_model_is_its_bifurcations_on_lines():
     ok = np.isfinite(p)
     assert ok.sum() >= 7
     np.testing.assert_allclose(p[ok] + q[ok], 0.5, atol=1e-7)
+
+
+def test_a_gait_map_finds_each_points_gait_and_its_multipliers_in_closed_form():
+    """x' = x*(p) + diag(p, 0.3)(x - x*(p)), x*(p) = (1 + p, 2): the gait at every p is x*(p),
+    its multipliers p and 0.3, stable for |p| < 1."""
+    def f(x, p):
+        star = np.array([1.0 + p, 2.0])
+        return star + np.array([p, 0.3]) * (x - star)
+
+    model = MapModel(f, 2, names=("apex_height", "speed"))
+    p = np.linspace(-1.5, 1.5, 13)
+    ds = leglab.stability_map(model, {"p": p}, method="gait", apex_height=1.0, speed=2.5, progress=False)
+    assert ds.attrs["method"] == "gait" and ds.attrs["option_period"] == 1
+    isolated = np.abs(p - 1.0) > 1e-9  # (p = 1: every apex height is a fixed point)
+    converged = (ds.converged.values == 1) & isolated
+    assert converged[isolated].all()
+    np.testing.assert_allclose(ds.gait_apex_height.values[converged], 1.0 + p[converged], atol=1e-9)
+    np.testing.assert_allclose(ds.gait_speed.values[converged], 2.0, atol=1e-9)
+    np.testing.assert_allclose(ds.spectral_radius.values[converged], np.maximum(np.abs(p), 0.3)[converged],
+                               atol=1e-6)
+    assert (ds.stable.values[converged] == (np.abs(p[converged]) < 1)).all()
+    with pytest.raises(ValueError, match="period applies to method='gait'"):
+        leglab.stability_map(model, {"p": p}, apex_height=1.0, speed=2.5, period=2)

@@ -265,3 +265,18 @@ def test_the_quadruped_commands(tmp_path):
     assert r.exit_code == 2 and "give it in degrees as angle_deg" in r.output
     r = run(app, ["quadruped", "--preset", "cheetah", "animate", str(tmp_path / "c.gif"), "--steps", "1"])
     assert r.exit_code == 0 and (tmp_path / "c.gif").exists(), r.output
+
+
+def test_a_gait_map_of_the_quadruped_records_the_pitch_amplitude():
+    """The gait map through the model interface: at Scout's touchdown angles the bound Newton
+    finds from its apex, each point's pitch amplitude that of its simulated stride."""
+    angles = np.radians([72.5, 73.0])
+    ds = leglab.stability_map(SCOUT, {"front_angle": angles}, method="gait", apex_height=0.366, speed=1.097,
+                              start={"pitch": 0.0, "pitch_rate": -3.65}, progress=False)
+    assert (ds.converged.values == 1).all() and (ds.stable.values == 0).all()
+    g = leglab.find_gait(SCOUT, apex_height=0.366, speed=1.097, pitch=0.0, pitch_rate=-3.65)
+    np.testing.assert_allclose(ds.spectral_radius.values[1], np.max(np.abs(g.multipliers[~g.trivial])), rtol=1e-6)
+    x = g.coordinates
+    tr = leglab.simulate(SCOUT, x[0], x[2], pitch=x[1], pitch_rate=x[3])
+    assert ds.pitch_amplitude.values[1] == pytest.approx(0.5 * np.ptp(tr.pitch), rel=1e-6)
+    assert ds.period_time.values[1] == pytest.approx(tr.time[-1], rel=1e-9)

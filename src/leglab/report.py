@@ -105,6 +105,11 @@ def animations(out: Path) -> list[tuple[str, str]]:
          run(studies.closest_seed_hopper().replace(terrain=Terrain.steps([0.6], [-0.015])),
              *studies.START, steps=5), 0.25),
     ]
+    from .quadruped import scout_quadruped
+
+    scout55 = scout_quadruped(angle=math.radians(55))
+    runs.append(("Scout II's passively stable bound (55°): body and both legs", "scout_bound.gif",
+                 simulate(scout55, 0.26981, 2.87696, steps=4, pitch=0.0, pitch_rate=-2.93684), 0.25))
     out_list = []
     for title, name, source, speed in runs:
         animate(source, folder / name, fps=20, speed=speed, dpi=60)

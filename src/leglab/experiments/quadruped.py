@@ -15,7 +15,13 @@ Each may change the quadruped (``changes``, angles as ``*_deg``).
   stop, num]``) from a gait's apex (``guess``);
 - ``"pronk_reduction"``: each design of ``designs`` (a ``[model]`` table of the one-leg runner
   each, with ``start = [y0, vx0]``) as the quadruped's two leg pairs, its pronk along the pitch
-  inertia J (``inertias = [start, stop, num]``) against the runner (the seed's reduction).
+  inertia J (``inertias = [start, stop, num]``) against the runner (the seed's reduction);
+- ``"gait_map"``: the gait found from ``guess`` at each point of a two-parameter ``sweep``
+  (``{name = [start, stop, num]}``, angles as ``*_deg``; ``demo_sweep``): where it is stable,
+  its largest multiplier and its pitch amplitude;
+- ``"robustness"``: a gait's basin along its apex height (:func:`leglab.basin_extent`) and its
+  mean first-passage time on rough ground of σ = ``sigma_fraction`` × L0
+  (:func:`leglab.rough_ground`, ``trials`` runs of at most ``max_steps`` apexes).
 """
 
 from __future__ import annotations
@@ -26,9 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-_KINDS = ("gait", "bound_branches", "angle_map", "pronk_reduction")
+_KINDS = ("gait", "bound_branches", "angle_map", "pronk_reduction", "gait_map", "robustness")
 _KEYS = {"name", "kind", "figure", "changes", "guess", "period", "angles_deg", "demo_angles_deg", "box", "energy",
-         "max_steps", "designs", "inertias", "demo_inertias", "steps"}
+         "max_steps", "designs", "inertias", "demo_inertias", "steps", "sweep", "demo_sweep", "sigma_fraction",
+         "trials"}
 _PRESETS = ("scout", "cheetah")
 
 
@@ -111,8 +118,16 @@ def check_quadruped_entries(exp):
     for entry, where in figure_entries(exp, "quadruped_figures", _KEYS, _KINDS):
         kind = entry["kind"]
         _changed(_quadruped(exp), entry, where)
-        if kind in ("gait", "angle_map"):
+        if kind in ("gait", "angle_map", "gait_map", "robustness"):
             _guess(entry, where)
+        if kind == "gait_map":
+            for key in ("sweep", "demo_sweep"):
+                for axis, bounds in entry.get(key, {}).items():
+                    if not (isinstance(bounds, list) and len(bounds) == 3):
+                        raise ValueError(f"{where}.{key}.{axis} must be [start, stop, num]; got {bounds!r}")
+                    check_number(bounds[2], f"{where}.{key}.{axis}[2] (num)", integer=True)
+            if len(entry.get("sweep", {})) != 2:
+                raise ValueError(f"{where}: a gait_map needs a sweep of two axes")
         if kind == "pronk_reduction":
             _designs(entry, where)
         for key in ("angles_deg", "inertias", "demo_inertias") if kind != "bound_branches" else ():
@@ -136,7 +151,8 @@ def run_quadruped_figures(exp, out: Path, echo, demo: bool = False) -> list[dict
     summaries = []
     for entry in exp.quadruped_figures:
         run = {"gait": _gait_figure, "bound_branches": _bound_branches, "angle_map": _angle_map,
-               "pronk_reduction": _pronk_reduction}[entry["kind"]]
+               "pronk_reduction": _pronk_reduction, "gait_map": _gait_map,
+               "robustness": _robustness}[entry["kind"]]
         where = f"{exp.name}.{entry['name']}"
         for summary in run(_changed(base, entry, where), entry, Path(out), demo, where):
             echo("  " + summary["text"])
@@ -364,3 +380,100 @@ def _save_multipliers(fig, ax, xlabel, ylabel, title, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _gait_map(q, entry, out, demo, where):
+    import matplotlib.pyplot as plt
+
+    import leglab
+
+    from ..io import save_result
+
+    t0 = time.perf_counter()
+    guess = _guess(entry, where)
+    axes = entry.get("demo_sweep", entry["sweep"]) if demo else entry["sweep"]
+    sweep, labels = {}, []
+    for axis, (start, stop, num) in axes.items():
+        values = np.linspace(float(start), float(stop), int(num))
+        name = axis[:-4] if axis.endswith("_deg") else axis
+        sweep[name] = np.radians(values) if axis.endswith("_deg") else values
+        unit = q.parameters[name].unit if name in q.parameters else \
+            next(c.unit for c in q.section if c.name == name)
+        guess_of = " of Newton's guess" if name not in q.parameters else ""
+        labels.append((name, values, f"{name.replace('_', ' ')}{guess_of} [{'deg' if axis.endswith('_deg') else unit}]"))
+    start = {k: v for k, v in guess.items() if k not in sweep}
+    ds = leglab.stability_map(q, sweep, method="gait", period=int(entry.get("period", 1)),
+                              apex_height=start.pop("apex_height", None), speed=start.pop("speed", None),
+                              start=start, progress=False)
+    save_result(ds, out / f"{entry['name']}.nc")
+    (xn, xv, xl), (yn, yv, yl) = labels
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9.5, 4), sharey=True)
+    radius = np.where(ds.converged.values == 1, ds.spectral_radius.values, np.nan)
+    mesh = left.pcolormesh(xv, yv, np.log10(radius).T, shading="nearest", cmap="coolwarm", vmin=-1, vmax=1)
+    fig.colorbar(mesh, ax=left, label="log10 |μ|max (blue: stable)")
+    amplitude = np.where(ds.stable.values == 1, np.degrees(ds.pitch_amplitude.values), np.nan)
+    mesh = right.pcolormesh(xv, yv, amplitude.T, shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=right, label="pitch amplitude of the stable gaits [deg]")
+    for ax in (left, right):
+        ax.set_xlabel(xl)
+    left.set_ylabel(yl)
+    left.set_title(f"{entry.get('figure', '')}", fontsize="small")
+    fig.tight_layout()
+    fig.savefig(out / f"{entry['name']}.png", dpi=110)
+    plt.close(fig)
+    stable = ds.stable.values == 1
+    summary = {"map": entry["name"], "seconds": time.perf_counter() - t0,
+               "stable_fraction": float(stable.mean())}
+    text = (f"{entry['name']}: {int((ds.converged.values == 1).sum())} of {stable.size} points have a gait, "
+            f"{int(stable.sum())} stable")
+    if stable.any():
+        for name, values, _ in labels:
+            along = stable.any(axis=1 - list(sweep).index(name))
+            summary[f"{name}_range"] = (float(values[along].min()), float(values[along].max()), "")
+            text += f"; {name} {values[along].min():.4g}–{values[along].max():.4g}"
+        text += (f"; pitch amplitude up to {np.nanmax(amplitude):.2f}°")
+    summary["text"] = text
+    return [summary]
+
+
+def _robustness(q, entry, out, demo, where):
+    import xarray as xr
+
+    import leglab
+
+    from ..io import save_result
+
+    t0 = time.perf_counter()
+    gait = leglab.find_gait(q, **_guess(entry, where), period=int(entry.get("period", 1)))
+    if not gait.converged:
+        return [{"map": entry["name"], "seconds": time.perf_counter() - t0,
+                 "text": f"{entry['name']}: no gait from the guess ({gait.status})"}]
+    extent = leglab.basin_extent(q, gait)
+    L = max(q.front_touchdown_length, q.hind_touchdown_length)
+    sigma = float(entry.get("sigma_fraction", 0.01)) * L
+    trials = int(entry.get("trials", 200)) // (4 if demo else 1)
+    rough = leglab.rough_ground(q, gait, sigma=sigma, trials=max(trials, 20),
+                                max_steps=int(entry.get("max_steps", 100)))
+    clearance = min(gait.coordinates[0] + q.front_distance * math.sin(gait.coordinates[1])
+                    - q.front_touchdown_length * math.sin(q.front_angle),
+                    gait.coordinates[0] - q.hind_distance * math.sin(gait.coordinates[1])
+                    - q.hind_touchdown_length * math.sin(q.hind_angle))
+    import matplotlib.pyplot as plt
+
+    from ..plot import first_passage
+
+    ax = first_passage(rough, title=f"{entry.get('figure', '')}: rough ground, σ {1e3 * sigma:.1f} mm")
+    ax.figure.tight_layout()
+    ax.figure.savefig(out / f"{entry['name']}.png", dpi=110)
+    plt.close(ax.figure)
+    save_result(xr.Dataset({"rough_steps": rough.steps, "rough_status": rough.status},
+                           attrs={"basin_up": extent.up, "basin_down": extent.down, "mfpt": rough.attrs["mfpt"],
+                                  "sigma": sigma, "foot_clearance": clearance, "model": repr(q)}),
+                out / f"{entry['name']}.nc")
+    text = (f"{entry['name']}: {gait.contact_sequence} ({'stable' if gait.stable else 'unstable'}); basin in the "
+            f"apex height +{1e3 * extent.up:.1f} / −{1e3 * extent.down:.1f} mm; the held feet clear the ground by "
+            f"{1e3 * clearance:.1f} mm at the apex; rough ground σ {1e3 * sigma:.1f} mm: mean first-passage "
+            f"{rough.attrs['mfpt']:.3g} apexes (of {int(entry.get('max_steps', 100))})")
+    return [{"map": entry["name"], "seconds": time.perf_counter() - t0, "text": text,
+             "basin_up": extent.up, "basin_down": extent.down, "mfpt": float(rough.attrs["mfpt"]),
+             "foot_clearance": clearance}]

@@ -157,6 +157,18 @@ class Quadruped:
     # --- the model interface ------------------------------------------------------------
     section = SECTION
     section_is_state = True
+    #: what a gait map (:func:`leglab.stability_map`, ``method="gait"``) records of each gait
+    GAIT_OBSERVABLES = {
+        "pitch_amplitude": {"long_name": "half the pitch's range over the gait's period", "units": "rad"},
+        "period_time": {"long_name": "the gait's period, apex to apex", "units": "s"}}
+
+    def gait_observables(self, gait) -> dict:
+        """:attr:`GAIT_OBSERVABLES` of a converged gait, from its simulated period."""
+        from .trajectory import simulate_quadruped
+
+        x = gait.coordinates
+        tr = simulate_quadruped(self, x[0], x[2], gait.period, pitch=x[1], pitch_rate=x[3])
+        return {"pitch_amplitude": tr.pitch_amplitude, "period_time": float(tr.time[-1])}
 
     @property
     def parameters(self) -> dict:

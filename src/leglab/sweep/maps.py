@@ -196,7 +196,7 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                   memory_limit: int | None = None, settle_tol: float = 1e-3,
                   sigma: float | None = None, trials: int = 200, seed: int = 0,
                   tolerances: dict | None = None, study: dict | None = None,
-                  start: dict | None = None) -> xr.Dataset:
+                  start: dict | None = None, period: int = 1) -> xr.Dataset:
     """Stability over a grid of one to three model parameters, the rest fixed.
 
     Parameters
@@ -206,7 +206,11 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         (:class:`leglab.Model`) is mapped through its interface: its parameters and section
         coordinates swept (``model.replace``), ``method="steps_to_fall"`` counting the
         section-to-section steps of ``model.section_map`` up to ``max_steps``, with the final
-        section state (``final_<coordinate>``); its start from ``apex_height``, ``speed`` and
+        section state (``final_<coordinate>``), or ``method="gait"`` finding the gait of
+        ``period`` sections from each point's start (Newton, :func:`leglab.find_gait`): whether
+        it ``converged``, is ``stable``, its ``spectral_radius``, its section state
+        (``gait_<coordinate>``) and the model's ``GAIT_OBSERVABLES`` (a quadruped's
+        ``pitch_amplitude``); its start from ``apex_height``, ``speed`` and
         ``start``.  A controlled
         hopper's map sweeps its own parameters (``angle_of_attack``,
         ``rotational_stiffness``, ``rotational_damping``, ``swing_fraction``,
@@ -281,6 +285,9 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     start : dict
         For a model whose section has coordinates beyond apex height and speed: the start's
         other coordinates by name (``{"pitch": 0.0, "pitch_rate": 0.0}``).
+    period : int
+        ``method="gait"`` of a model mapped through its interface: the sections in one
+        period of the gait looked for.
 
     Returns
     -------
@@ -304,8 +311,13 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
                                atol=atol, settle_tol=settle_tol, sigma=sigma, trials=trials, seed=seed,
                                tolerances=tolerances, study=study)
         setup = model_maps.setup(model, sweep, method=method, apex_height=apex_height, speed=speed,
-                                 start=start, max_steps=max_steps, memory_limit=memory_limit)
+                                 start=start, max_steps=max_steps, memory_limit=memory_limit,
+                                 period=period)
     else:
+        if period != 1:
+            raise ValueError(f"period applies to method='gait' of a model mapped through its "
+                             f"interface; a {type(model).__name__}'s map looks for gaits with "
+                             "method='apex_map'")
         if start is not None:
             raise ValueError(f"start= applies to a model whose section has more than apex height and "
                              f"speed; a {type(model).__name__}'s map starts from apex_height and speed")

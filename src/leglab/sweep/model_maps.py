@@ -19,8 +19,9 @@ from ..engine.status import StepStatus
 from ..model import check_model
 from ..parameters import ensure_array
 
-#: the methods of a map of any model
-MODEL_METHODS = ("steps_to_fall",)
+#: the methods of a map of any model: steps to fall, or the gait found from each point's
+#: start (Newton on the section map, :func:`leglab.find_gait`) with its multipliers
+MODEL_METHODS = ("steps_to_fall", "gait")
 
 
 class ModelGrid:
@@ -56,6 +57,8 @@ class ModelGrid:
             raise ValueError(f"the map's start needs every coordinate of the section; give "
                              f"{', '.join(missing)} (apex_height=, speed=, start={{...}}) or sweep it")
         self.model, self.method = model, method
+        if method == "gait":  # (a Newton per point: small blocks, for the progress and checkpoints)
+            self.first_block, self.max_block = 4, 256
         self.axes = {}
         for name, values in sweep.items():
             axis = ensure_array(name, values)
@@ -95,11 +98,29 @@ class ModelGrid:
                 for n, v in self.axes.items()}
 
 
-def options(method, max_steps):
-    return {"max_steps": check_integer("max_steps", max_steps, 1)}
+def options(method, max_steps, period=1):
+    out = {"max_steps": check_integer("max_steps", max_steps, 1)}
+    if method == "gait":
+        out["period"] = check_integer("period", period, 1)
+    elif period != 1:
+        raise ValueError(f"period applies to method='gait'; got period={period!r} with method={method!r}")
+    return out
+
+
+def _gait_observables(grid):
+    """The observables a model gives of its gaits (``GAIT_OBSERVABLES``: name -> attrs)."""
+    return dict(getattr(grid.model, "GAIT_OBSERVABLES", {}))
 
 
 def empty_result(grid):
+    if grid.method == "gait":
+        result = {"converged": np.full(grid.shape, -1, np.int8),
+                  "stable": np.full(grid.shape, -1, np.int8),
+                  "spectral_radius": np.full(grid.shape, np.nan),
+                  "iterations": np.full(grid.shape, -1, np.int16)}
+        for name in list(grid.section) + list(_gait_observables(grid)):
+            result[f"gait_{name}" if name in grid.section else name] = np.full(grid.shape, np.nan)
+        return result
     result = {"steps": np.full(grid.shape, -1, np.int32),
               "status": np.full(grid.shape, StepStatus.NOT_RUN, np.int8)}
     for name in grid.section:
@@ -108,6 +129,14 @@ def empty_result(grid):
 
 
 def variables(grid):
+    if grid.method == "gait":
+        out = {"converged": {"long_name": "Newton converged from the point's start (1), not (0), not computed (-1)"},
+               "stable": {"long_name": "every non-trivial multiplier inside the unit circle (1), not (0)"},
+               "spectral_radius": {"long_name": "largest non-trivial multiplier modulus", "units": "1"},
+               "iterations": {"long_name": "Newton iterations", "units": "1"}}
+        for name, q in grid.section.items():
+            out[f"gait_{name}"] = {"long_name": f"the gait's {q.description}", "units": q.unit}
+        return out | _gait_observables(grid)
     out = {"steps": {"long_name": "successful section-to-section steps (cap: max_steps)", "units": "1"},
            "status": {"long_name": "StepStatus that ended the run (0 = reached the cap, -1 = not computed)"}}
     for name, q in grid.section.items():
@@ -116,8 +145,41 @@ def variables(grid):
     return out
 
 
+def _gait_block(models, starts, o):
+    """A block of a gait map: Newton from each point's start (:func:`leglab.find_gait`)."""
+    from ..stability.gaits import find_gait
+
+    n = len(models)
+    names = [q.name for q in models[0].section] if n else []
+    extra = list(getattr(models[0], "GAIT_OBSERVABLES", {})) if n else []
+    out = {"converged": np.zeros(n, np.int8), "stable": np.zeros(n, np.int8),
+           "spectral_radius": np.full(n, np.nan), "iterations": np.zeros(n, np.int16)}
+    out |= {f"gait_{name}": np.full(n, np.nan) for name in names}
+    out |= {name: np.full(n, np.nan) for name in extra}
+    for k, (model, start) in enumerate(zip(models, starts)):
+        try:
+            g = find_gait(model, period=o["period"], **dict(zip(names, map(float, start))))
+        except ValueError:  # (its first period falls: no gait starts there)
+            continue
+        out["iterations"][k] = g.iterations
+        if not g.converged:
+            continue
+        out["converged"][k] = 1
+        out["stable"][k] = int(g.stable)
+        out["spectral_radius"][k] = float(np.max(np.abs(g.multipliers[~g.trivial]))) \
+            if (~g.trivial).any() else 0.0
+        for j, name in enumerate(names):
+            out[f"gait_{name}"][k] = g.coordinates[j]
+        for name, value in (model.gait_observables(g).items() if extra else ()):
+            out[name][k] = value
+    return out
+
+
 def run_block(method, models, starts, _unused, _energy, aux, o):
-    """One block of a model's map: one ``section_map`` batch per distinct model in it."""
+    """One block of a model's map: one ``section_map`` batch per distinct model in it (a
+    gait map: a Newton per point)."""
+    if method == "gait":
+        return _gait_block(models, starts, o)
     n = len(models)
     steps = np.empty(n, np.int32)
     status = np.empty(n, np.int8)
@@ -135,14 +197,17 @@ def run_block(method, models, starts, _unused, _energy, aux, o):
     return {"steps": steps, "status": status} | {f"final_{name}": final[:, j] for j, name in enumerate(names)}
 
 
-def setup(model, sweep, *, method, apex_height, speed, start, max_steps, memory_limit):
+def setup(model, sweep, *, method, apex_height, speed, start, max_steps, memory_limit, period=1):
     """:func:`leglab.stability_map`'s set-up for any model (as the runner's:
     ``leglab.sweep.maps._runner_map``)."""
     from .._version import __version__
     from .maps import check_memory
 
+    if method == "gait" and not getattr(model, "section_is_state", False):
+        raise ValueError(f"method='gait' needs a model whose section is its state; a "
+                         f"{type(model).__name__}'s is not")
     grid = ModelGrid(model, sweep, method, {"apex_height": apex_height, "speed": speed} | dict(start or {}))
-    o = options(method, max_steps)
+    o = options(method, max_steps, period)
     check_memory(grid, memory_limit)
     spec = json.dumps({"model": repr(model), "method": method, "options": o,
                        "axes": {n: v.tolist() for n, v in grid.axes.items()}, "fixed": grid.fixed},
@@ -152,4 +217,5 @@ def setup(model, sweep, *, method, apex_height, speed, start, max_steps, memory_
              **{f"option_{k}": v for k, v in o.items()},
              **{f"fixed_{k}": v for k, v in grid.fixed.items()},
              **{f"fixed_{k}_units": grid.section[k].unit for k in grid.fixed}}
-    return grid, o, spec, attrs, empty_result(grid), run_block, "status", variables(grid)
+    done = "converged" if method == "gait" else "status"
+    return grid, o, spec, attrs, empty_result(grid), run_block, done, variables(grid)
