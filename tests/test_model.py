@@ -229,9 +229,11 @@ def test_a_map_through_the_interface_equals_the_runners_compiled_map():
     (dict(sweep={"gain": [0.5, 3.0]}, apex_height=2.0, speed=3.5, start={"pitch": 0.0}),
      r"gain must be in \(0, 2\) 1; got 3"),
     (dict(sweep={"gain": [0.5, 1.0]}, apex_height=2.0, speed=3.5, start={"pitch": 0.0}, method="apex_map"),
-     r"method must be one of \('steps_to_fall',\) for a LinearMap"),
+     r"method must be one of \('steps_to_fall', 'gait'\) for a LinearMap"),
     (dict(sweep={"gain": [0.5, 1.0]}, apex_height=2.0, speed=3.5, start={"pitch": 0.0}, samples=10),
      r"samples=10 applies to a SpringMass's map, not to a LinearMap's"),
+    (dict(sweep={"gain": [0.5, 1.0]}, apex_height=2.0, speed=3.5, start={"pitch": 0.0}, rtol=1e-8),
+     r"rtol and atol apply to the steps_to_fall map of a model whose section_map takes them"),
 ])
 def test_a_map_of_any_model_refuses_bad_input_before_any_work(kwargs, match):
     with pytest.raises((ValueError, TypeError), match=match):

@@ -123,6 +123,12 @@ def test_maps_of_the_touchdown_angles_run_through_the_interface():
                               max_steps=5, progress=False)
     assert ds["steps"].shape == (2, 2) and int(ds["steps"].sel(front_angle=np.radians(73.0),
                                                                hind_angle=np.radians(73.0))) >= 1
+    # steps are counted at a step's tolerances, as the runner's maps count them
+    assert ds.attrs["option_rtol"] == 1e-10 and ds.attrs["option_atol"] == 1e-12
+    q = SCOUT.replace(front_angle=np.radians(71.0), hind_angle=np.radians(73.0))
+    direct = q.section_map([[0.366, 0.0, 1.097, -3.65]], steps=5, rtol=1e-10, atol=1e-12)
+    assert int(ds["steps"].values[0, 1]) == int(direct.steps[0])
+    np.testing.assert_array_equal(ds["final_speed"].values[0, 1], direct.states[0, 2])
 
 
 @pytest.mark.parametrize("make, match", [
@@ -280,3 +286,21 @@ def test_a_gait_map_of_the_quadruped_records_the_pitch_amplitude():
     tr = leglab.simulate(SCOUT, x[0], x[2], pitch=x[1], pitch_rate=x[3])
     assert ds.pitch_amplitude.values[1] == pytest.approx(0.5 * np.ptp(tr.pitch), rel=1e-6)
     assert ds.period_time.values[1] == pytest.approx(tr.time[-1], rel=1e-9)
+
+
+def test_many_quadrupeds_in_one_batch_are_each_its_own():
+    """Quadruped.section_maps (a map whose every point is another quadruped) gives each model
+    its own section map, bit for bit; a tabulated leg's table stays its model's."""
+    models = [SCOUT.replace(front_angle=math.radians(a), hind_angle=math.radians(b))
+              for a, b in ((71.0, 73.0), (73.0, 73.0), (74.0, 72.0))]
+    lengths = np.linspace(0.2, 0.323, 12)
+    table = leglab.Tabulated(lengths, 3520.0 * (0.323 - lengths))
+    models.append(SCOUT.replace(front_leg=table, hind_leg=table))
+    starts = np.tile([0.366, 0.0, 1.097, -3.65], (len(models), 1))
+    many = leglab.Quadruped.section_maps(models, starts, steps=3)
+    for k, m in enumerate(models):
+        one = m.section_map(starts[k:k + 1], steps=3)
+        np.testing.assert_array_equal(many.states[k], one.states[0])
+        assert many.steps[k] == one.steps[0] and many.status[k] == one.status[0]
+    with pytest.raises(ValueError, match="one state per model"):
+        leglab.Quadruped.section_maps(models, starts[:2])

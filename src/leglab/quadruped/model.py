@@ -292,6 +292,26 @@ class Quadruped:
         it and the apexes reached.  One compiled batch on the threads."""
         return _run(self, states, steps, rtol, atol)[0]
 
+    @staticmethod
+    def section_maps(models, states, *, steps: int = 1, rtol: float = SECTION_RTOL,
+                     atol: float = SECTION_ATOL) -> SectionMap:
+        """:meth:`section_map` of many quadrupeds, one state each (``models[i]`` from
+        ``states[i]``), in one compiled batch on the threads (a map whose every point is
+        another quadruped).  Quadrupeds with tabulated legs run one batch each."""
+        models = list(models)
+        states = np.atleast_2d(np.asarray(states, float))
+        if len(models) != states.shape[0]:
+            raise ValueError(f"section_maps takes one state per model; got {len(models)} models and "
+                             f"{states.shape[0]} states")
+        if not models:
+            return SectionMap(np.empty((0, Q.SECTION_SIZE)), np.empty(0, np.int8), np.empty(0, np.int64))
+        rows = np.stack([m._row() for m in models])
+        if any(m._aux.size > 1 for m in models):  # (tables: each model's own aux)
+            out = [m.section_map(x[None, :], steps=steps, rtol=rtol, atol=atol) for m, x in zip(models, states)]
+            return SectionMap(np.vstack([o.states for o in out]), np.concatenate([o.status for o in out]),
+                              np.concatenate([o.steps for o in out]))
+        return _run(models[0], states, steps, rtol, atol, rows=rows)[0]
+
     def contact_sequence(self, state, steps: int = 1) -> str:
         """The phases from the apex ``state`` over ``steps`` sections, as footfalls: "H" (hind
         stance), "F" (front), "HF" (both), "flight", joined by commas (a flight an apex
@@ -324,15 +344,17 @@ class _LegHolder:
         self.leg = leg
 
 
-def _run(model, states, steps, rtol, atol, record=False):
-    """The compiled section map of ``model`` from many states: (SectionMap, phases, counts)."""
+def _run(model, states, steps, rtol, atol, record=False, rows=None):
+    """The compiled section map of ``model`` from many states: (SectionMap, phases, counts);
+    ``rows``: each state's own packed quadruped instead (models without tables)."""
     from ._kernels import section_batch
 
     states, steps = check_section_map(model, states, steps)
     rtol, atol = check_tolerances(rtol, atol)
     n = states.shape[0]
-    row = model._row()
-    rows = np.ascontiguousarray(np.repeat(row[None, :], n, axis=0))
+    if rows is None:
+        rows = np.repeat(model._row()[None, :], n, axis=0)
+    rows = np.ascontiguousarray(rows)
     out = np.full((n, Q.SECTION_SIZE), np.nan)
     count = np.zeros(n, np.int64)
     status = np.full(n, int(StepStatus.NOT_RUN), np.int8)

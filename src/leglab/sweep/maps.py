@@ -205,7 +205,8 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
         The runner; swept parameters replace its values point by point.  Any other model
         (:class:`leglab.Model`) is mapped through its interface: its parameters and section
         coordinates swept (``model.replace``), ``method="steps_to_fall"`` counting the
-        section-to-section steps of ``model.section_map`` up to ``max_steps``, with the final
+        section-to-section steps of ``model.section_map`` up to ``max_steps`` (at ``rtol``
+        and ``atol``, a step's by default, where its section map takes them), with the final
         section state (``final_<coordinate>``), or ``method="gait"`` finding the gait of
         ``period`` sections from each point's start (Newton, :func:`leglab.find_gait`): whether
         it ``converged``, is ``stable``, its ``spectral_radius``, its section state
@@ -307,12 +308,12 @@ def stability_map(model: SpringMass, sweep: dict, *, method: str = "steps_to_fal
     """
     setup = implementation("stability_map", model)
     if setup is None:  # any other model, through the model interface
-        refuse_passive_options(model, None, energy=energy, samples=samples, xtol=xtol, rtol=rtol,
-                               atol=atol, settle_tol=settle_tol, sigma=sigma, trials=trials, seed=seed,
+        refuse_passive_options(model, None, energy=energy, samples=samples, xtol=xtol,
+                               settle_tol=settle_tol, sigma=sigma, trials=trials, seed=seed,
                                tolerances=tolerances, study=study)
         setup = model_maps.setup(model, sweep, method=method, apex_height=apex_height, speed=speed,
                                  start=start, max_steps=max_steps, memory_limit=memory_limit,
-                                 period=period)
+                                 period=period, rtol=rtol, atol=atol)
     else:
         if period != 1:
             raise ValueError(f"period applies to method='gait' of a model mapped through its "

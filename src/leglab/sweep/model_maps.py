@@ -98,12 +98,35 @@ class ModelGrid:
                 for n, v in self.axes.items()}
 
 
-def options(method, max_steps, period=1):
+def _takes_tolerances(model) -> bool:
+    """Whether the model's ``section_map`` takes ``rtol`` and ``atol``."""
+    import inspect
+
+    try:
+        names = inspect.signature(model.section_map).parameters
+    except (TypeError, ValueError):
+        return False
+    return "rtol" in names and "atol" in names
+
+
+def options(method, max_steps, period=1, model=None, rtol=None, atol=None):
+    """The map's options.  Steps to fall are counted at a step's tolerances (the runner's
+    maps' defaults: 1e-10 / 1e-12) where the model's ``section_map`` takes tolerances, else at
+    its own; a gait is solved at the model's own (its section map's defaults, tight)."""
+    from .._validate import check_tolerances
+    from ..stepping import DEFAULT_ATOL, DEFAULT_RTOL
+
     out = {"max_steps": check_integer("max_steps", max_steps, 1)}
     if method == "gait":
         out["period"] = check_integer("period", period, 1)
     elif period != 1:
         raise ValueError(f"period applies to method='gait'; got period={period!r} with method={method!r}")
+    if model is not None and method == "steps_to_fall" and _takes_tolerances(model):
+        out["rtol"], out["atol"] = check_tolerances(DEFAULT_RTOL if rtol is None else rtol,
+                                                    DEFAULT_ATOL if atol is None else atol)
+    elif rtol is not None or atol is not None:
+        raise ValueError(f"rtol and atol apply to the steps_to_fall map of a model whose section_map "
+                         f"takes them; a {type(model).__name__}'s {method} map runs at its own")
     return out
 
 
@@ -184,12 +207,20 @@ def run_block(method, models, starts, _unused, _energy, aux, o):
     steps = np.empty(n, np.int32)
     status = np.empty(n, np.int8)
     final = np.full((n, starts.shape[1]), np.nan)
+    tolerances = {k: o[k] for k in ("rtol", "atol") if k in o}
     groups = {}
     for k, m in enumerate(models):
         groups.setdefault(id(m), (m, []))[1].append(k)
+    many = getattr(type(models[0]), "section_maps", None) if n else None
+    if many is not None and len(groups) > 1 and all(type(m) is type(models[0]) for m in models):
+        # a class that maps many of its models in one batch: one call, each point its own
+        groups = {None: (many, range(n))}
     for m, members in groups.values():
         members = np.asarray(members)
-        result = m.section_map(starts[members], steps=o["max_steps"])
+        if m is many:
+            result = many(models, starts, steps=o["max_steps"], **tolerances)
+        else:
+            result = m.section_map(starts[members], steps=o["max_steps"], **tolerances)
         steps[members] = result.steps
         status[members] = result.status
         final[members] = result.states
@@ -197,7 +228,8 @@ def run_block(method, models, starts, _unused, _energy, aux, o):
     return {"steps": steps, "status": status} | {f"final_{name}": final[:, j] for j, name in enumerate(names)}
 
 
-def setup(model, sweep, *, method, apex_height, speed, start, max_steps, memory_limit, period=1):
+def setup(model, sweep, *, method, apex_height, speed, start, max_steps, memory_limit, period=1,
+          rtol=None, atol=None):
     """:func:`leglab.stability_map`'s set-up for any model (as the runner's:
     ``leglab.sweep.maps._runner_map``)."""
     from .._version import __version__
@@ -207,7 +239,7 @@ def setup(model, sweep, *, method, apex_height, speed, start, max_steps, memory_
         raise ValueError(f"method='gait' needs a model whose section is its state; a "
                          f"{type(model).__name__}'s is not")
     grid = ModelGrid(model, sweep, method, {"apex_height": apex_height, "speed": speed} | dict(start or {}))
-    o = options(method, max_steps, period)
+    o = options(method, max_steps, period, model, rtol, atol)
     check_memory(grid, memory_limit)
     spec = json.dumps({"model": repr(model), "method": method, "options": o,
                        "axes": {n: v.tolist() for n, v in grid.axes.items()}, "fixed": grid.fixed},
