@@ -32,7 +32,7 @@ CHUNKS_PER_THREAD = 8
 MIN_PARALLEL = 32
 
 
-def batch_chunks(n_points: int) -> int:
+def batch_chunks(n_points: int, min_parallel: int = MIN_PARALLEL) -> int:
     """How many interleaved chunks a batch kernel deals ``n_points`` to.
 
     One on one thread (``numba.get_num_threads()``, set by ``NUMBA_NUM_THREADS`` or
@@ -41,7 +41,7 @@ def batch_chunks(n_points: int) -> int:
     at once) takes more.
     """
     threads = numba.get_num_threads()
-    if threads == 1 or n_points < MIN_PARALLEL:
+    if threads == 1 or n_points < min_parallel:
         return 1
     return min(n_points, CHUNKS_PER_THREAD * threads)
 
@@ -58,16 +58,17 @@ class BatchKernel:
     ``kernel(n_points, *args)`` runs the batch.
     """
 
-    def __init__(self, func, what: str):
+    def __init__(self, func, what: str, min_parallel: int = MIN_PARALLEL):
         self.py_func = func
         self.what = what
+        self.min_parallel = min_parallel
         self.kernel = njit(**ALLOCATING)(func)
         self.__doc__ = func.__doc__
         self.__name__ = func.__name__
 
     def __call__(self, n_points, *args):
         kernel = self.kernel
-        n_chunks = batch_chunks(n_points)
+        n_chunks = batch_chunks(n_points, self.min_parallel)
         first = 0
         # a kernel compiles per argument types (e.g. per lane law): the first call of each
         # runs in this thread, before the pool calls it
@@ -132,10 +133,12 @@ def _pool() -> ThreadPoolExecutor:
         return pool
 
 
-def batch_kernel(what: str):
+def batch_kernel(what: str, min_parallel: int = MIN_PARALLEL):
     """Decorator: the function as a :class:`BatchKernel`; ``what`` names it in the
-    first-compile notice."""
-    return lambda func: BatchKernel(func, what)
+    first-compile notice; batches of fewer than ``min_parallel`` points run in the calling
+    thread (a kernel whose points are long, as a quadruped's strides, is worth spreading
+    from a few points on)."""
+    return lambda func: BatchKernel(func, what, min_parallel)
 
 
 #: a kernel's first call that takes longer than this (s) says why on stderr

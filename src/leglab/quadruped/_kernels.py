@@ -496,7 +496,7 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trac
     return count, OK, n_phases
 
 
-@batch_kernel("the bounding quadruped's strides")
+@batch_kernel("the bounding quadruped's strides", min_parallel=4)
 def section_batch(rows, aux, starts, steps, rtol, atol, out, count, status, phases, n_phases,
                   chunk, n_chunks):
     """:func:`sections` of many (row, start) pairs: chunk ``chunk`` of ``n_chunks``

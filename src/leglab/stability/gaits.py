@@ -476,13 +476,26 @@ def _section_period(model, states, period):
 def _section_jacobian(model, u, period, scale=1.0):
     """Central differences of P^period at u (each coordinate's step SECTION_DIFFERENCE_STEP ×
     max(|u_i|, 1) × scale), in one batch of 2d section maps; NaN where a perturbed state falls."""
+    return _section_jacobians(model, u, period, (scale,))[0]
+
+
+def _section_jacobians(model, u, period, scales):
+    """:func:`_section_jacobian` at each of ``scales``, all in one batch of section maps."""
     d = u.size
-    h = scale * SECTION_DIFFERENCE_STEP * np.maximum(np.abs(u), 1.0)
-    points = np.repeat(u[None], 2 * d, axis=0)
-    points[np.arange(d), np.arange(d)] += h
-    points[d + np.arange(d), np.arange(d)] -= h
-    P = _section_period(model, points, period)
-    return ((P[:d] - P[d:]) / (2.0 * h[:, None])).T
+    blocks, steps = [], []
+    for scale in scales:
+        h = scale * SECTION_DIFFERENCE_STEP * np.maximum(np.abs(u), 1.0)
+        points = np.repeat(u[None], 2 * d, axis=0)
+        points[np.arange(d), np.arange(d)] += h
+        points[d + np.arange(d), np.arange(d)] -= h
+        blocks.append(points)
+        steps.append(h)
+    P = _section_period(model, np.vstack(blocks), period)
+    out = []
+    for k, h in enumerate(steps):
+        Pk = P[2 * d * k:2 * d * (k + 1)]
+        out.append(((Pk[:d] - Pk[d:]) / (2.0 * h[:, None])).T)
+    return out
 
 
 def _energy_gradient(model, u):
@@ -522,8 +535,8 @@ def section_gait(model, guess, *, period: int = 1, max_iterations: int = 20) -> 
         state = ", ".join(f"{n} = {x:.6g}" for n, x in zip(names, u))
         raise ValueError(f"the model's first period from {state} falls: no gait can start there")
     status, iterations = "not_converged", 0
+    Pu = first  # (P^period at u, kept from where it was computed)
     for iterations in range(1, max_iterations + 1):
-        Pu = _section_period(model, u, period)[0]
         if not np.all(np.isfinite(Pu)):
             status = "fell"
             break
@@ -551,8 +564,7 @@ def section_gait(model, guess, *, period: int = 1, max_iterations: int = 20) -> 
         if moved is None:  # no smaller residual near: the map's noise floor, or no gait
             status = "converged" if norm <= GENERIC_NOISE_TOL else "not_converged"
             break
-        u = moved
-    Pu = _section_period(model, u, period)[0]
+        u, Pu = moved, Pt
     residual = float(np.max(np.abs(Pu - u))) if np.all(np.isfinite(Pu)) else math.inf
     if status == "not_converged" and residual <= GENERIC_RESIDUAL_TOL:
         status = "converged"
@@ -560,11 +572,10 @@ def section_gait(model, guess, *, period: int = 1, max_iterations: int = 20) -> 
     error = math.inf
     trivial = np.zeros(d, bool)
     if status == "converged":
-        J = _section_jacobian(model, u, period)
+        J, J2 = _section_jacobians(model, u, period, (1.0, 2.0))  # (one batch)
         if np.all(np.isfinite(J)):
             multipliers = np.linalg.eigvals(J).astype(complex)
             multipliers = multipliers[np.lexsort((-multipliers.imag, -np.abs(multipliers)))]
-            J2 = _section_jacobian(model, u, period, scale=2.0)
             if np.all(np.isfinite(J2)):
                 other = np.linalg.eigvals(J2)
                 error = float(max(np.min(np.abs(other - m)) for m in multipliers))
