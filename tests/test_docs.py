@@ -15,7 +15,7 @@ def python_blocks(path):
     return re.findall(r"```python\n(.*?)```", path.read_text(), flags=re.S)
 
 
-@pytest.mark.parametrize("doc", ["docs/tutorial.md", "README.md", "docs/hopper.md",
+@pytest.mark.parametrize("doc", ["docs/tutorial.md", "README.md", "docs/hopper.md", "docs/quadruped.md",
                                  "docs/robustness.md"])
 def test_doc_runs(doc, tmp_path, monkeypatch):
     blocks = python_blocks(ROOT / doc)
