@@ -33,7 +33,7 @@ def test_the_examples_are_the_readmes_notebooks():
     (a notebook renamed or lost would otherwise drop out of the parametrized runs silently)."""
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     assert [p.stem for p in EXAMPLES] == ["01_leg_design_to_stability_map", "02_cheetah_preload_study",
-                                          "03_controlled_hopper_over_steps"]
+                                          "03_controlled_hopper_over_steps", "04_bounding_quadruped"]
     assert "examples/" in readme
     for path in EXAMPLES:
         first = nbformat.read(path, as_version=4).cells[0]
