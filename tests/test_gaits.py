@@ -115,9 +115,23 @@ def test_gaits_in_a_region_are_found_once_each():
     assert all(abs(a.apex_height - b.apex_height) + abs(a.speed - b.speed) > 1e-7 for a, b in pairs)
 
 
+def test_gaits_of_a_conservative_model_at_an_energy_are_its_fixed_points():
+    """Newton from guesses on the energy level finds the fixed points that the apex map's
+    bracketing finds at that energy (leglab.fixed_points, an independent algorithm)."""
+    energy = 1784.8
+    ref = leglab.fixed_points(SLIP, energy).points
+    found = leglab.gaits(SLIP, (0.95, 2.2), energy=energy, points=16)
+    assert ref and found and all(g.converged for g in found)
+    assert all(abs(SLIP.energy(g.apex_height, g.speed) - energy) < 1e-6 * energy for g in found)
+    for fp in ref:
+        assert min(abs(g.apex_height - fp.apex_height) for g in found) < 1e-7, fp
+
+
 @pytest.mark.parametrize("call, match", [
-    (lambda: leglab.gaits(SLIP, (0.95, 1.05), (4.0, 6.0)), r"gaits needs a model that does not "
-                                                            r"conserve energy"),
+    (lambda: leglab.gaits(SLIP, (0.95, 1.05), (4.0, 6.0)), r"gaits of a conservative model needs energy="),
+    (lambda: leglab.gaits(SLIP, (0.95, 1.05), (4.0, 6.0), energy=1784.8), r"give the speed's range or the "
+                                                                          r"energy, not both"),
+    (lambda: leglab.gaits(DAMPED, (0.95, 1.05), energy=1784.8), r"energy= applies to a conservative model"),
     (lambda: leglab.gaits(DAMPED, (1.0, 0.95), (4.0, 6.0)), r"apex_height must be a range \(low, "
                                                              r"high\) with low < high"),
     (lambda: leglab.gaits(DAMPED, (0.95, 1.0), (4.0, 6.0), points=0), r"points must be an integer"),

@@ -147,7 +147,7 @@ def test_bad_input_is_refused_by_name(make, match):
 def test_a_start_whose_feet_are_below_the_ground_is_refused():
     low = SCOUT.section_map([[0.30, 0.0, 1.0, 0.0]])  # (its hips at 0.30 m; its legs reach 0.309)
     assert low.steps[0] == 0 and low.status[0] == StepStatus.APEX_BELOW_TOUCHDOWN
-    with pytest.raises(ValueError, match="falls: no gait can start there"):
+    with pytest.raises(ValueError, match=r"falls \(APEX_BELOW_TOUCHDOWN after 0 of 1 sections\): no gait can start there"):
         leglab.find_gait(SCOUT, apex_height=0.30, speed=1.0, pitch=0.0, pitch_rate=0.0)
 
 
@@ -304,3 +304,20 @@ def test_many_quadrupeds_in_one_batch_are_each_its_own():
         assert many.steps[k] == one.steps[0] and many.status[k] == one.status[0]
     with pytest.raises(ValueError, match="one state per model"):
         leglab.Quadruped.section_maps(models, starts[:2])
+
+
+def test_gaits_at_an_energy_find_the_bound_and_the_pronk():
+    """leglab.gaits on the energy level of Scout II's bound: the bound itself (found by Newton
+    from a guess elsewhere), a pronk (level, no pitch rate, both legs together), each once,
+    every one at the energy."""
+    from leglab.stability.gaits import _same_gait
+
+    bound = leglab.find_gait(SCOUT, apex_height=0.366, speed=1.097, pitch=0.0, pitch_rate=-3.65)
+    energy = SCOUT.energy(*bound.coordinates)
+    found = leglab.gaits(SCOUT, apex_height=(0.33, 0.42), pitch=0.0, pitch_rate=(-4.0, 4.0), energy=energy,
+                         points=7)
+    assert any(_same_gait(g, bound, 1e-6) for g in found)
+    pronks = [g for g in found if g.contact_sequence == "flight, HF, flight"]
+    assert len(pronks) == 1 and abs(pronks[0].state["pitch_rate"]) < 1e-9
+    assert all(SCOUT.energy(*g.coordinates) == pytest.approx(energy, rel=1e-9) for g in found)
+    assert not any(_same_gait(a, b) for i, a in enumerate(found) for b in found[i + 1:])

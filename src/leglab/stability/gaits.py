@@ -530,10 +530,18 @@ def section_gait(model, guess, *, period: int = 1, max_iterations: int = 20) -> 
     names = [q.name for q in model.section]
     conservative = bool(model.conservative)
     level = float(model.energy(*u)) if conservative else None
-    first = _section_period(model, u, period)[0]
+    run = model.section_map(u[None, :], steps=period)
+    first = run.states[0]
     if not np.all(np.isfinite(first)):
+        from ..engine.status import StepStatus
+
         state = ", ".join(f"{n} = {x:.6g}" for n, x in zip(names, u))
-        raise ValueError(f"the model's first period from {state} falls: no gait can start there")
+        try:
+            why = StepStatus(int(run.status[0])).name
+        except ValueError:
+            why = f"status {int(run.status[0])}"
+        raise ValueError(f"the model's first period from {state} falls ({why} after "
+                         f"{int(run.steps[0])} of {period} sections): no gait can start there")
     status, iterations = "not_converged", 0
     Pu = first  # (P^period at u, kept from where it was computed)
     for iterations in range(1, max_iterations + 1):
@@ -588,18 +596,22 @@ def section_gait(model, guess, *, period: int = 1, max_iterations: int = 20) -> 
 
 
 def gaits(model, apex_height=None, speed=None, *, period: int = 1, points: int = 5,
-          max_iterations: int = 20, **ranges) -> tuple[Gait, ...]:
+          max_iterations: int = 20, energy: float | None = None, **ranges) -> tuple[Gait, ...]:
     """All periodic gaits that Newton reaches from a grid of guesses over a region of section
     states, each once (sorted by apex height, or by the first coordinate), for any
-    :class:`leglab.Model` that does not conserve energy.
+    :class:`leglab.Model`.
 
-    A conservative model has a gait at each energy (use :func:`leglab.fixed_points` at an
-    energy, or :func:`find_gait`).
+    A conservative model has its gaits in families along the energy: give ``energy`` (J), and
+    the grid spans the other coordinates, each guess's speed set to lie on that energy
+    (guesses where no speed reaches it are skipped); the gaits found are those at that energy
+    (a quadruped's bounds and pronks; a runner's are :func:`leglab.fixed_points`).
 
     Parameters
     ----------
     apex_height, speed : (float, float)
-        The region's ranges (m, m/s).
+        The region's ranges (m, m/s); no speed range at a given ``energy``.
+    energy : float, optional
+        A conservative model's energy (J) of the gaits looked for.
     **ranges
         The ranges of the section's other coordinates, by name (a single number holds one
         fixed); every coordinate needs one.
@@ -617,15 +629,28 @@ def gaits(model, apex_height=None, speed=None, *, period: int = 1, points: int =
     [0.9565]
     """
     check_model(model)
-    if model.conservative:
-        raise ValueError("gaits needs a model that does not conserve energy: a conservative one "
-                         "has a gait at every energy; use leglab.fixed_points at an energy, or "
-                         "leglab.find_gait from a guess")
+    names = [q.name for q in model.section]
+    if model.conservative and energy is None:
+        raise ValueError("gaits of a conservative model needs energy=: its gaits come in families "
+                         "along the energy, one of each at every energy (or use leglab.find_gait "
+                         "from a guess)")
+    if energy is not None:
+        if not model.conservative:
+            raise ValueError(f"energy= applies to a conservative model; this {type(model).__name__} "
+                             f"does not keep its energy ({getattr(model, 'nonconservative_reason', '')})")
+        if speed is not None or "speed" in ranges:
+            raise ValueError("give the speed's range or the energy, not both: at a given energy each "
+                             "guess's speed follows from it")
+        if "speed" not in names:
+            raise ValueError("energy= needs a section with a speed coordinate, set from the energy")
+        from .._validate import check_finite
+
+        energy = float(check_finite("energy", energy, scalar=True))
+        speed = 1.0  # (a placeholder axis: each guess's speed is set from the energy)
     given = dict(ranges)
     for name, value in (("apex_height", apex_height), ("speed", speed)):
         if value is not None:
             given[name] = value
-    names = [q.name for q in model.section]
     unknown = sorted(set(given) - set(names))
     if unknown:
         raise ValueError(f"{unknown[0]} is not a coordinate of this model's section ({', '.join(names)})")
@@ -646,6 +671,8 @@ def gaits(model, apex_height=None, speed=None, *, period: int = 1, points: int =
     _check_counts(points=points, period=period, max_iterations=max_iterations)
     grids = [np.linspace(a[0], a[1], points) if a.size == 2 else a for a in axes]
     guesses = np.stack([g.ravel() for g in np.meshgrid(*grids, indexing="ij")], axis=1)
+    if energy is not None:
+        guesses = _on_energy(model, guesses, names.index("speed"), energy)
     first = model.section_map(guesses, steps=period).states
     found: list[Gait] = []
     for guess in guesses[np.all(np.isfinite(first), axis=1)]:
@@ -654,6 +681,32 @@ def gaits(model, apex_height=None, speed=None, *, period: int = 1, points: int =
         if gait.converged and not any(_same_gait(g, gait) for g in found):
             found.append(gait)
     return tuple(sorted(found, key=lambda g: _coordinates(g)[0]))
+
+
+def _on_energy(model, guesses, k, energy):
+    """The guesses with their coordinate ``k`` (the speed, > 0) set so that the model's energy
+    is ``energy``; those where no speed reaches it left out (the energy grows with the
+    speed)."""
+    from scipy.optimize import brentq
+
+    def excess(v, u):
+        u = u.copy()
+        u[k] = v
+        return float(model.energy(*u)) - energy
+
+    out = []
+    for u in guesses:
+        if excess(0.0, u) >= 0.0:  # (the energy is already reached at rest)
+            continue
+        high = 1.0
+        while excess(high, u) < 0.0 and high < 1e6:
+            high *= 2.0
+        if excess(high, u) < 0.0:
+            continue
+        u = u.copy()
+        u[k] = brentq(excess, 0.0, high, args=(u,), xtol=1e-14, rtol=1e-15)
+        out.append(u)
+    return np.array(out).reshape(-1, guesses.shape[1])
 
 
 def _coordinates(gait) -> np.ndarray:
