@@ -269,6 +269,13 @@ def test_the_quadruped_commands(tmp_path):
     assert branch.energy.values[-1] == pytest.approx(150.0) and branch.stable.values.all()
     r = run(app, ["quadruped", "continue", "angle", "1.2", "--out", str(tmp_path)])
     assert r.exit_code == 2 and "give it in degrees as angle_deg" in r.output
+    r = run(app, ["quadruped", "--preset", "cheetah", "--inertia", "1.2", "map", "--method", "gait",
+                  "--angles-deg", "64:66:3", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    ds = leglab.load(tmp_path / "quadruped_map.nc")
+    assert ds.attrs["method"] == "gait" and int(ds.stable.sel(front_angle=math.radians(65), hind_angle=math.radians(65))) == 1
+    r = run(app, ["quadruped", "map", "--method", "foo", "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "--method must be steps_to_fall or gait" in r.output
     r = run(app, ["quadruped", "--preset", "cheetah", "animate", str(tmp_path / "c.gif"), "--steps", "1"])
     assert r.exit_code == 0 and (tmp_path / "c.gif").exists(), r.output
 

@@ -1198,10 +1198,12 @@ def quadruped_map(
     ctx: typer.Context,
     angles_deg: Annotated[str, typer.Option("--angles-deg", help="Both axes' touchdown angles [deg], start:stop:num.")] = "65:80:31",
     max_steps: Annotated[int, typer.Option(help="Apexes to run at most.")] = 25,
+    method: Annotated[str, typer.Option(help="steps_to_fall (apexes before the fall) or gait (the gait Newton finds at each point, its largest multiplier).")] = "steps_to_fall",
+    period: _Period = 1,
     out: Out = Path("out"),
 ):
-    """Apexes to fall over the front and the hind touchdown angles, from the preset's gait:
-    quadruped_map.nc and .png."""
+    """Apexes to fall (or the gait) over the front and the hind touchdown angles, from the
+    preset's gait: quadruped_map.nc and .png."""
     import math
 
     import numpy as np
@@ -1215,9 +1217,12 @@ def quadruped_map(
         if num != int(num) or num < 1:
             raise ValueError(f"--angles-deg num must be a whole number >= 1; got {num:g}")
         angles = np.asarray(to_radians(np.linspace(lo, hi, int(num)), "--angles-deg"))
+        if method not in ("steps_to_fall", "gait"):
+            raise ValueError(f"--method must be steps_to_fall or gait; got {method!r}")
         y, v, th, w = _QUADRUPED_GUESS[preset]
         ds = leglab.stability_map(q, {"front_angle": angles, "hind_angle": angles}, apex_height=y,
-                                  speed=v, start={"pitch": th, "pitch_rate": w}, max_steps=max_steps)
+                                  speed=v, start={"pitch": th, "pitch_rate": w}, max_steps=max_steps,
+                                  method=method, period=period)
     except ValueError as err:
         _fail(err)
 
@@ -1225,14 +1230,22 @@ def quadruped_map(
         import matplotlib.pyplot as plt
 
         _, ax = plt.subplots(figsize=(5.5, 4.5))
-        mesh = ax.pcolormesh(np.degrees(ds.front_angle), np.degrees(ds.hind_angle), ds.steps.T,
-                             shading="nearest", cmap="viridis")
-        ax.figure.colorbar(mesh, ax=ax, label="apexes before the fall")
+        if method == "gait":
+            values, label, cmap = np.log10(ds.spectral_radius.T), "log10 |μ|max (< 0: stable)", "coolwarm"
+        else:
+            values, label, cmap = ds.steps.T, "apexes before the fall", "viridis"
+        mesh = ax.pcolormesh(np.degrees(ds.front_angle), np.degrees(ds.hind_angle), values,
+                             shading="nearest", cmap=cmap)
+        ax.figure.colorbar(mesh, ax=ax, label=label)
         ax.set_xlabel("front touchdown angle α_f [deg]")
         ax.set_ylabel("hind touchdown angle α_h [deg]")
         return ax
 
-    typer.echo(f"{int((ds.steps == max_steps).sum())} of {ds.steps.size} points run {max_steps} apexes")
+    if method == "gait":
+        typer.echo(f"{int((ds.converged == 1).sum())} of {ds.converged.size} points have a gait, "
+                   f"{int((ds.stable == 1).sum())} stable")
+    else:
+        typer.echo(f"{int((ds.steps == max_steps).sum())} of {ds.steps.size} points run {max_steps} apexes")
     _save_result(ds, out, "quadruped_map", draw)
 
 
