@@ -28,8 +28,11 @@ def _leg(q, end):
     return q.front_leg if end == 0 else q.hind_leg
 
 
-def _angle(q, end):
-    return q.front_angle if end == 0 else q.hind_angle
+def _angle(q, end, clock=0.0):
+    """A flying leg's angle ``clock`` after the last apex (retracting at its speed)."""
+    base, omega = ((q.front_angle, q.front_retraction_speed) if end == 0
+                   else (q.hind_angle, q.hind_retraction_speed))
+    return base + omega * clock
 
 
 def _td_length(q, end):
@@ -40,8 +43,8 @@ def _lo_length(q, end):
     return q.front_liftoff_length if end == 0 else q.hind_liftoff_length
 
 
-def _foot_height(q, s, end):
-    return _hips(q, s)[end][1] - _td_length(q, end) * math.sin(_angle(q, end))
+def _foot_height(q, s, end, clock=0.0):
+    return _hips(q, s)[end][1] - _td_length(q, end) * math.sin(_angle(q, end, clock))
 
 
 def rhs(q, standing, feet):
@@ -76,6 +79,7 @@ def reference_sections(q, start, steps, rtol=1e-12, atol=1e-14):
     standing, feet = set(), {}
     armed = {0: True, 1: True}
     count, phases, apex = 0, [], tuple(start)
+    clock = 0.0  # the time since the last apex, at the phase's start (the legs' retraction)
     scale = q.front_touchdown_length
     t_cap = 40 * math.sqrt(max(q.front_touchdown_length, q.hind_touchdown_length) / q.gravity)
     for _ in range(16 * steps + 16):
@@ -84,10 +88,11 @@ def reference_sections(q, start, steps, rtol=1e-12, atol=1e-14):
         flying = [e for e in (0, 1) if e not in standing]
         for end in flying:
             if not armed[end]:
-                events.append(_event(lambda t, y, e=end: _foot_height(q, y, e) - CLEARANCE * scale, 1))
+                events.append(_event(lambda t, y, e=end, c=clock: _foot_height(q, y, e, c + t)
+                                     - CLEARANCE * scale, 1))
                 kinds.append(("arm", end))
             else:
-                events.append(_event(lambda t, y, e=end: _foot_height(q, y, e), -1))
+                events.append(_event(lambda t, y, e=end, c=clock: _foot_height(q, y, e, c + t), -1))
                 kinds.append(("touchdown", end))
         for end in standing:
             def length(t, y, e=end):
@@ -113,6 +118,7 @@ def reference_sections(q, start, steps, rtol=1e-12, atol=1e-14):
             return {"count": count, "fell": "timeout", "apex": apex, "phases": phases}
         t, k = min(hit)
         s = sol.y_events[k][0].copy()
+        clock += t
         kind, end = kinds[k]
         if kind in ("ground", "pitch"):
             return {"count": count, "fell": kind, "apex": apex, "phases": phases}
@@ -120,16 +126,19 @@ def reference_sections(q, start, steps, rtol=1e-12, atol=1e-14):
             armed[end] = True
             phases.pop()
         elif kind == "touchdown":
+            if _angle(q, end, clock) >= math.pi / 2:
+                return {"count": count, "fell": "past_vertical", "apex": apex, "phases": phases}
             standing.add(end)
             hx = _hips(q, s)[end][0]
-            feet[end] = hx + _td_length(q, end) * math.cos(_angle(q, end))
+            feet[end] = hx + _td_length(q, end) * math.cos(_angle(q, end, clock))
         elif kind == "liftoff":
             standing.discard(end)
-            armed[end] = _foot_height(q, s, end) > CLEARANCE * scale
+            armed[end] = _foot_height(q, s, end, clock) > CLEARANCE * scale
         elif kind == "apex":
             if s[3] <= 0:
                 return {"count": count, "fell": "reversed", "apex": apex, "phases": phases}
             count += 1
+            clock = 0.0
             apex = (s[1], s[2], s[3], s[5])
             s[0] = 0.0
             s[4] = 0.0

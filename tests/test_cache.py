@@ -131,3 +131,18 @@ def test_a_model_package_is_stamped_with_the_engine_and_itself():
     assert quad != _cache._STAMP
     assert quad == _cache.engine_stamp(("quadruped",), _cache._STAMP)
     assert quad != _cache.engine_stamp(("quadruped",), "another engine")
+
+
+def test_the_drivers_functions_are_stamped_with_every_model_package():
+    """numba compiles the integrator driver's functions once per model type and caches them
+    under the driver's file: they inline a model's events, so an edit of the quadruped's must
+    recompile them (else its stances would run its old events), and the engine's other
+    kernels keep theirs.  Their folder sits beside the engine's, and neither removes the
+    other."""
+    package = _cache.PACKAGE
+    driver = _cache._stamp_of(package / "engine" / "driver.py")
+    assert driver == _cache.engine_stamp(_cache.MODEL_PACKAGES, _cache._STAMP)
+    assert driver != _cache._STAMP  # (with one model package, that package's own stamp)
+    assert _cache._stamp_of(package / "engine" / "stance.py") == _cache._STAMP
+    assert {f"leglab-{driver[:16]}", _cache.STAMP_FOLDER} <= _cache._CURRENT_FOLDERS
+

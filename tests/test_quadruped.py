@@ -30,7 +30,9 @@ def _starts(n, seed):
     (PRONK, np.vstack([[1.0, 0.0, 5.0, 0.0],
                        np.column_stack([np.full(12, 1.0), np.linspace(-0.02, 0.02, 12), np.full(12, 5.0),
                                         np.linspace(0.3, -0.3, 12)])])),
-], ids=["scout", "pronk"])
+    # each leg retracting at its own speed from the apex
+    (SCOUT.replace(front_retraction_speed=0.5, hind_retraction_speed=0.3), _starts(24, 5)),
+], ids=["scout", "pronk", "retraction"])
 def test_strides_equal_an_independent_scipy_reference(model, starts):
     """Random apexes over two apexes: the same count, the same apexes to 1e-9, through every
     kind of phase; the falls at the same apex."""
@@ -328,3 +330,15 @@ def test_gaits_at_an_energy_find_the_bound_and_the_pronk():
     assert len(pronks) == 1 and abs(pronks[0].state["pitch_rate"]) < 1e-9
     assert all(SCOUT.energy(*g.coordinates) == pytest.approx(energy, rel=1e-9) for g in found)
     assert not any(_same_gait(a, b) for i, a in enumerate(found) for b in found[i + 1:])
+
+
+def test_a_leg_retracting_past_the_vertical_falls_as_the_reference_says():
+    fast = SCOUT.replace(front_retraction_speed=20.0)  # (17° to the vertical in under 0.02 s)
+    start = [0.40, 0.0, 1.0, 0.0]
+    ref = reference_sections(fast, start, 1)
+    got = fast.section_map([start])
+    assert ref["fell"] == "past_vertical" and got.status[0] == StepStatus.LEG_PAST_VERTICAL
+    with pytest.raises(ValueError, match=r"front_retraction_speed must be in \[-1000, 1000\] rad/s"):
+        SCOUT.replace(front_retraction_speed=2e3)
+    both = SCOUT.replace(retraction_speed=0.5)
+    assert both.front_retraction_speed == both.hind_retraction_speed == 0.5 == both.value("retraction_speed")

@@ -14,7 +14,9 @@ other versions are removed when this version's is made.
 
 A model built on the engine in a package of its own (the bounding quadruped, ``quadruped/``)
 is stamped with the engine's hash and its own package's: an edit of the engine recompiles it
-too, an edit of it recompiles it alone.
+too, an edit of it recompiles it and the engine's functions compiled for each model's type
+(``MODEL_GENERIC``: the integrator driver's, which inline the model's events and steps), not
+the engine's own kernels.
 """
 
 from __future__ import annotations
@@ -38,6 +40,10 @@ PURE_PYTHON = ("stability/gaits.py", "stability/continuation.py", "stability/fix
 #: the models on the engine in packages of their own: their kernels' stamp is the engine's and
 #: their package's
 MODEL_PACKAGES = ("quadruped",)
+#: the engine's files whose functions numba compiles once per model type (the driver, for
+#: each model's stance): they inline the models' code, so their stamp is the engine's and
+#: every model package's
+MODEL_GENERIC = ("engine/driver.py",)
 
 
 def engine_stamp(sources=ENGINE_SOURCES, base: str = "") -> str:
@@ -58,6 +64,8 @@ def engine_stamp(sources=ENGINE_SOURCES, base: str = "") -> str:
 _STAMP = engine_stamp()
 #: each model package's stamp (the engine's and its own sources')
 _PACKAGE_STAMPS = {name: engine_stamp((name,), _STAMP) for name in MODEL_PACKAGES}
+#: the stamp of the functions compiled per model type
+_GENERIC_STAMP = engine_stamp(MODEL_PACKAGES, _STAMP)
 
 
 def _stamp_of(py_file) -> str:
@@ -68,7 +76,13 @@ def _stamp_of(py_file) -> str:
         parts = Path(py_file).resolve().relative_to(PACKAGE).parts
     except (OSError, ValueError):
         return _STAMP
+    if "/".join(parts) in MODEL_GENERIC:
+        return _GENERIC_STAMP
     return _PACKAGE_STAMPS.get(parts[0], _STAMP) if len(parts) > 1 else _STAMP
+
+
+#: the folders of this version's kernels (one per stamp): kept where others are removed
+_CURRENT_FOLDERS = {f"leglab-{s[:16]}" for s in (_STAMP, _GENERIC_STAMP, *_PACKAGE_STAMPS.values())}
 
 
 def _in_package(py_file: str) -> bool:
@@ -99,8 +113,9 @@ class _EngineStamped:
         path = Path(self.get_cache_path())
         if str(path) not in _MADE:  # once per folder and process: other versions' out
             _MADE.add(str(path))
-            for other in path.parent.glob("leglab-*"):
-                if other != path and other.is_dir():
+            for other in path.parent.glob("leglab-*"):  # (a folder shares its parent with
+                # another of this version's stamps: the driver's beside the engine's)
+                if other != path and other.name not in _CURRENT_FOLDERS and other.is_dir():
                     shutil.rmtree(other, ignore_errors=True)
             for old in (*path.parent.glob("*.nbi"), *path.parent.glob("*.nbc")):
                 old.unlink(missing_ok=True)  # (leglab's before its versions had folders)

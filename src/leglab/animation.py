@@ -64,9 +64,9 @@ def quadruped_pose(ax, trajectory, k, *, alpha=1.0, spring=True):
         if np.isfinite(foot):  # standing: from the hip to its foot
             length = math.hypot(hip[0] - foot, hip[1])
             angle = math.atan2(hip[1], foot - hip[0])
-        else:  # held at its touchdown angle and length
+        else:  # held at its touchdown length and its angle (retracting from the apex)
             length = getattr(q, f"{end}_touchdown_length")
-            angle = getattr(q, f"{end}_angle")
+            angle = trajectory.held_angle(end, k)
         pts, coil = leg_points(leg, hip, length, angle)
         artists += ax.plot([p[0] for p in pts], [p[1] for p in pts], "-o", color=colour, lw=1.5, ms=2,
                            alpha=alpha, zorder=4)

@@ -55,16 +55,25 @@ def flight_state(p, t, x, z, th, vx, vz, w):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def foot_height(p, front, z, th):
-    """A flying leg's foot height: its hip's height less the leg held at its touchdown angle."""
+def held_angle(p, front, clock):
+    """A flying leg's angle ``clock`` after the last apex: its touchdown angle, retracting at
+    its retraction speed."""
     if front:
-        return z + p[Q.D_F] * math.sin(th) - p[Q.LTD_F] * math.sin(p[Q.ALPHA_F])
-    return z - p[Q.D_H] * math.sin(th) - p[Q.LTD_H] * math.sin(p[Q.ALPHA_H])
+        return p[Q.ALPHA_F] + p[Q.OMEGA_F] * clock
+    return p[Q.ALPHA_H] + p[Q.OMEGA_H] * clock
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def foot_x(p, front, x, th):
-    """Where a leg touching down places its foot."""
+def foot_height(p, front, z, th, clock):
+    """A flying leg's foot height: its hip's height less the leg held at its angle."""
     if front:
-        return x + p[Q.D_F] * math.cos(th) + p[Q.LTD_F] * math.cos(p[Q.ALPHA_F])
-    return x - p[Q.D_H] * math.cos(th) + p[Q.LTD_H] * math.cos(p[Q.ALPHA_H])
+        return z + p[Q.D_F] * math.sin(th) - p[Q.LTD_F] * math.sin(held_angle(p, True, clock))
+    return z - p[Q.D_H] * math.sin(th) - p[Q.LTD_H] * math.sin(held_angle(p, False, clock))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def foot_x(p, front, x, th, clock):
+    """Where a leg touching down ``clock`` after the last apex places its foot."""
+    if front:
+        return x + p[Q.D_F] * math.cos(th) + p[Q.LTD_F] * math.cos(held_angle(p, True, clock))
+    return x - p[Q.D_H] * math.cos(th) + p[Q.LTD_H] * math.cos(held_angle(p, False, clock))

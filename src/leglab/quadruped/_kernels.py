@@ -32,7 +32,7 @@ from ..engine.driver import implements
 from ..engine.status import StepStatus
 from . import _dop853_quadruped as rk
 from . import _layout as Q
-from ._dynamics import flight_state, foot_height, foot_x, quadruped_rhs, standing_leg
+from ._dynamics import flight_state, foot_height, foot_x, held_angle, quadruped_rhs, standing_leg
 
 N = Q.STATE_SIZE
 N_EVENTS = 5
@@ -56,6 +56,7 @@ INTEGRATION_FAILED = int(StepStatus.INTEGRATION_FAILED)
 LEG_LIMIT_STATUS = int(StepStatus.LEG_LIMIT)
 NO_FLIGHT = int(StepStatus.NO_FLIGHT)
 PITCH_LIMIT = int(StepStatus.PITCH_LIMIT)
+LEG_PAST_VERTICAL = int(StepStatus.LEG_PAST_VERTICAL)
 BODY_GROUND = int(StepStatus.BODY_GROUND)
 
 
@@ -75,8 +76,9 @@ def _scale(p):
 
 
 @njit(**KERNEL)
-def stance_events(p, aux, x, z, th, vx, vz, w, g):
-    """The stance's event values at a state (see the module's docstring)."""
+def stance_events(p, aux, t, x, z, th, vx, vz, w, g):
+    """The stance's event values at a state ``t`` into the phase (see the module's
+    docstring)."""
     scale = _scale(p)
     weight = p[Q.MASS] * p[Q.G]
     c = math.cos(th)
@@ -86,9 +88,9 @@ def stance_events(p, aux, x, z, th, vx, vz, w, g):
     if p[Q.IN_F] != 0.0 and p[Q.IN_H] != 0.0:
         g[TOUCHDOWN] = 1.0  # (nothing to touch down)
     elif p[Q.IN_F] != 0.0:
-        g[TOUCHDOWN] = foot_height(p, False, z, th)
+        g[TOUCHDOWN] = foot_height(p, False, z, th, p[Q.CLOCK] + t)
     else:
-        g[TOUCHDOWN] = foot_height(p, True, z, th)
+        g[TOUCHDOWN] = foot_height(p, True, z, th, p[Q.CLOCK] + t)
     shortest = math.inf
     g[LIFTOFF_F] = -1.0
     g[LIFTOFF_H] = -1.0
@@ -142,14 +144,14 @@ def _event_order(model, k):
 
 @implements(driver.event_values, QuadrupedStance)
 def _event_values(model, t, y, K, stage, g):
-    stance_events(model.p, model.aux, y[0], y[1], y[2], y[3], y[4], y[5], g)
+    stance_events(model.p, model.aux, t, y[0], y[1], y[2], y[3], y[4], y[5], g)
 
 
 @implements(driver.event_at, QuadrupedStance)
 def _event_at(model, step, s, which):
     g = model.scratch
     F, y = step.F, step.y
-    stance_events(model.p, model.aux, driver.dense_component(F, y, s, 0),
+    stance_events(model.p, model.aux, step.t + s * step.h, driver.dense_component(F, y, s, 0),
                   driver.dense_component(F, y, s, 1), driver.dense_component(F, y, s, 2),
                   driver.dense_component(F, y, s, 3), driver.dense_component(F, y, s, 4),
                   driver.dense_component(F, y, s, 5), g)
@@ -217,7 +219,7 @@ def _foot_at(p, which, t, z, th, vz, w):
     if which == 2:
         s = math.sin(tht)
         return min(zt + p[Q.D_F] * s, zt - p[Q.D_H] * s, zt)
-    return foot_height(p, which == 0, zt, tht)
+    return foot_height(p, which == 0, zt, tht, p[Q.CLOCK] + t)
 
 
 @njit(**KERNEL)
@@ -310,10 +312,17 @@ def _touch_down(p, front, y):
     """The leg stands from now on, its foot where its held angle puts it."""
     if front:
         p[Q.IN_F] = 1.0
-        p[Q.FOOT_F] = foot_x(p, True, y[0], y[2])
+        p[Q.FOOT_F] = foot_x(p, True, y[0], y[2], p[Q.CLOCK])
     else:
         p[Q.IN_H] = 1.0
-        p[Q.FOOT_H] = foot_x(p, False, y[0], y[2])
+        p[Q.FOOT_H] = foot_x(p, False, y[0], y[2], p[Q.CLOCK])
+
+
+@njit(**KERNEL)
+def _past_vertical(p, front):
+    """Whether a leg touching down now has retracted to or past the vertical (its foot at or
+    behind its hip): a fall, as the runner's LEG_PAST_VERTICAL."""
+    return held_angle(p, front, p[Q.CLOCK]) >= 0.5 * math.pi
 
 
 @njit(**KERNEL)
@@ -328,12 +337,13 @@ def _phase_code(p):
 
 
 #: the columns of a trace: time, the state (x, z, θ, vx, vz, ω), the phase's code, the
-#: standing feet's x (NaN for a leg in the air), the sections (apexes) passed
-TRACE_WIDTH = 11
+#: standing feet's x (NaN for a leg in the air), the sections (apexes) passed, the time since
+#: the last apex (the retraction's clock)
+TRACE_WIDTH = 12
 
 
 @njit(**KERNEL)
-def _record(trace, n, t, x_offset, y, p, count):
+def _record(trace, n, t, x_offset, y, p, count, clock):
     """Write one row of a trace (if it has room); the rows written.  A row at the time of the
     one before replaces it (an event's state, then the next phase's first sample)."""
     if n > 0 and trace[n - 1, 0] >= t:
@@ -348,6 +358,7 @@ def _record(trace, n, t, x_offset, y, p, count):
     trace[n, 8] = p[Q.FOOT_F] + x_offset if p[Q.IN_F] != 0.0 else math.nan
     trace[n, 9] = p[Q.FOOT_H] + x_offset if p[Q.IN_H] != 0.0 else math.nan
     trace[n, 10] = count
+    trace[n, 11] = clock
     return n + 1
 
 
@@ -358,7 +369,7 @@ def _trace_flight(p, trace, n, t0, x_offset, y, t_event, dt, y_k, count):
     while k * dt < t_event and n < trace.shape[0]:
         y_k[0], y_k[1], y_k[2], y_k[3], y_k[4], y_k[5] = flight_state(p, k * dt, y[0], y[1], y[2],
                                                                      y[3], y[4], y[5])
-        n = _record(trace, n, t0 + k * dt, x_offset, y_k, p, count)
+        n = _record(trace, n, t0 + k * dt, x_offset, y_k, p, count, p[Q.CLOCK] + k * dt)
         k += 1
     return n
 
@@ -380,6 +391,7 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trac
     n_trace[0] = 0
     p[Q.IN_F] = 0.0
     p[Q.IN_H] = 0.0
+    p[Q.CLOCK] = 0.0
     y[0] = 0.0
     y[1] = start[0]
     y[2] = start[1]
@@ -390,7 +402,7 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trac
     out[1] = start[1]
     out[2] = start[2]
     out[3] = start[3]
-    if foot_height(p, True, y[1], y[2]) <= 0.0 or foot_height(p, False, y[1], y[2]) <= 0.0:
+    if foot_height(p, True, y[1], y[2], p[Q.CLOCK]) <= 0.0 or foot_height(p, False, y[1], y[2], p[Q.CLOCK]) <= 0.0:
         return 0, APEX_BELOW_TOUCHDOWN, 0
     t_stance = STANCE_TIME * math.sqrt(max(p[Q.LTD_F], p[Q.LTD_H]) / p[Q.G])
     model = QuadrupedStance(p, aux, ws.scratch)
@@ -418,8 +430,9 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trac
                 armed_h = cleared_by(p, 1, y[1], y[2], y[4], y[5], t, 64)
             y[0], y[1], y[2], y[3], y[4], y[5] = flight_state(p, t, y[0], y[1], y[2], y[3], y[4], y[5])
             t_total += t
+            p[Q.CLOCK] += t
             if tracing and kind != F_APEX:
-                n_trace[0] = _record(trace, n_trace[0], t_total, x_offset, y, p, count)
+                n_trace[0] = _record(trace, n_trace[0], t_total, x_offset, y, p, count, p[Q.CLOCK])
             if kind == F_PITCH:
                 return count, PITCH_LIMIT, n_phases
             if kind == F_GROUND:
@@ -429,8 +442,9 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trac
                 if y[3] <= 0.0:
                     return count, REVERSED, n_phases
                 count += 1
+                p[Q.CLOCK] = 0.0  # (the retraction's clock starts at every apex)
                 if tracing:
-                    n_trace[0] = _record(trace, n_trace[0], t_total, x_offset, y, p, count)
+                    n_trace[0] = _record(trace, n_trace[0], t_total, x_offset, y, p, count, 0.0)
                 x_offset += y[0]
                 y[0] = 0.0
                 out[0] = y[1]
@@ -441,16 +455,18 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trac
                     n_phases = 0
                     # from an apex a leg that cannot be placed (its foot below the ground,
                     # held at its angle) ends the run, as at the start
-                    if foot_height(p, True, y[1], y[2]) <= 0.0 or foot_height(p, False, y[1], y[2]) <= 0.0:
+                    if foot_height(p, True, y[1], y[2], p[Q.CLOCK]) <= 0.0 or foot_height(p, False, y[1], y[2], p[Q.CLOCK]) <= 0.0:
                         return count, APEX_BELOW_TOUCHDOWN, n_phases
                 continue
             # a foot within TIE of the ground when the other touches down (the two of a pronk,
             # which rounding alone tells apart) touches down with it
             tie = TIE * _scale(p)
-            if kind == F_TD_FRONT and armed_h and foot_height(p, False, y[1], y[2]) <= tie:
+            if kind == F_TD_FRONT and armed_h and foot_height(p, False, y[1], y[2], p[Q.CLOCK]) <= tie:
                 kind = F_TD_BOTH
-            if kind == F_TD_HIND and armed_f and foot_height(p, True, y[1], y[2]) <= tie:
+            if kind == F_TD_HIND and armed_f and foot_height(p, True, y[1], y[2], p[Q.CLOCK]) <= tie:
                 kind = F_TD_BOTH
+            if (kind != F_TD_HIND and _past_vertical(p, True)) or (kind != F_TD_FRONT and _past_vertical(p, False)):
+                return count, LEG_PAST_VERTICAL, n_phases
             if kind == F_TD_FRONT or kind == F_TD_BOTH:
                 _touch_down(p, True, y)
             if kind == F_TD_HIND or kind == F_TD_BOTH:
@@ -462,8 +478,9 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trac
         if tracing:
             for j in range(n_samples):
                 n_trace[0] = _record(trace, n_trace[0], t_total + samples.t[j], x_offset, samples.y[j], p,
-                                     count)
+                                     count, p[Q.CLOCK] + samples.t[j])
         t_total += t_end
+        p[Q.CLOCK] += t_end
         if ws.scalars[driver.S_ARMED] != 0.0:  # (the flying foot cleared the ground in stance)
             if p[Q.IN_F] == 0.0:
                 armed_f = True
@@ -474,19 +491,21 @@ def sections(p, aux, start, steps, rtol, atol, ws, samples, y, phases, out, trac
         if code == driver.STEP_FAILED:
             return count, INTEGRATION_FAILED, n_phases
         if code == TOUCHDOWN:
+            if _past_vertical(p, p[Q.IN_F] == 0.0):
+                return count, LEG_PAST_VERTICAL, n_phases
             _touch_down(p, p[Q.IN_F] == 0.0, y)
         elif code == LIFTOFF_F or code == LIFTOFF_H:
             # a leg whose lift-off lies within TIE of the one that ended the phase (the two
             # legs of a pronk, which rounding alone tells apart) lifts off with it
             g = ws.scratch
-            stance_events(p, aux, y[0], y[1], y[2], y[3], y[4], y[5], g)
+            stance_events(p, aux, 0.0, y[0], y[1], y[2], y[3], y[4], y[5], g)  # (the clock advanced)
             both = p[Q.IN_F] != 0.0 and p[Q.IN_H] != 0.0
             if code == LIFTOFF_F or (both and g[LIFTOFF_F] >= -TIE * _scale(p)):
                 p[Q.IN_F] = 0.0
-                armed_f = foot_height(p, True, y[1], y[2]) > CLEARANCE * _scale(p)
+                armed_f = foot_height(p, True, y[1], y[2], p[Q.CLOCK]) > CLEARANCE * _scale(p)
             if code == LIFTOFF_H or (both and g[LIFTOFF_H] >= -TIE * _scale(p)):
                 p[Q.IN_H] = 0.0
-                armed_h = foot_height(p, False, y[1], y[2]) > CLEARANCE * _scale(p)
+                armed_h = foot_height(p, False, y[1], y[2], p[Q.CLOCK]) > CLEARANCE * _scale(p)
         elif code == FALL:  # (whichever of the fall's margins reached zero)
             margin = (p[Q.PITCH_LIMIT] - abs(y[2])) * _scale(p)
             heights = min(y[1] + p[Q.D_F] * math.sin(y[2]), y[1] - p[Q.D_H] * math.sin(y[2]), y[1])

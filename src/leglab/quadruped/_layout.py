@@ -28,7 +28,11 @@ FOOT_F = IN_H + 1  # the standing feet's x
 FOOT_H = FOOT_F + 1
 ARMED_F = FOOT_H + 1  # 1 once a flying foot has cleared the ground (its touchdown counts)
 ARMED_H = ARMED_F + 1
-WIDTH = ARMED_H + 1
+CLOCK = ARMED_H + 1  # the time since the last apex at the phase's start (the retraction's clock)
+#: each leg's retraction speed (rad/s): in the air its angle is α + ω (t - t_apex)
+OMEGA_F = CLOCK + 1
+OMEGA_H = OMEGA_F + 1
+WIDTH = OMEGA_H + 1
 
 #: the state in stance and flight: x, z, pitch θ, vx, vz, pitch rate ω
 STATE_SIZE = 6

@@ -43,6 +43,12 @@ _OWN = {
     "hind_liftoff_length": Quantity("hind_liftoff_length", "m", "hind leg length at lift-off", 0.0, math.inf),
     "gravity": Quantity("gravity", "m/s²", "gravitational acceleration", 0.0, math.inf),
     "pitch_limit": Quantity("pitch_limit", "rad", "|θ| beyond which the body has fallen", 0.0, math.pi / 2, "high"),
+    "front_retraction_speed": Quantity("front_retraction_speed", "rad/s",
+                                       "front leg's swing-leg retraction speed in the air, from the apex",
+                                       -1e3, 1e3, "both"),
+    "hind_retraction_speed": Quantity("hind_retraction_speed", "rad/s",
+                                      "hind leg's swing-leg retraction speed in the air, from the apex",
+                                      -1e3, 1e3, "both"),
 }
 
 
@@ -75,6 +81,11 @@ class Quadruped:
         Gravitational acceleration (m/s²).
     pitch_limit : float
         |θ| at which the body counts as fallen (rad; default 60°).
+    front_retraction_speed, hind_retraction_speed : float
+        Swing-leg retraction per leg (rad/s, as :attr:`leglab.SpringMass.retraction_speed`):
+        in the air a leg's angle is its touchdown angle + ω (t − t_apex), from the last apex
+        of the body; a leg that reaches the vertical before it touches down falls
+        (``LEG_PAST_VERTICAL``).
 
     Examples
     --------
@@ -99,6 +110,8 @@ class Quadruped:
     hind_liftoff_length: float | None = None
     gravity: float = 9.81
     pitch_limit: float = math.radians(60.0)
+    front_retraction_speed: float = 0.0
+    hind_retraction_speed: float = 0.0
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -115,6 +128,9 @@ class Quadruped:
         set_(self, "gravity", check_positive("gravity", self.gravity, "m/s²", scalar=True))
         set_(self, "pitch_limit", check_interval("pitch_limit", self.pitch_limit, 0.0, math.pi / 2,
                                                  closed="right", unit="rad", scalar=True))
+        for name in ("front_retraction_speed", "hind_retraction_speed"):
+            set_(self, name, check_interval(name, getattr(self, name), -1e3, 1e3, closed="both",
+                                            unit="rad/s", scalar=True))
         for end in ("front", "hind"):
             leg = getattr(self, f"{end}_leg")
             L0 = leg.rest_length
@@ -179,6 +195,8 @@ class Quadruped:
         out["dimensionless_inertia"] = Quantity("dimensionless_inertia", "1",
                                                 "pitch inertia J = I / (m d_f d_h)", 0.0, math.inf)
         out["angle"] = Quantity("angle", "rad", "both legs' touchdown angle", 0.0, math.pi / 2, "high")
+        out["retraction_speed"] = Quantity("retraction_speed", "rad/s", "both legs' retraction speed",
+                                           -1e3, 1e3, "both")
         from ..parameters import PARAMETERS, _applies
 
         for end in ("front", "hind"):
@@ -201,6 +219,11 @@ class Quadruped:
                 raise ValueError("angle (both legs') has no one value: the legs' angles differ "
                                  f"({self.front_angle:.6g}, {self.hind_angle:.6g} rad)")
             return self.front_angle
+        if name == "retraction_speed":
+            if self.front_retraction_speed != self.hind_retraction_speed:
+                raise ValueError("retraction_speed (both legs') has no one value: the legs' differ "
+                                 f"({self.front_retraction_speed:.6g}, {self.hind_retraction_speed:.6g} rad/s)")
+            return self.front_retraction_speed
         if name == "k10":
             return self.front_leg.k10
         if name in _OWN:
@@ -234,6 +257,12 @@ class Quadruped:
                 if name in changes:
                     raise ValueError(f"give angle (both legs) or {name}, not both")
                 changes[name] = angle
+        if "retraction_speed" in changes:
+            omega = changes.pop("retraction_speed")
+            for name in ("front_retraction_speed", "hind_retraction_speed"):
+                if name in changes:
+                    raise ValueError(f"give retraction_speed (both legs) or {name}, not both")
+                changes[name] = omega
         if "k10" in changes:
             k10 = changes.pop("k10")
             changes["front_k10"] = changes["hind_k10"] = k10
@@ -270,6 +299,7 @@ class Quadruped:
             row[Q.LLO_F], row[Q.LLO_H] = self.front_liftoff_length, self.hind_liftoff_length
             row[Q.MIN_F], row[Q.MIN_H] = self.front_leg.min_length, self.hind_leg.min_length
             row[Q.PITCH_LIMIT] = self.pitch_limit
+            row[Q.OMEGA_F], row[Q.OMEGA_H] = self.front_retraction_speed, self.hind_retraction_speed
             row[Q.LEG_F:Q.LEG_F + LEG_WIDTH] = self.front_leg.pack()
             row[Q.LEG_H:Q.LEG_H + LEG_WIDTH] = self.hind_leg.pack()
             parts, size = [], 0
@@ -334,7 +364,9 @@ class Quadruped:
         return (f"Quadruped(m={self.mass:g} kg, I={self.pitch_inertia:g} kg·m² (J={self.dimensionless_inertia:.3g}), "
                 f"d_f={self.front_distance:g} m, d_h={self.hind_distance:g} m, "
                 f"α_f={deg(self.front_angle):.4g}°, α_h={deg(self.hind_angle):.4g}°, "
-                f"front={self.front_leg!r}, hind={self.hind_leg!r})")
+                + (f"retraction {deg(self.front_retraction_speed):.4g}°/s, {deg(self.hind_retraction_speed):.4g}°/s, "
+                   if self.front_retraction_speed or self.hind_retraction_speed else "")
+                + f"front={self.front_leg!r}, hind={self.hind_leg!r})")
 
 
 class _LegHolder:

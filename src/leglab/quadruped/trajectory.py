@@ -29,8 +29,8 @@ class QuadrupedTrajectory:
     ``phase`` holds the phase's code at each sample (0 flight, 1 hind stance, 2 front, 3 both:
     :data:`PHASES`); ``front_foot`` / ``hind_foot`` the standing foot's x (NaN in the air);
     ``front_force`` / ``hind_force`` each leg's axial force (0 in the air); ``apex`` the
-    section (apex) each sample follows; ``status`` what ended the run (OK: it ran every
-    section asked).
+    section (apex) each sample follows, ``since_apex`` the time since it (the retraction's
+    clock); ``status`` what ended the run (OK: it ran every section asked).
     """
 
     time: np.ndarray
@@ -48,6 +48,7 @@ class QuadrupedTrajectory:
     front_force: np.ndarray
     hind_force: np.ndarray
     apex: np.ndarray
+    since_apex: np.ndarray
     sections: int
     status: StepStatus
     model: Quadruped
@@ -57,6 +58,12 @@ class QuadrupedTrajectory:
         q, c, s = self.model, np.cos(self.pitch), np.sin(self.pitch)
         return ((self.x + q.front_distance * c, self.z + q.front_distance * s),
                 (self.x - q.hind_distance * c, self.z - q.hind_distance * s))
+
+    def held_angle(self, end: str, k: int) -> float:
+        """The angle (rad, from the ground) at which the ``end`` ("front" or "hind") leg is held
+        in the air at sample ``k``: its touchdown angle, retracting from the apex."""
+        q = self.model
+        return getattr(q, f"{end}_angle") + getattr(q, f"{end}_retraction_speed") * float(self.since_apex[k])
 
     def phase_name(self, k: int) -> str:
         """The phase at sample ``k``: "flight", "H", "F" or "HF"."""
@@ -79,7 +86,8 @@ class QuadrupedTrajectory:
                 "hind_foot": ("m", "standing hind foot's x (NaN in the air)"),
                 "front_length": ("m", "front leg's length"), "hind_length": ("m", "hind leg's length"),
                 "front_force": ("N", "front leg's axial force"), "hind_force": ("N", "hind leg's axial force"),
-                "apex": ("1", "the sections (apexes) passed")}
+                "apex": ("1", "the sections (apexes) passed"),
+                "since_apex": ("s", "time since the last apex (the retraction's clock)")}
         data = {n: ("time", getattr(self, n), {"units": u, "long_name": d}) for n, (u, d) in spec.items()}
         return xr.Dataset(data, coords={"time": ("time", self.time, {"units": "s"})},
                           attrs={"model": repr(self.model), "status": self.status.name,
@@ -136,7 +144,7 @@ def simulate_quadruped(quadruped: Quadruped, apex_height, speed, steps: int = 1,
         trace, n, count, status = traced(row, aux, states[0], int(steps), float(rtol), float(atol),
                                          float(dt), int(capacity), int(stance_cap))
     tr = trace[:n]
-    t, x, z, th, vx, vz, w, code, foot_f, foot_h, apex = (tr[:, k] for k in range(TRACE_WIDTH))
+    t, x, z, th, vx, vz, w, code, foot_f, foot_h, apex, clock = (tr[:, k] for k in range(TRACE_WIDTH))
     c, s = np.cos(th), np.sin(th)
     legs = {}
     for end, d, foot, slot in (("front", q.front_distance, foot_f, Q.LEG_F),
@@ -152,7 +160,7 @@ def simulate_quadruped(quadruped: Quadruped, apex_height, speed, steps: int = 1,
         legs[end] = (length, force)
     return QuadrupedTrajectory(t, x, z, th, vx, vz, w, code.astype(np.int8), foot_f, foot_h,
                                legs["front"][0], legs["hind"][0], legs["front"][1], legs["hind"][1],
-                               apex.astype(np.int64), int(count), StepStatus(int(status)), q)
+                               apex.astype(np.int64), clock, int(count), StepStatus(int(status)), q)
 
 
 @register("simulate", Quadruped)
