@@ -144,3 +144,37 @@ def test_compiled_force_equals_the_python_force_of_every_law(leg, frac, damping,
     damped = leglab.Damped(leg, damping)
     assert float(damped.axial_force(length, rate)) == pytest.approx(
         expected - damping * rate, rel=1e-11, abs=1e-12 * (scale + damping * 10))
+
+
+def test_froude_numbers_the_seed_prints():
+    """Seed §2.2.4: Fr = vx² / (g L0); cats trot near Fr = 1 (1.5 m/s on 0.23 m legs) and
+    Fr = 1 is 1.25 m/s on the Cheetah's 0.16 m leg."""
+    import numpy as np
+
+    assert leglab.froude(1.25, 0.16) == pytest.approx(1.0, abs=0.005)
+    assert leglab.froude(1.5, 0.23) == pytest.approx(1.0, abs=0.005)
+    np.testing.assert_allclose(leglab.froude([1.0, 2.0], 0.5, gravity=10.0), [0.2, 0.8], rtol=1e-15)
+    with pytest.raises(ValueError, match="leg_length must be > 0"):
+        leglab.froude(1.0, 0.0)
+
+
+def test_maps_and_gaits_carry_their_froude_number():
+    """A swept speed gets a froude coordinate, a fixed one the fixed_froude attribute, a gait
+    its froude property: vx² / (g L0) of the leg's rest length (a quadruped's legs' mean)."""
+    import math
+
+    import numpy as np
+
+    leg = leglab.Pantograph.from_k10(500.0, rest_length=0.16, nu2=0.5, d14=0.1)
+    runner = leglab.SpringMass(leg, 0.5, math.radians(65))
+    swept = leglab.stability_map(runner, {"angle_of_attack": np.radians([64.0, 66.0]), "speed": [1.0, 1.25]})
+    np.testing.assert_allclose(swept.froude.values, np.array([1.0, 1.25]) ** 2 / (9.81 * 0.16), rtol=1e-14)
+    fixed = leglab.stability_map(runner, {"angle_of_attack": np.radians([64.0, 66.0])}, speed=1.25)
+    assert fixed.attrs["fixed_froude"] == pytest.approx(1.25 ** 2 / (9.81 * 0.16), rel=1e-14)
+    by_length = leglab.stability_map(runner, {"rest_length": [0.15, 0.16]}, speed=1.25)
+    assert "froude" not in by_length.coords and "fixed_froude" not in by_length.attrs
+    gait = leglab.find_gait(runner, 0.1473, 1.581)
+    assert gait.froude == pytest.approx(gait.speed ** 2 / (9.81 * 0.16), rel=1e-14)
+    scout = leglab.scout_quadruped()
+    bound = leglab.find_gait(scout, apex_height=0.366, speed=1.097, pitch=0.0, pitch_rate=-3.65)
+    assert bound.froude == pytest.approx(bound.state["speed"] ** 2 / (9.81 * 0.323), rel=1e-14)

@@ -25,6 +25,7 @@ from .legs import TwoSegment as TwoSegment
 from .model import Model as Model
 from .model import Quantity as Quantity
 from .model import SectionMap as SectionMap
+from .model import froude as froude
 from .robustness import BasinExtent as BasinExtent
 from .robustness import basin as basin
 from .robustness import basin_extent as basin_extent
@@ -57,6 +58,6 @@ from .trajectory import simulate as simulate
 __all__ = [
     "AbstractLeg", "ApexMap", "BasinExtent", "Bifurcation", "Branch", "ControlledHopper", "Damped", "PID", "Terrain", "FallResult", "FixedPoint", "FixedPoints", "Gait", "InterruptedSweepWarning", "LiftoffReason", "Model", "Quantity", "SectionMap",
     "Pantograph", "PowerLaw", "Quadruped", "STANDARD_GRAVITY", "SpringMass", "StepResult", "StepStatus", "Tabulated", "Telescopic",
-    "Trajectory", "TwoSegment", "__version__", "animate", "apex_map", "basin", "basin_extent", "continue_gait", "find_gait", "gait_sensitivity", "fixed_points", "gaits", "load", "recovery_steps", "rough_ground", "save", "simulate",
+    "Trajectory", "TwoSegment", "__version__", "animate", "apex_map", "basin", "basin_extent", "continue_gait", "find_gait", "froude", "gait_sensitivity", "fixed_points", "gaits", "load", "recovery_steps", "rough_ground", "save", "simulate",
     "cheetah_quadruped", "scout_quadruped", "stability_boundary", "stability_map", "step", "steps_to_fall",
 ]

@@ -218,3 +218,34 @@ def implementation(analysis: str, model) -> Callable | None:
             if registered is cls:
                 return function
     return None
+
+
+def froude(speed, leg_length, gravity: float = 9.81):
+    """The Froude number Fr = vx² / (g L0) (seed §2.2.4, after Alexander & Jayes 1983): a
+    speed made dimensionless by the leg length.  Fr = 1 is 1.25 m/s for the Cheetah's
+    0.16 m leg; cats trot near Fr = 1.
+
+    Examples
+    --------
+    >>> import leglab
+    >>> round(leglab.froude(1.25, 0.16), 4)
+    0.9955
+    """
+    from ._validate import check_positive
+
+    speed = np.asarray(speed, float)
+    L = check_positive("leg_length", leg_length, "m", scalar=True)
+    g = check_positive("gravity", gravity, "m/s²", scalar=True)
+    out = speed * speed / (g * L)
+    return float(out) if out.ndim == 0 else out
+
+
+def froude_length(model) -> float | None:
+    """The leg length a model's Froude number is taken with (its leg's rest length; a
+    quadruped's legs' mean), or None for a model without legs."""
+    leg = getattr(model, "leg", None)
+    if leg is not None and hasattr(leg, "rest_length"):
+        return float(leg.rest_length)
+    legs = [getattr(model, name, None) for name in ("front_leg", "hind_leg")]
+    lengths = [float(leg.rest_length) for leg in legs if leg is not None and hasattr(leg, "rest_length")]
+    return sum(lengths) / len(lengths) if lengths else None

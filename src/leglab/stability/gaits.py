@@ -100,6 +100,18 @@ class Gait:
         return {q.name: float(x) for q, x in zip(self.model.section, self.coordinates)}
 
     @property
+    def froude(self) -> float:
+        """The gait's Froude number vx² / (g L0) at its apex (:func:`leglab.froude`; NaN for a
+        model without legs)."""
+        from ..model import froude, froude_length
+
+        L = froude_length(self.model)
+        speed = self.state.get("speed", math.nan)
+        if L is None or not math.isfinite(speed):
+            return math.nan
+        return froude(speed, L, getattr(self.model, "gravity", 9.81))
+
+    @property
     def contact_sequence(self) -> str | None:
         """The phases of one period where the model names them (a quadruped's: "flight, H,
         HF, F, flight"), else None."""

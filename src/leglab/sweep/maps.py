@@ -175,7 +175,25 @@ def _run_block(method, rows, y0, v0, energy, aux, options):
 
 def _dataset(grid, result, attrs, variables):
     data = {name: (tuple(grid.axes), arr, variables[name]) for name, arr in result.items()}
-    return xr.Dataset(data, coords=grid.coords(), attrs=attrs)
+    return _with_froude(xr.Dataset(data, coords=grid.coords(), attrs=attrs), getattr(grid, "model", None))
+
+
+def _with_froude(ds, model):
+    """The map's Froude number (seed §2.2.4): a ``froude`` coordinate along a swept speed, or
+    the ``fixed_froude`` attribute of a fixed one; none where the leg length or gravity is
+    swept (it would vary over the grid) or the model has no legs."""
+    from ..model import froude, froude_length
+
+    L = froude_length(model)
+    if L is None or any("rest_length" in d or d == "gravity" for d in ds.dims):
+        return ds
+    g = float(getattr(model, "gravity", 9.81))
+    attrs = {"long_name": "Froude number vx² / (g L0) of the start speed", "units": "1"}
+    if "speed" in ds.dims:
+        return ds.assign_coords(froude=("speed", froude(ds["speed"].values, L, g), attrs))
+    if "fixed_speed" in ds.attrs:
+        ds.attrs["fixed_froude"] = froude(float(ds.attrs["fixed_speed"]), L, g)
+    return ds
 
 
 def _spec(grid, options):
