@@ -116,3 +116,25 @@ def test_basin_and_rough_ground_maps_on_the_cluster_equal_local_threads(cluster)
     for name in ("outcome", "steps", "settle_steps", "final_apex_height"):
         np.testing.assert_array_equal(remote_basin[name], local_basin[name])
     np.testing.assert_array_equal(remote_rough.mfpt, local_rough.mfpt)
+
+
+def test_a_quadrupeds_maps_on_the_cluster_equal_local_threads(cluster, tmp_path):
+    """A model mapped through its interface: its blocks (quadrupeds, pickled to the workers)
+    give the same steps and gaits as on local threads, and a checkpointed map resumes."""
+    scout = leglab.scout_quadruped()
+    angles = np.radians(np.linspace(71.0, 75.0, 5))
+    start = dict(apex_height=0.366, speed=1.097, start={"pitch": 0.0, "pitch_rate": -3.65}, progress=False)
+    local = leglab.stability_map(scout, {"front_angle": angles, "hind_angle": angles}, max_steps=10, **start)
+    local_gait = leglab.stability_map(scout, {"front_angle": angles}, method="gait", **start)
+    with distributed.Client(cluster) as client:
+        remote = leglab.stability_map(scout, {"front_angle": angles, "hind_angle": angles}, max_steps=10,
+                                      client=client, block_size=4, **start)
+        remote_gait = leglab.stability_map(scout, {"front_angle": angles}, method="gait", client=client,
+                                           block_size=2, **start)
+    for name in ("steps", "status", "final_speed"):
+        np.testing.assert_array_equal(remote[name], local[name])
+    for name in ("converged", "stable", "spectral_radius", "pitch_amplitude"):
+        np.testing.assert_array_equal(remote_gait[name], local_gait[name])
+    saved = leglab.stability_map(scout, {"front_angle": angles, "hind_angle": angles}, max_steps=10,
+                                 checkpoint=tmp_path / "scout.nc", **start)
+    np.testing.assert_array_equal(saved.steps, local.steps)
