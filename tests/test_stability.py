@@ -98,3 +98,31 @@ def test_seed_fig_2_6_the_human_scale_slip_at_its_own_parameters():
     assert set(status[~ok]) == {leglab.StepStatus.REVERSED}
     assert 1.87 < y[~ok].min() < 1.89 and y[ok].max() < y[~ok].min()
     assert np.all(np.asarray(am.next_apex_height)[ok] - y[ok] > 0)
+
+
+def test_seed_section_4_2_minimal_speeds_of_the_preloaded_pantograph():
+    """Seed §4.2: the energy-conservative pantograph (k10% 500 N/m) runs stably from 1.25 m/s
+    without preload and, with its hopper's 2.15 % preload, from 1.1 m/s.  leglab: 1.24 m/s
+    without preload over α0 40-89.5° (docs/validation.md); with the preload 0.76 m/s over all
+    α0, but 1.04-1.12 m/s at the 73-74° its hopper runs at, where the seed's 1.1 lies.  At
+    α0 74° the preloaded leg's stable fixed point at 1.04 m/s (y0 = L0) is checked on the
+    SciPy reference (a fixed point, |λ| < 1), and at 1.02 m/s none of the fixed points is
+    stable on the reference either."""
+    runner = cheetah(74.0, preload=0.0215)
+    for speed, stable in ((1.04, True), (1.02, False)):
+        energy = float(runner.energy(0.16, speed))
+        fp = leglab.fixed_points(runner, energy)
+        P = reference_map(runner, energy)
+        slopes = []
+        for p in fp:
+            y_ref = brentq(lambda y: P(y) - y, p.apex_height - 2e-3, p.apex_height + 2e-3, xtol=1e-14)
+            assert abs(y_ref - p.apex_height) < 1e-8
+            h = 1e-5
+            slopes.append((P(y_ref + h) - P(y_ref - h)) / (2 * h))
+        assert any(abs(s) < 1 for s in slopes) == stable, (speed, slopes)
+    a = np.radians(np.arange(40.0, 89.75, 0.5))
+    v = np.round(np.arange(0.9, 1.5, 0.02), 4)
+    plain = leglab.stability_map(cheetah(65.0), {"angle_of_attack": a, "speed": v}, method="apex_map",
+                                 apex_height=0.16, progress=False)
+    lowest = plain.speed.values[(plain.stable == 1).any("angle_of_attack").values].min()
+    assert abs(lowest - 1.25) <= 0.02  # (the seed's 1.25 m/s, within the grid's 0.02 m/s)
