@@ -2,7 +2,9 @@
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
+# the runtime dependencies (what `make demo` needs), and the test and docs extras on top
 STAMP  := $(VENV)/.installed
+TEST_STAMP := $(VENV)/.installed-test
 
 PHONY_TARGETS := demo test test-fast docs bench clean clean-cache wheel-check
 .PHONY: $(PHONY_TARGETS)
@@ -12,26 +14,30 @@ $(BIN)/python:
 
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	$(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
+
+$(TEST_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $(TEST_STAMP)
 
 demo: $(STAMP)
 	$(BIN)/leglab demo --out out
 
 # A fresh clone compiles the engine first, on every core (numba alone uses one).
-test: $(STAMP)
+test: $(TEST_STAMP)
 	$(BIN)/leglab compile --if-cold
 	$(BIN)/python -m pytest -q
 
 # The quick loop while editing: every test but those marked slow (docs builds, notebooks,
 # Chromium, Dask clusters, whole experiments).  CI runs `make test`.
-test-fast: $(STAMP)
+test-fast: $(TEST_STAMP)
 	$(BIN)/leglab compile --if-cold
 	$(BIN)/python -m pytest -q -m "not slow"
 
 # The documentation site (MkDocs + mkdocstrings, numpydoc docstrings) into build/site; strict:
 # a broken link or reference fails the build.  The test suite builds it too.
-docs: $(STAMP)
+docs: $(TEST_STAMP)
 	$(BIN)/mkdocs build --strict
 
 # The packaged wheel installs in a fresh venv and runs a small map from the command line there.
@@ -46,7 +52,7 @@ wheel-check: $(STAMP)
 	cd build && $(abspath $(WHEEL_VENV))/bin/leglab map --sweep angle_of_attack_deg=64:72:3 --speed 5 --out wheel-map
 	test -f build/wheel-map/map.nc
 
-bench: $(STAMP)
+bench: $(TEST_STAMP)
 	$(BIN)/python benchmarks/step_speed.py
 	$(BIN)/python benchmarks/maps.py
 	$(BIN)/python benchmarks/leg_laws.py
