@@ -19,7 +19,8 @@ def test_builtin_experiments_load_and_name_their_figure(name):
     assert isinstance(exp.figure, str) and exp.figure.strip()
     full, demo = exp.expand(), exp.expand(demo=True)
     assert bool(full) == bool(demo) and len(demo) <= len(full)
-    assert full or exp.branches or exp.boundaries or exp.hopper_figures or exp.quadruped_figures, name
+    assert (full or exp.branches or exp.boundaries or exp.hopper_figures or exp.quadruped_figures
+            or exp.poincare_figures), name
     for spec in full + demo:
         assert all(np.size(axis) >= 1 for axis in spec.sweep.values()), spec
 

@@ -126,3 +126,29 @@ def test_seed_section_4_2_minimal_speeds_of_the_preloaded_pantograph():
                                  apex_height=0.16, progress=False)
     lowest = plain.speed.values[(plain.stable == 1).any("angle_of_attack").values].min()
     assert abs(lowest - 1.25) <= 0.02  # (the seed's 1.25 m/s, within the grid's 0.02 m/s)
+
+
+def test_seed_figs_2_7_and_2_8_no_fixed_point_and_a_fall_after_63_steps():
+    """Seed Figs. 2.7 and 2.8: the pantograph (ν2 0.5, d14 0.1, its spring c = 9.6 kN/m, the
+    caption's k_leg) at 72.5°, 0.5 kg, started at y0 = L0, vx0 = 1.5 m/s (E = 1.3473 J): the
+    apex map never crosses the diagonal, and the runner passes the 25-step test but falls after
+    63 steps.  The SciPy reference (written in tests/reference.py) runs the same 63 steps and
+    falls at the 64th; its map lies above the diagonal across the domain."""
+    leg = leglab.Pantograph(0.16, 0.5, 0.1, 9600.0)
+    runner = leglab.SpringMass(leg, 0.5, math.radians(72.5))
+    energy = float(runner.energy(0.16, 1.5))
+    assert energy == pytest.approx(1.3473, abs=5e-5)  # (the caption's E_sys)
+    assert len(leglab.fixed_points(runner, energy).points) == 0
+    ran = leglab.steps_to_fall(runner, 0.16, 1.5, max_steps=100)
+    assert ran.steps == 63
+    y, v, ref_steps = 0.16, 1.5, 0
+    while ref_steps < 100:
+        r = reference_for(runner, y, v)
+        if not r["ok"]:
+            break
+        y, v, ref_steps = r["apex_height"], r["speed"], ref_steps + 1
+    assert ref_steps == 63
+    P = reference_map(runner, energy)
+    low = runner.touchdown_length * math.sin(runner.angle_of_attack)
+    for y in np.linspace(low + 1e-4, 0.24, 9):
+        assert P(y) - y > 0, y

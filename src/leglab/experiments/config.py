@@ -213,6 +213,7 @@ class Experiment:
     hopper_figures: list = field(default_factory=list)
     quadruped: dict = field(default_factory=dict)  # [quadruped], [[quadruped_figures]]: experiments/quadruped.py
     quadruped_figures: list = field(default_factory=list)
+    poincare_figures: list = field(default_factory=list)  # [[poincare_figures]]: experiments/poincare.py
 
     def expand(self, demo: bool = False, scale: float = 1.0) -> list[MapSpec]:
         """All maps, with ``vary`` combinations expanded and axes at ``scale`` resolution."""
@@ -283,10 +284,10 @@ def load_experiment(name_or_path) -> Experiment:
         raise ValueError(f"experiment {name!r}: invalid TOML: {err}") from None
     unknown = set(data) - {"title", "figure", "description", "model", "maps", "branches",
                            "boundaries", "published_min_speed", "published", "hopper", "hopper_figures",
-                           "quadruped", "quadruped_figures"}
+                           "quadruped", "quadruped_figures", "poincare_figures"}
     if unknown:
         raise ValueError(f"experiment {name!r}: unknown top-level keys {sorted(unknown)}")
-    own_figures = any(k in data for k in ("hopper_figures", "quadruped_figures")) and \
+    own_figures = any(k in data for k in ("hopper_figures", "quadruped_figures", "poincare_figures")) and \
         not any(k in data for k in ("model", "maps", "branches", "boundaries"))
     if not own_figures and ("model" not in data or not any(k in data for k in ("maps", "branches",
                                                                               "boundaries"))):
@@ -298,7 +299,8 @@ def load_experiment(name_or_path) -> Experiment:
                      {"min_speed": data.get("published_min_speed", {})}, path,
                      data.get("branches", []), data.get("boundaries", []),
                      data.get("published", []), data.get("hopper", {}), data.get("hopper_figures", []),
-                     data.get("quadruped", {}), data.get("quadruped_figures", []))
+                     data.get("quadruped", {}), data.get("quadruped_figures", []),
+                     data.get("poincare_figures", []))
     for k, entry in enumerate(exp.maps):
         where = f"{name}.maps[{k}]" + (f" ({entry['name']})" if isinstance(entry.get("name"), str) else "")
         for key in entry:
@@ -321,9 +323,11 @@ def load_experiment(name_or_path) -> Experiment:
         build_model(exp.model, f"{name}.model")  # validate early
     from .gaits import check_entries
     from .hopper import check_hopper_entries
+    from .poincare import check_poincare_entries
     from .quadruped import check_quadruped_entries
 
     check_entries(exp)
+    check_poincare_entries(exp)
     check_hopper_entries(exp)
     check_quadruped_entries(exp)
     for spec in exp.expand(scale=0.05):

@@ -101,12 +101,14 @@ def run_experiment(exp: Experiment, out: Path, *, scale: float = 1.0, demo: bool
         echo(_format_summary(summary))
     from .gaits import run_boundaries, run_branches
     from .hopper import run_hopper_figures
+    from .poincare import run_poincare_figures
     from .quadruped import run_quadruped_figures
 
     summaries += run_branches(exp, out, echo)
     summaries += run_boundaries(exp, out, maps, echo)
     summaries += run_hopper_figures(exp, out, echo, demo=demo)
     summaries += run_quadruped_figures(exp, out, echo, demo=demo)
+    summaries += run_poincare_figures(exp, out, echo, demo=demo)
     return summaries
 
 
