@@ -231,9 +231,9 @@ def froude(speed, leg_length, gravity: float = 9.81):
     >>> round(leglab.froude(1.25, 0.16), 4)
     0.9955
     """
-    from ._validate import check_positive
+    from ._validate import check_interval, check_positive
 
-    speed = np.asarray(speed, float)
+    speed = np.asarray(check_interval("speed", speed, 0.0, math.inf, closed="low", unit="m/s"), float)
     L = check_positive("leg_length", leg_length, "m", scalar=True)
     g = check_positive("gravity", gravity, "m/s²", scalar=True)
     out = speed * speed / (g * L)
