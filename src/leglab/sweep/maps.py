@@ -193,6 +193,7 @@ def _with_froude(ds, model):
         return ds.assign_coords(froude=("speed", froude(ds["speed"].values, L, g), attrs))
     if "fixed_speed" in ds.attrs:
         ds.attrs["fixed_froude"] = froude(float(ds.attrs["fixed_speed"]), L, g)
+        ds.attrs["fixed_froude_units"] = "1"
     return ds
 
 
