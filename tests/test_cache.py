@@ -146,3 +146,22 @@ def test_the_drivers_functions_are_stamped_with_every_model_package():
     assert _cache._stamp_of(package / "engine" / "stance.py") == _cache._STAMP
     assert {f"leglab-{driver[:16]}", _cache.STAMP_FOLDER} <= _cache._CURRENT_FOLDERS
 
+
+
+def test_every_model_of_the_driver_is_registered_at_import():
+    """The modules that implement the integrator driver's functions for a model (its
+    overloads) are imported with leglab, before any kernel is typed.  One imported later, by
+    unpickling a cache index that names its types, changes a driver function's overloads in
+    the middle of typing another kernel, which numba refuses ("Cannot unify Function(rk_step)
+    and Function(rk_step)"): a fresh cache filled by a quadruped, then single steps, then a
+    gait, each in its own process, failed so."""
+    import subprocess
+    import sys
+
+    registering = sorted(
+        ".".join(("leglab",) + p.relative_to(_cache.PACKAGE).with_suffix("").parts)
+        for p in _cache.PACKAGE.rglob("*.py") if "@implements(" in p.read_text())
+    assert "leglab.quadruped._kernels" in registering and "leglab.engine.stance" in registering
+    code = f"import sys, leglab; print(sorted(m for m in {registering!r} if m not in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
