@@ -251,18 +251,13 @@ class Quadruped:
             d_f = changes.get("front_distance", self.front_distance)
             d_h = changes.get("hind_distance", self.hind_distance)
             changes["pitch_inertia"] = float(J) * mass * d_f * d_h
-        if "angle" in changes:
-            angle = changes.pop("angle")
-            for name in ("front_angle", "hind_angle"):
-                if name in changes:
-                    raise ValueError(f"give angle (both legs) or {name}, not both")
-                changes[name] = angle
-        if "retraction_speed" in changes:
-            omega = changes.pop("retraction_speed")
-            for name in ("front_retraction_speed", "hind_retraction_speed"):
-                if name in changes:
-                    raise ValueError(f"give retraction_speed (both legs) or {name}, not both")
-                changes[name] = omega
+        for both in ("angle", "retraction_speed"):  # (one value for both legs)
+            if both in changes:
+                value = changes.pop(both)
+                for name in (f"front_{both}", f"hind_{both}"):
+                    if name in changes:
+                        raise ValueError(f"give {both} (both legs) or {name}, not both")
+                    changes[name] = value
         if "k10" in changes:
             k10 = changes.pop("k10")
             changes["front_k10"] = changes["hind_k10"] = k10
