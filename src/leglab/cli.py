@@ -1074,7 +1074,7 @@ def quadruped_gait(
     mu = ", ".join(f"{m.real:.5g}{m.imag:+.3g}j" if abs(m.imag) > 1e-12 else f"{m.real:.5g}"
                    for m in g.multipliers)
     typer.echo(f"multipliers: {mu} ({'stable' if g.stable else 'unstable'}; "
-               f"|μ|max {np.max(np.abs(g.multipliers[~g.trivial])):.4f} besides the trivial 1)")
+               f"|μ|max {g.spectral_radius:.4f} besides the trivial 1)")
     import xarray as xr
 
     from .io import save_result

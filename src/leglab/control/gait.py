@@ -273,25 +273,9 @@ class _StepMap:
     def operator(self, u, base, h=DIFFERENCE_STEP):
         """The Jacobian of P at u as a linear operator: central differences along each
         direction, a step of ``h`` (scaled coordinates)."""
-        from scipy.sparse.linalg import LinearOperator
+        from ..stability.gaits import difference_operator
 
-        def matvec(v):
-            v = np.ravel(v)
-            nv = float(np.linalg.norm(v))
-            if nv == 0.0:
-                return np.zeros_like(v)
-            plus, minus = self(u + (h / nv) * v), self(u - (h / nv) * v)
-            if plus is None and minus is None:
-                raise _Fell
-            if plus is None or minus is None:  # (one-sided next to a fall)
-                return (plus - base if minus is None else base - minus) * (nv / h)
-            return (plus - minus) * (nv / (2 * h))
-
-        return LinearOperator((u.size, u.size), matvec=matvec, dtype=float)
-
-
-class _Fell(Exception):
-    """The hopper falls where the step map was evaluated."""
+        return difference_operator(self, u, base, h)
 
 
 def _map_for(hopper, apex_height, speed, start, rtol, atol, grid=None, period=1):
@@ -442,6 +426,8 @@ def _leading(step_map, u, k, h):
 
 
 def _gait(hopper, step_map, u, residual, iterations, status, k, rtol, atol):
+    from ..stability.gaits import MapFell
+
     error = math.nan
     multipliers = np.zeros(0, complex)
     if status == "converged":
@@ -450,7 +436,7 @@ def _gait(hopper, step_map, u, residual, iterations, status, k, rtol, atol):
             other = _leading(step_map, u, k, 2 * DIFFERENCE_STEP)  # (the error estimate)
             if multipliers.size and other.size:
                 error = float(max(np.min(np.abs(other - m)) for m in multipliers[:max(1, k // 2)]))
-        except _Fell:
+        except MapFell:
             status = "fell"
     if status == "converged":
         state = step_map.state(u)

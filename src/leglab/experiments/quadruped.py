@@ -160,10 +160,6 @@ def run_quadruped_figures(exp, out: Path, echo, demo: bool = False) -> list[dict
     return summaries
 
 
-def _radius(gait):
-    return float(np.max(np.abs(gait.multipliers[~gait.trivial]))) if gait.converged else math.nan
-
-
 def _gait_text(gait):
     mu = sorted(np.abs(gait.multipliers[~gait.trivial]), reverse=True)
     s = gait.state
@@ -194,7 +190,7 @@ def _gait_figure(q, entry, out, demo, where):
     save_result(tr.to_xarray(), out / f"{entry['name']}.nc")
     return [{"map": entry["name"], "seconds": time.perf_counter() - t0,
              "text": f"{entry['name']}: {_gait_text(gait)}; pitch amplitude {math.degrees(tr.pitch_amplitude):.2f}°",
-             "apex_height": x[0], "speed": x[2], "pitch_rate": x[3], "spectral_radius": _radius(gait),
+             "apex_height": x[0], "speed": x[2], "pitch_rate": x[3], "spectral_radius": gait.spectral_radius,
              "pitch_amplitude": math.degrees(tr.pitch_amplitude)}]
 
 

@@ -14,13 +14,6 @@ from .model import Quadruped
 __all__ = ["pronk_reduction", "bound_search"]
 
 
-def _pitch_radius(gait):
-    """The largest non-trivial multiplier modulus of a converged gait (NaN otherwise)."""
-    if not gait.converged:
-        return math.nan
-    return float(np.max(np.abs(gait.multipliers[~gait.trivial])))
-
-
 def pronk_reduction(quadruped: Quadruped, runner_gait, inertias) -> xr.Dataset:
     """The quadruped's pronk against the one-leg runner: for each dimensionless pitch inertia
     J in ``inertias``, the pronk found from the runner's gait (apex height and speed, level
@@ -70,17 +63,17 @@ def pronk_reduction(quadruped: Quadruped, runner_gait, inertias) -> xr.Dataset:
         other = np.delete(mu, k)
         pitch = other[np.argmax(np.abs(other))] if other.size else complex(math.nan)
         rows.append((g.coordinates[0], g.coordinates[2], mu[k].real, pitch.real, pitch.imag,
-                     _pitch_radius(g), int(g.stable)))
+                     g.spectral_radius, int(g.stable)))
     data = np.array(rows, float)
     stable = data[:, 6] == 1
 
     def edge(i, j):
         """Where the spectral radius crosses 1 between grid points i and j (bisection)."""
         a, b = float(inertias[i]), float(inertias[j])
-        fa = _pitch_radius(pronk(a)) - 1.0
+        fa = pronk(a).spectral_radius - 1.0
         for _ in range(40):
             m = 0.5 * (a + b)
-            fm = _pitch_radius(pronk(m)) - 1.0
+            fm = pronk(m).spectral_radius - 1.0
             if not math.isfinite(fm):
                 break
             if (fm > 0) == (fa > 0):
@@ -137,4 +130,4 @@ def bound_search(quadruped: Quadruped, apex_height, speed, pitch, pitch_rate, *,
                           pitch_rate=x[i, 3], period=period)
             if g.converged and not any(_same_gait(h, g, 1e-6) for h in found):
                 found.append(g)
-    return sorted(found, key=_pitch_radius)
+    return sorted(found, key=lambda g: g.spectral_radius)

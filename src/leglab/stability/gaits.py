@@ -121,6 +121,15 @@ class Gait:
         return sequence(self.coordinates, self.period)
 
     @property
+    def spectral_radius(self) -> float:
+        """The largest non-trivial multiplier's modulus (NaN if not converged; 0 where every
+        multiplier is trivial)."""
+        if not self.converged:
+            return math.nan
+        nontrivial = np.abs(self.multipliers[~self.trivial])
+        return float(nontrivial.max()) if nontrivial.size else 0.0
+
+    @property
     def stable(self) -> bool:
         """All non-trivial multipliers inside the unit circle (False if not converged)."""
         nontrivial = np.abs(self.multipliers[~self.trivial])
@@ -742,6 +751,31 @@ def _same_gait(a, b, tol=1e-7) -> bool:
 
 # --- Newton and the multipliers of large section states (the Jacobian applied, never formed) --
 
+class MapFell(Exception):
+    """A map falls on both sides of a difference: its Jacobian cannot be applied there."""
+
+
+def difference_operator(P, u, base, h):
+    """The Jacobian of a map ``P`` at ``u`` (``base`` = P(u)) as a SciPy ``LinearOperator``:
+    central differences of step ``h`` along each direction it is applied to, one-sided next to
+    a fall (where ``P`` returns None), :class:`MapFell` where both sides fall."""
+    from scipy.sparse.linalg import LinearOperator
+
+    def matvec(v):
+        v = np.ravel(v)
+        size = float(np.linalg.norm(v))
+        if size == 0.0:
+            return np.zeros_like(v)
+        plus, minus = P(u + (h / size) * v), P(u - (h / size) * v)
+        if plus is None and minus is None:
+            raise MapFell
+        if plus is None or minus is None:  # (one-sided next to a fall)
+            return (plus - base if minus is None else base - minus) * (size / h)
+        return (plus - minus) * (size / (2 * h))
+
+    return LinearOperator((u.size, u.size), matvec=matvec, dtype=float)
+
+
 def newton_krylov_solve(residual, u, max_iterations, tol, noise_tol, fall_residual):
     """Newton-Krylov on ``residual(u) = P(u) - u`` (None where the model falls): (u, residual,
     iterations, status), the residual's max norm.
@@ -832,8 +866,6 @@ def _applied_gait(model, u, period, max_iterations) -> Gait:
     """:func:`section_gait` of a model with more than ``DENSE_LIMIT`` coordinates: Newton-Krylov
     (:func:`newton_krylov_solve`) and the ``APPLIED_MULTIPLIERS`` largest multipliers
     (:func:`leading_multipliers`, their error the change at twice the difference step)."""
-    from scipy.sparse.linalg import LinearOperator
-
     if model.conservative:
         raise ValueError(f"a conservative model with {u.size} section coordinates: its gaits need the "
                          f"dense Newton (at most {DENSE_LIMIT} coordinates), which keeps its energy level")
@@ -855,22 +887,14 @@ def _applied_gait(model, u, period, max_iterations) -> Gait:
     multipliers, error = np.full(APPLIED_MULTIPLIERS, complex(math.nan, math.nan)), math.inf
     if status == "converged":
         base = P(u)
-
-        def operator(h):
-            def matvec(v):
-                v = np.ravel(v)
-                size = float(np.linalg.norm(v))
-                if size == 0.0:
-                    return np.zeros_like(v)
-                plus, minus = P(u + (h / size) * v), P(u - (h / size) * v)
-                if plus is None or minus is None:
-                    return ((plus - base) if minus is None else (base - minus)) * (size / h)
-                return (plus - minus) * (size / (2 * h))
-            return LinearOperator((u.size, u.size), matvec=matvec, dtype=float)
-
-        multipliers = leading_multipliers(operator(SECTION_DIFFERENCE_STEP), APPLIED_MULTIPLIERS)
-        other = leading_multipliers(operator(2 * SECTION_DIFFERENCE_STEP), APPLIED_MULTIPLIERS)
-        error = float(max(np.min(np.abs(other - m)) for m in multipliers[:max(1, multipliers.size // 2)]))
+        try:
+            multipliers = leading_multipliers(difference_operator(P, u, base, SECTION_DIFFERENCE_STEP),
+                                              APPLIED_MULTIPLIERS)
+            other = leading_multipliers(difference_operator(P, u, base, 2 * SECTION_DIFFERENCE_STEP),
+                                        APPLIED_MULTIPLIERS)
+            error = float(max(np.min(np.abs(other - m)) for m in multipliers[:max(1, multipliers.size // 2)]))
+        except MapFell:  # (the map falls on both sides of a difference: no multipliers there)
+            multipliers, error, status = np.full(APPLIED_MULTIPLIERS, complex(math.nan, math.nan)), math.inf, "fell"
     by_name = {q.name: x for q, x in zip(model.section, u)}
     return Gait(model, float(by_name.get("apex_height", math.nan)), float(by_name.get("speed", math.nan)),
                 int(period), multipliers, np.zeros(multipliers.size, bool), error, residual_norm,

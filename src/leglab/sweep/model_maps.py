@@ -189,8 +189,7 @@ def _gait_block(models, starts, o):
             continue
         out["converged"][k] = 1
         out["stable"][k] = int(g.stable)
-        out["spectral_radius"][k] = float(np.max(np.abs(g.multipliers[~g.trivial]))) \
-            if (~g.trivial).any() else 0.0
+        out["spectral_radius"][k] = g.spectral_radius
         for j, name in enumerate(names):
             out[f"gait_{name}"][k] = g.coordinates[j]
         for name, value in (model.gait_observables(g).items() if extra else ()):
